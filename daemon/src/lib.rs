@@ -1,0 +1,5 @@
+//! The backseat daemon as a library: message bus, supervision, configuration
+//! and the command-line front end, so end-to-end tests can run it in-process.
+//! The binary in `main.rs` is a thin wrapper around this crate.
+#![warn(missing_docs)]
+#![deny(unsafe_code)]

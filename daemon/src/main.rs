@@ -1,0 +1,5 @@
+//! The `backseat` binary: a thin wrapper over the `backseat` library.
+
+fn main() -> anyhow::Result<()> {
+    anyhow::bail!("backseat: no subcommands are implemented yet")
+}

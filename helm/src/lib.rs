@@ -1,0 +1,14 @@
+//! backseat-helm: a reimplementation of the MOOS-IvP IvP Helm.
+//!
+//! The helm is pure and deterministic: it performs no IO and reads no clock;
+//! time is an input. Modules mirror MOOS-IvP's libraries:
+//!
+//! * [`ivp`]: decision domains and piecewise-linear IvP functions (`lib_ivpcore`).
+//! * [`solver`]: the exact branch-and-bound IvP solver (`lib_ivpsolve`).
+//! * [`build`]: builders that turn preferences into IvP functions (`lib_ivpbuild`).
+#![warn(missing_docs)]
+#![deny(unsafe_code)]
+
+pub mod build;
+pub mod ivp;
+pub mod solver;
