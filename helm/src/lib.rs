@@ -6,9 +6,11 @@
 //! * [`ivp`]: decision domains and piecewise-linear IvP functions (`lib_ivpcore`).
 //! * [`solver`]: the exact branch-and-bound IvP solver (`lib_ivpsolve`).
 //! * [`build`]: builders that turn preferences into IvP functions (`lib_ivpbuild`).
+//! * [`bench_problems`]: the synthetic problems of `shared/bench/PROBLEMS.md`.
 #![warn(missing_docs)]
 #![deny(unsafe_code)]
 
+pub mod bench_problems;
 pub mod build;
 pub mod ivp;
 pub mod solver;

@@ -1,1 +1,1 @@
-//! placeholder
+//! IvP function builders (spec §3).

@@ -1,1 +1,1 @@
-//! placeholder
+//! The IvP solver (spec §2).

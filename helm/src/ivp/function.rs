@@ -1,0 +1,471 @@
+//! IvP functions: piecewise-linear utility over a domain, with a priority weight
+//! (spec §1.3–1.5, MOOS-IvP's `PDMap` + `IvPFunction`).
+//!
+//! Pieces are stored flat (bounds in one vector, coefficients in another) so that the
+//! solver's inner loops read contiguous memory and never allocate. Every function owns a
+//! [`Grid`] built once at construction; operations that change values (weighting,
+//! normalising) keep the grid's cell maxima in step.
+
+use std::fmt;
+
+use super::grid::Grid;
+use super::piece::{box_extreme, Piece, PieceRef};
+use super::{Domain, IvpError, MAX_DIMS};
+
+/// A piecewise-linear function over a [`Domain`] plus its priority weight.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IvpFunction {
+    domain: Domain,
+    /// Per piece: `lo[0..dim]` then `hi[0..dim]`.
+    bounds: Vec<u32>,
+    /// Per piece: `slope[0..dim]` then the intercept.
+    coefs: Vec<f64>,
+    pwt: f64,
+    context: String,
+    grid: Grid,
+}
+
+impl IvpFunction {
+    /// A function from its pieces, which should partition the domain (every point in
+    /// exactly one piece; see [`check_partition`](Self::check_partition)). The
+    /// priority weight starts at 10, the reference's default.
+    pub fn new(domain: Domain, pieces: impl IntoIterator<Item = Piece>) -> Result<Self, IvpError> {
+        let dim = domain.len();
+        if dim == 0 {
+            return Err(IvpError::EmptyDomain);
+        }
+        if dim > MAX_DIMS {
+            return Err(IvpError::TooManyDimensions(dim));
+        }
+        let mut bounds = Vec::new();
+        let mut coefs = Vec::new();
+        for (i, p) in pieces.into_iter().enumerate() {
+            if p.lo.len() != dim || p.hi.len() != dim || p.slopes.len() != dim {
+                return Err(IvpError::PieceShape {
+                    piece: i,
+                    expected: dim,
+                });
+            }
+            for d in 0..dim {
+                if p.lo[d] > p.hi[d] || p.hi[d] > domain.dim(d).max_index() {
+                    return Err(IvpError::PieceOutOfDomain {
+                        piece: i,
+                        dim: domain.dim(d).name().to_string(),
+                        lo: p.lo[d],
+                        hi: p.hi[d],
+                    });
+                }
+            }
+            bounds.extend_from_slice(&p.lo);
+            bounds.extend_from_slice(&p.hi);
+            coefs.extend_from_slice(&p.slopes);
+            coefs.push(p.intercept);
+        }
+        let points: Vec<u32> = domain.dims().iter().map(|d| d.points()).collect();
+        let n = coefs.len() / (dim + 1);
+        let grid = Grid::build(&points, n, |i| piece_at(&bounds, &coefs, dim, i));
+        Ok(IvpFunction {
+            domain,
+            bounds,
+            coefs,
+            pwt: 10.0,
+            context: String::new(),
+            grid,
+        })
+    }
+
+    /// The function's domain.
+    pub fn domain(&self) -> &Domain {
+        &self.domain
+    }
+
+    /// The number of dimensions.
+    pub fn dim(&self) -> usize {
+        self.domain.len()
+    }
+
+    /// The number of pieces.
+    pub fn len(&self) -> usize {
+        self.coefs.len() / (self.dim() + 1)
+    }
+
+    /// `true` when there are no pieces.
+    pub fn is_empty(&self) -> bool {
+        self.coefs.is_empty()
+    }
+
+    /// Piece `i`.
+    pub fn piece(&self, i: usize) -> PieceRef<'_> {
+        piece_at(&self.bounds, &self.coefs, self.dim(), i)
+    }
+
+    /// All pieces in order.
+    pub fn pieces(&self) -> impl ExactSizeIterator<Item = PieceRef<'_>> + '_ {
+        (0..self.len()).map(|i| self.piece(i))
+    }
+
+    /// The grid over the pieces.
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+
+    /// The priority weight.
+    pub fn pwt(&self) -> f64 {
+        self.pwt
+    }
+
+    /// Sets the priority weight; negative values are ignored, as in the reference.
+    pub fn set_pwt(&mut self, pwt: f64) {
+        if pwt >= 0.0 {
+            self.pwt = pwt;
+        }
+    }
+
+    /// A free-form description (the producing behaviour, usually).
+    pub fn context(&self) -> &str {
+        &self.context
+    }
+
+    /// Sets the context string.
+    pub fn set_context(&mut self, context: impl Into<String>) {
+        self.context = context.into();
+    }
+
+    /// The index of the piece that holds point `p`, if any.
+    pub fn piece_index_at(&self, p: &[u32]) -> Option<usize> {
+        if p.len() != self.dim() {
+            return None;
+        }
+        let c = self.grid.cell_of(p);
+        self.grid
+            .cell_members(c)
+            .iter()
+            .map(|&i| i as usize)
+            .find(|&i| self.piece(i).contains(p))
+    }
+
+    /// The value at integer point `p`, or `None` if no piece holds it.
+    pub fn eval(&self, p: &[u32]) -> Option<f64> {
+        self.piece_index_at(p).map(|i| self.piece(i).eval(p))
+    }
+
+    /// The exact maximum over the index box `lo..=hi`, or `None` if no piece meets it.
+    pub fn max_over(&self, lo: &[u32], hi: &[u32]) -> Option<f64> {
+        let dim = self.dim();
+        if lo.len() != dim || hi.len() != dim {
+            return None;
+        }
+        let mut clo = [0u32; MAX_DIMS];
+        let mut chi = [0u32; MAX_DIMS];
+        self.grid
+            .cell_span(lo, hi, &mut clo[..dim], &mut chi[..dim]);
+        let mut best: Option<f64> = None;
+        self.grid.for_each_cell(&clo[..dim], &chi[..dim], |c| {
+            if best.is_some_and(|b| self.grid.cell_max(c) <= b) {
+                return;
+            }
+            for &i in self.grid.cell_members(c) {
+                if let Some(v) = self.piece(i as usize).max_within(lo, hi) {
+                    best = Some(best.map_or(v, |b: f64| b.max(v)));
+                }
+            }
+        });
+        best
+    }
+
+    /// The smallest value over all pieces (the reference's `getMinWT`; 0 if empty).
+    pub fn min_wt(&self) -> f64 {
+        self.extreme(false)
+    }
+
+    /// The largest value over all pieces (the reference's `getMaxWT`; 0 if empty).
+    pub fn max_wt(&self) -> f64 {
+        self.extreme(true)
+    }
+
+    fn extreme(&self, max: bool) -> f64 {
+        let mut it = self
+            .pieces()
+            .map(|p| if max { p.max_val() } else { p.min_val() });
+        let first = match it.next() {
+            Some(v) => v,
+            None => return 0.0,
+        };
+        it.fold(first, |a, v| if max { a.max(v) } else { a.min(v) })
+    }
+
+    /// Multiplies every slope and intercept by `k` (the reference's `applyWeight`).
+    pub fn apply_weight(&mut self, k: f64) {
+        for c in &mut self.coefs {
+            *c *= k;
+        }
+        if k >= 0.0 {
+            self.grid.transform(0.0, k);
+        } else {
+            self.refresh_grid();
+        }
+    }
+
+    /// Adds `v` to every intercept.
+    pub fn add_constant(&mut self, v: f64) {
+        let dim = self.dim();
+        for i in 0..self.len() {
+            self.coefs[i * (dim + 1) + dim] += v;
+        }
+        self.grid.transform(v, 1.0);
+    }
+
+    /// Shifts and scales the function so it spans `[base·k, base·k + range]` where
+    /// `k = range / (max − min)`; does nothing for a flat function (spec §1.3).
+    pub fn normalize(&mut self, base: f64, range: f64) {
+        let lo = self.min_wt();
+        let hi = self.max_wt();
+        if hi - lo <= 0.0 {
+            return;
+        }
+        let k = range / (hi - lo);
+        let dim = self.dim();
+        for i in 0..self.len() {
+            self.coefs[i * (dim + 1) + dim] += base - lo;
+        }
+        for c in &mut self.coefs {
+            *c *= k;
+        }
+        if k >= 0.0 {
+            self.grid.transform(base - lo, k);
+        } else {
+            self.refresh_grid();
+        }
+    }
+
+    fn refresh_grid(&mut self) {
+        let dim = self.dim();
+        let (bounds, coefs) = (&self.bounds, &self.coefs);
+        self.grid.refresh(|i| piece_at(bounds, coefs, dim, i));
+    }
+
+    /// `false` if any coefficient is NaN (the reference's `freeOfNan`).
+    pub fn is_free_of_nan(&self) -> bool {
+        !self.coefs.iter().any(|c| c.is_nan())
+    }
+
+    /// Re-expresses the function over a larger domain that contains its dimensions
+    /// (with equal ranges); new dimensions are full-range with zero slope.
+    pub fn expand(&self, to: &Domain) -> Result<IvpFunction, IvpError> {
+        let map = self.dim_map(to)?;
+        let dim = to.len();
+        let pieces = self.pieces().map(|p| {
+            let mut lo = vec![0u32; dim];
+            let mut hi: Vec<u32> = to.dims().iter().map(|d| d.max_index()).collect();
+            let mut slopes = vec![0.0; dim];
+            for (fd, &pd) in map.iter().enumerate() {
+                lo[pd] = p.lo[fd];
+                hi[pd] = p.hi[fd];
+                slopes[pd] = p.slopes[fd];
+            }
+            Piece::new(lo, hi, slopes, p.intercept)
+        });
+        let mut f = IvpFunction::new(to.clone(), pieces.collect::<Vec<_>>())?;
+        f.pwt = self.pwt;
+        f.context = self.context.clone();
+        Ok(f)
+    }
+
+    /// For each of this function's dimensions, its position in `to`; fails if one is
+    /// missing or differs in range or resolution.
+    pub fn dim_map(&self, to: &Domain) -> Result<Vec<usize>, IvpError> {
+        self.domain
+            .dims()
+            .iter()
+            .map(|d| match to.index(d.name()) {
+                Some(i) if to.dim(i) == d => Ok(i),
+                Some(_) => Err(IvpError::DomainMismatch(d.name().to_string())),
+                None => Err(IvpError::UnknownDimension(d.name().to_string())),
+            })
+            .collect()
+    }
+
+    /// Checks by brute force that every point of the domain lies in exactly one piece
+    /// (the reference's `PDMap::valid`). Meant for tests: the cost is the domain size
+    /// times the pieces per cell.
+    pub fn check_partition(&self) -> Result<(), IvpError> {
+        let dim = self.dim();
+        let maxes: Vec<u32> = self.domain.dims().iter().map(|d| d.max_index()).collect();
+        let mut p = vec![0u32; dim];
+        loop {
+            let c = self.grid.cell_of(&p);
+            let holders = self
+                .grid
+                .cell_members(c)
+                .iter()
+                .filter(|&&i| self.piece(i as usize).contains(&p))
+                .count();
+            if holders != 1 {
+                return Err(IvpError::NotAPartition {
+                    point: p.clone(),
+                    holders,
+                });
+            }
+            let mut d = dim;
+            loop {
+                if d == 0 {
+                    return Ok(());
+                }
+                d -= 1;
+                if p[d] < maxes[d] {
+                    p[d] += 1;
+                    break;
+                }
+                p[d] = 0;
+            }
+        }
+    }
+
+    #[allow(dead_code)] // used by the solver, which lands next
+    /// The raw bounds storage: per piece `lo[0..dim]` then `hi[0..dim]`.
+    pub(crate) fn raw_bounds(&self) -> &[u32] {
+        &self.bounds
+    }
+
+    #[allow(dead_code)] // used by the solver, which lands next
+    /// The raw coefficient storage: per piece `slope[0..dim]` then the intercept.
+    pub(crate) fn raw_coefs(&self) -> &[f64] {
+        &self.coefs
+    }
+}
+
+fn piece_at<'a>(bounds: &'a [u32], coefs: &'a [f64], dim: usize, i: usize) -> PieceRef<'a> {
+    let b = &bounds[i * 2 * dim..(i + 1) * 2 * dim];
+    let c = &coefs[i * (dim + 1)..(i + 1) * (dim + 1)];
+    PieceRef {
+        lo: &b[..dim],
+        hi: &b[dim..],
+        slopes: &c[..dim],
+        intercept: c[dim],
+    }
+}
+
+impl fmt::Display for IvpFunction {
+    /// A readable listing: domain, weight, then one line per piece with its box in
+    /// native values and its linear function in index units.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(
+            f,
+            "IvP function over {} with {} pieces, pwt {}{}",
+            self.domain,
+            self.len(),
+            self.pwt,
+            if self.context.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", self.context)
+            }
+        )?;
+        for (i, p) in self.pieces().enumerate() {
+            write!(f, "  [{i}]")?;
+            for (d, dim) in self.domain.dims().iter().enumerate() {
+                write!(
+                    f,
+                    " {}=[{}..{}]",
+                    dim.name(),
+                    dim.value(p.lo[d]),
+                    dim.value(p.hi[d])
+                )?;
+            }
+            write!(f, " y =")?;
+            for (d, dim) in self.domain.dims().iter().enumerate() {
+                write!(f, " {:+}·{}", p.slopes[d], dim.name())?;
+            }
+            writeln!(
+                f,
+                " {:+}  (max {})",
+                p.intercept,
+                box_extreme(p.slopes, p.intercept, p.lo, p.hi, true)
+            )?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn course_speed() -> Domain {
+        "course:0:359:360 speed:0:4:41".parse().unwrap()
+    }
+
+    fn tent() -> IvpFunction {
+        let d: Domain = "x:0:9:10".parse().unwrap();
+        IvpFunction::new(
+            d,
+            vec![
+                Piece::new(vec![0], vec![4], vec![2.0], 0.0),
+                Piece::new(vec![5], vec![9], vec![-2.0], 18.0),
+            ],
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn evaluates_and_bounds() {
+        let f = tent();
+        f.check_partition().unwrap();
+        assert_eq!(f.eval(&[3]), Some(6.0));
+        assert_eq!(f.eval(&[5]), Some(8.0));
+        assert_eq!(f.eval(&[10]), None);
+        assert_eq!(f.max_wt(), 8.0);
+        assert_eq!(f.min_wt(), 0.0);
+        assert_eq!(f.max_over(&[6], &[9]), Some(6.0));
+        assert_eq!(f.max_over(&[0], &[2]), Some(4.0));
+    }
+
+    #[test]
+    fn weight_and_normalise_keep_grid_in_step() {
+        let mut f = tent();
+        f.normalize(0.0, 100.0);
+        assert_eq!(f.max_wt(), 100.0);
+        assert_eq!(f.min_wt(), 0.0);
+        f.apply_weight(3.0);
+        assert_eq!(f.max_over(&[0], &[9]), Some(300.0));
+        f.apply_weight(-1.0);
+        assert_eq!(f.max_over(&[0], &[9]), Some(0.0));
+    }
+
+    #[test]
+    fn rejects_bad_pieces() {
+        let d: Domain = "x:0:9:10".parse().unwrap();
+        assert!(
+            IvpFunction::new(d.clone(), vec![Piece::constant(vec![0], vec![10], 1.0)]).is_err()
+        );
+        assert!(IvpFunction::new(d.clone(), vec![Piece::constant(vec![3], vec![2], 1.0)]).is_err());
+        assert!(IvpFunction::new(d, vec![Piece::constant(vec![0, 0], vec![1, 1], 1.0)]).is_err());
+        let gap = IvpFunction::new(
+            "x:0:9:10".parse().unwrap(),
+            vec![
+                Piece::constant(vec![0], vec![3], 1.0),
+                Piece::constant(vec![5], vec![9], 1.0),
+            ],
+        )
+        .unwrap();
+        assert!(matches!(
+            gap.check_partition(),
+            Err(IvpError::NotAPartition { holders: 0, .. })
+        ));
+    }
+
+    #[test]
+    fn expands_into_a_larger_domain() {
+        let speed: Domain = "speed:0:4:41".parse().unwrap();
+        let mut f =
+            IvpFunction::new(speed, vec![Piece::new(vec![0], vec![40], vec![1.0], 0.0)]).unwrap();
+        f.set_pwt(50.0);
+        let g = f.expand(&course_speed()).unwrap();
+        g.check_partition().unwrap();
+        assert_eq!(g.pwt(), 50.0);
+        assert_eq!(g.eval(&[123, 7]), Some(7.0));
+        let other: Domain = "speed:0:5:41".parse().unwrap();
+        assert!(matches!(f.expand(&other), Err(IvpError::DomainMismatch(_))));
+        assert!(g.to_string().contains("speed=[0..4]"));
+    }
+}
