@@ -320,18 +320,6 @@ impl IvpFunction {
             }
         }
     }
-
-    #[allow(dead_code)] // used by the solver, which lands next
-    /// The raw bounds storage: per piece `lo[0..dim]` then `hi[0..dim]`.
-    pub(crate) fn raw_bounds(&self) -> &[u32] {
-        &self.bounds
-    }
-
-    #[allow(dead_code)] // used by the solver, which lands next
-    /// The raw coefficient storage: per piece `slope[0..dim]` then the intercept.
-    pub(crate) fn raw_coefs(&self) -> &[f64] {
-        &self.coefs
-    }
 }
 
 fn piece_at<'a>(bounds: &'a [u32], coefs: &'a [f64], dim: usize, i: usize) -> PieceRef<'a> {

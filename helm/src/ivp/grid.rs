@@ -186,6 +186,23 @@ impl Grid {
         }
     }
 
+    /// The range of cell coordinates along `d` whose cells lie wholly inside
+    /// `qlo..=qhi`; empty (`lo > hi`) when there is none.
+    pub(crate) fn inner_cells(&self, d: usize, qlo: u32, qhi: u32) -> (u32, u32) {
+        let cs = self.cell_size[d];
+        let first = qlo.div_ceil(cs);
+        // The last cell may be short: it is inside when the query reaches the top.
+        let last = if qhi >= self.max_index[d] {
+            self.max_index[d] / cs
+        } else {
+            match (qhi + 1) / cs {
+                0 => return (1, 0),
+                n => n - 1,
+            }
+        };
+        (first, last)
+    }
+
     /// The point bounds of cell `c`.
     pub(crate) fn cell_bounds(&self, c: usize, lo: &mut [u32], hi: &mut [u32]) {
         let mut rest = c;
@@ -200,16 +217,26 @@ impl Grid {
     /// Calls `f(linear index)` for every cell in the coordinate box `lo..=hi`
     /// (last dimension fastest).
     pub(crate) fn for_each_cell(&self, lo: &[u32], hi: &[u32], mut f: impl FnMut(usize)) {
+        self.for_each_cell_at(lo, hi, |c, _| f(c));
+    }
+
+    /// Like [`for_each_cell`](Self::for_each_cell), also passing the cell's coordinates.
+    pub(crate) fn for_each_cell_at(
+        &self,
+        lo: &[u32],
+        hi: &[u32],
+        mut f: impl FnMut(usize, &[u32]),
+    ) {
         let dim = self.dim();
         if dim == 0 {
-            f(0);
+            f(0, &[]);
             return;
         }
         let mut k = [0u32; MAX_DIMS];
         k[..dim].copy_from_slice(lo);
         loop {
             let c: usize = (0..dim).map(|d| k[d] as usize * self.stride[d]).sum();
-            f(c);
+            f(c, &k[..dim]);
             let mut d = dim;
             loop {
                 if d == 0 {

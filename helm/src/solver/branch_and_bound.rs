@@ -1,0 +1,477 @@
+//! The exact branch-and-bound IvP solver (spec §2.2–2.5, MOOS-IvP `IvPProblem`).
+//!
+//! The search tree has one level per function. A node at depth `k` is the
+//! intersection of one piece from each of `F[0..k]`; its interior function is the sum
+//! of theirs, so its maximum is exact and cheap. A leaf's maximum is therefore the
+//! exact maximum of the whole objective `Σ wᵢ·fᵢ` over that box, and the best leaf is
+//! the global argmax over the discrete domain.
+//!
+//! How this differs from the reference, and why the answer does not:
+//!
+//! * **Bounds.** A child is explored only if `max(child) + Σ_{i>k} maxᵢ(child)` can beat
+//!   the incumbent, where `maxᵢ(child)` is the *exact* maximum of `fᵢ` inside the child
+//!   box, found through `fᵢ`'s grid (cells wholly inside the box contribute their cell
+//!   maximum, boundary cells are scanned piece by piece, and cells whose maximum cannot
+//!   raise the running bound are skipped). The terms are tightened one function at a
+//!   time, starting from the global maxima, and the child is dropped as soon as the
+//!   partial bound fails. The reference uses per-cell maxima of one-cell grids, i.e.
+//!   global maxima; any bound ≥ the true maximum keeps the search exact.
+//! * **A starting threshold.** Before the search, the objective is evaluated at each
+//!   function's own argmax and the best of those values (less a relative 1e-12 so
+//!   rounding can never hide the true optimum) becomes the pruning threshold. It is a
+//!   threshold only, never a result: the answer is always a leaf.
+//! * **Order.** Functions are searched in the order given (the helm passes them in
+//!   behavior-name order), `F[0]`'s pieces in storage order, and the candidates at each
+//!   deeper level in ascending piece order, which is the reference's order for its
+//!   one-cell grids. A leaf replaces the incumbent only when strictly better, and with a
+//!   valid threshold the first leaf reaching the optimum is the one the reference's
+//!   depth-first order reaches first; so ties resolve as in the reference except for
+//!   reflector-built functions, whose multi-cell grids the reference walks in a
+//!   different order (spec §2.5).
+//! * **Decision.** Within the winning box, a dimension whose summed slope is negative
+//!   takes its low end, otherwise its high end (zero slope → highest index).
+//!
+//! All scratch space lives in [`Solver`] and is reused: once warmed up on problems of a
+//! given size, a solve performs no heap allocation.
+
+use crate::ivp::{Domain, IvpFunction, MAX_DIMS};
+
+use super::SolveError;
+
+const NONE: usize = usize::MAX;
+
+/// Search statistics of one solve.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Stats {
+    /// Tree nodes created (non-empty intersections examined).
+    pub nodes: u64,
+    /// Leaves reached.
+    pub leaves: u64,
+    /// Nodes discarded because their bound could not beat the incumbent.
+    pub pruned: u64,
+}
+
+/// The result of a solve: the optimum and where it is reached.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Solution {
+    /// The optimum of `Σ wᵢ·fᵢ`.
+    pub value: f64,
+    /// The decision as an index per problem dimension.
+    pub indices: Vec<u32>,
+    /// The decision as a native value per problem dimension.
+    pub values: Vec<f64>,
+    /// How the search went.
+    pub stats: Stats,
+}
+
+/// Per-function data of the current problem.
+#[derive(Debug, Clone, Copy, Default)]
+struct FnInfo {
+    /// Coefficients become `scale·c` and intercepts `scale·(c + shift)`.
+    scale: f64,
+    shift: f64,
+    /// Weighted global maximum.
+    gmax: f64,
+}
+
+/// A reusable IvP solver. Create one and call [`solve`](Self::solve) every iteration.
+#[derive(Debug, Default)]
+pub struct Solver {
+    dim: usize,
+    info: Vec<FnInfo>,
+    /// `fdim[j·MAX_DIMS + pd]`: function `j`'s dimension for problem dimension `pd`.
+    fdim: Vec<usize>,
+    /// Σ of `gmax` over functions `k..n`.
+    suffix: Vec<f64>,
+    /// Node boxes per level: `(n+1)·dim` bounds and `(n+1)·(dim+1)` coefficients.
+    lo: Vec<u32>,
+    hi: Vec<u32>,
+    w: Vec<f64>,
+    /// Candidate pieces per level.
+    cand: Vec<Vec<u32>>,
+    best_lo: Vec<u32>,
+    best_hi: Vec<u32>,
+    best_w: Vec<f64>,
+    have_best: bool,
+    thresh: f64,
+    stats: Stats,
+    solution: Solution,
+}
+
+impl Solver {
+    /// A solver with empty scratch space.
+    pub fn new() -> Self {
+        Solver::default()
+    }
+
+    /// Finds the exact maximum of `Σ wᵢ·fᵢ` over `domain`, where `wᵢ` is each
+    /// function's priority weight and each `fᵢ` is first normalised to `[0,100]` if its
+    /// range exceeds 100 (spec §1.5). Every function's dimensions must be in `domain`
+    /// with the same range and resolution; dimensions a function lacks are neutral.
+    pub fn solve(
+        &mut self,
+        domain: &Domain,
+        functions: &[&IvpFunction],
+    ) -> Result<&Solution, SolveError> {
+        let n = functions.len();
+        let dim = domain.len();
+        if n == 0 {
+            return Err(SolveError::NoFunctions);
+        }
+        if dim == 0 || dim > MAX_DIMS {
+            return Err(SolveError::BadDomain(dim));
+        }
+        self.prepare(domain, functions)?;
+        self.seed_threshold(domain, functions);
+        let mut search = Search {
+            s: self,
+            fns: functions,
+        };
+        search.level0();
+        if !self.have_best {
+            return Err(SolveError::NoSolution);
+        }
+        self.extract(domain);
+        Ok(&self.solution)
+    }
+
+    /// Validates the problem and fills the per-function data and level-0 node.
+    fn prepare(&mut self, domain: &Domain, functions: &[&IvpFunction]) -> Result<(), SolveError> {
+        let n = functions.len();
+        let dim = domain.len();
+        self.dim = dim;
+        self.info.clear();
+        self.fdim.clear();
+        self.fdim.resize(n * MAX_DIMS, NONE);
+        for (j, f) in functions.iter().enumerate() {
+            for (fd, d) in f.domain().dims().iter().enumerate() {
+                let pd = (0..dim)
+                    .find(|&pd| domain.dim(pd).name() == d.name())
+                    .ok_or_else(|| SolveError::UnknownVariable(d.name().to_string()))?;
+                if domain.dim(pd) != d {
+                    return Err(SolveError::DomainMismatch(d.name().to_string()));
+                }
+                self.fdim[j * MAX_DIMS + pd] = fd;
+            }
+            if f.is_empty() {
+                return Err(SolveError::EmptyFunction(j));
+            }
+            if !f.is_free_of_nan() || f.pwt().is_nan() {
+                return Err(SolveError::NotANumber(j));
+            }
+            let (lo, hi) = (f.min_wt(), f.max_wt());
+            let (shift, norm) = if hi - lo > 100.0 {
+                (-lo, 100.0 / (hi - lo))
+            } else {
+                (0.0, 1.0)
+            };
+            let scale = norm * f.pwt().max(0.0);
+            self.info.push(FnInfo {
+                scale,
+                shift,
+                gmax: (hi + shift) * scale,
+            });
+        }
+        self.suffix.clear();
+        self.suffix.resize(n + 1, 0.0);
+        for j in (0..n).rev() {
+            self.suffix[j] = self.suffix[j + 1] + self.info[j].gmax;
+        }
+        self.lo.clear();
+        self.lo.resize((n + 1) * dim, 0);
+        self.hi.clear();
+        self.hi.resize((n + 1) * dim, 0);
+        self.w.clear();
+        self.w.resize((n + 1) * (dim + 1), 0.0);
+        for d in 0..dim {
+            self.hi[d] = domain.dim(d).max_index();
+        }
+        if self.cand.len() < n {
+            self.cand.resize_with(n, Vec::new);
+        }
+        self.best_lo.resize(dim, 0);
+        self.best_hi.resize(dim, 0);
+        self.best_w.resize(dim + 1, 0.0);
+        self.have_best = false;
+        self.stats = Stats::default();
+        Ok(())
+    }
+
+    /// Sets the pruning threshold from the objective at each function's own argmax.
+    fn seed_threshold(&mut self, domain: &Domain, functions: &[&IvpFunction]) {
+        let dim = self.dim;
+        let mut best = f64::NEG_INFINITY;
+        let mut point = [0u32; MAX_DIMS];
+        let mut fpoint = [0u32; MAX_DIMS];
+        for (j, f) in functions.iter().enumerate() {
+            // The piece holding f's maximum and the point inside it.
+            let Some(top) =
+                (0..f.len()).max_by(|&a, &b| f.piece(a).max_val().total_cmp(&f.piece(b).max_val()))
+            else {
+                continue;
+            };
+            let p = f.piece(top);
+            p.max_pt(&mut fpoint[..f.dim()]);
+            for pd in 0..dim {
+                point[pd] = match self.fdim[j * MAX_DIMS + pd] {
+                    NONE => domain.dim(pd).max_index(),
+                    fd => fpoint[fd],
+                };
+            }
+            let mut total = 0.0;
+            for (i, g) in functions.iter().enumerate() {
+                for (pd, &v) in point[..dim].iter().enumerate() {
+                    let fd = self.fdim[i * MAX_DIMS + pd];
+                    if fd != NONE {
+                        fpoint[fd] = v;
+                    }
+                }
+                match g.eval(&fpoint[..g.dim()]) {
+                    Some(v) => total += (v + self.info[i].shift) * self.info[i].scale,
+                    None => {
+                        total = f64::NEG_INFINITY;
+                        break;
+                    }
+                }
+            }
+            best = best.max(total);
+        }
+        self.thresh = if best.is_finite() {
+            best - 1e-12 * best.abs().max(1.0)
+        } else {
+            f64::NEG_INFINITY
+        };
+    }
+
+    /// Reads the decision out of the best leaf.
+    fn extract(&mut self, domain: &Domain) {
+        let dim = self.dim;
+        let sol = &mut self.solution;
+        sol.indices.clear();
+        sol.values.clear();
+        let mut v = self.best_w[dim];
+        for d in 0..dim {
+            let s = self.best_w[d];
+            let idx = if s < 0.0 {
+                self.best_lo[d]
+            } else {
+                self.best_hi[d]
+            };
+            v += s * f64::from(idx);
+            sol.indices.push(idx);
+            sol.values.push(domain.dim(d).value(idx));
+        }
+        sol.value = v;
+        sol.stats = self.stats;
+    }
+}
+
+/// One solve in progress: the solver's scratch plus the functions.
+struct Search<'s, 'f> {
+    s: &'s mut Solver,
+    fns: &'s [&'f IvpFunction],
+}
+
+impl Search<'_, '_> {
+    fn level0(&mut self) {
+        let f0 = self.fns[0];
+        let c = &mut self.s.cand[0];
+        c.clear();
+        c.extend(0..f0.len() as u32);
+        self.expand(0);
+    }
+
+    /// Explores the children of the node at depth `k` (its candidates are in `cand[k]`).
+    fn expand(&mut self, k: usize) {
+        let n = self.fns.len();
+        let dim = self.s.dim;
+        let f = self.fns[k];
+        let info = self.s.info[k];
+        let cands = std::mem::take(&mut self.s.cand[k]);
+        for &ci in &cands {
+            let p = f.piece(ci as usize);
+            // child = node(k) ∩ piece, weights summed, written to level k+1.
+            let (parent, child) = (k * dim, (k + 1) * dim);
+            let (wp, wc) = (k * (dim + 1), (k + 1) * (dim + 1));
+            let mut empty = false;
+            for pd in 0..dim {
+                let (mut l, mut h) = (self.s.lo[parent + pd], self.s.hi[parent + pd]);
+                let mut slope = 0.0;
+                let fd = self.s.fdim[k * MAX_DIMS + pd];
+                if fd != NONE {
+                    l = l.max(p.lo[fd]);
+                    h = h.min(p.hi[fd]);
+                    slope = p.slopes[fd] * info.scale;
+                }
+                if l > h {
+                    empty = true;
+                    break;
+                }
+                self.s.lo[child + pd] = l;
+                self.s.hi[child + pd] = h;
+                self.s.w[wc + pd] = self.s.w[wp + pd] + slope;
+            }
+            if empty {
+                continue;
+            }
+            self.s.w[wc + dim] = self.s.w[wp + dim] + (p.intercept + info.shift) * info.scale;
+            self.s.stats.nodes += 1;
+            let here = self.node_max(k + 1);
+            if k + 1 == n {
+                self.s.stats.leaves += 1;
+                if here > self.s.thresh {
+                    self.s.thresh = here;
+                    self.s.have_best = true;
+                    self.s
+                        .best_lo
+                        .copy_from_slice(&self.s.lo[child..child + dim]);
+                    self.s
+                        .best_hi
+                        .copy_from_slice(&self.s.hi[child..child + dim]);
+                    self.s.best_w.copy_from_slice(&self.s.w[wc..wc + dim + 1]);
+                }
+                continue;
+            }
+            if !self.bound_beats(k + 1, here) {
+                self.s.stats.pruned += 1;
+                continue;
+            }
+            self.collect(k + 1);
+            self.expand(k + 1);
+        }
+        self.s.cand[k] = cands;
+    }
+
+    /// The maximum of the node at `level`'s summed linear function over its box.
+    fn node_max(&self, level: usize) -> f64 {
+        let dim = self.s.dim;
+        let (b, w) = (level * dim, level * (dim + 1));
+        let mut v = self.s.w[w + dim];
+        for d in 0..dim {
+            let s = self.s.w[w + d];
+            v += s * f64::from(if s < 0.0 {
+                self.s.lo[b + d]
+            } else {
+                self.s.hi[b + d]
+            });
+        }
+        v
+    }
+
+    /// `true` if the node at `level` (value `here`) may still hold a leaf above the
+    /// threshold, tightening the remaining functions' bounds one at a time.
+    fn bound_beats(&self, level: usize, here: f64) -> bool {
+        let n = self.fns.len();
+        let thresh = self.s.thresh;
+        let mut ub = here + self.s.suffix[level];
+        if ub <= thresh {
+            return false;
+        }
+        for j in level..n {
+            let info = self.s.info[j];
+            ub -= info.gmax;
+            match self.box_max(j, level) {
+                Some(m) => ub += m,
+                None => return false,
+            }
+            if ub <= thresh {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// The weighted maximum of function `j` over the node box at `level`, or `None` if no
+    /// piece meets it. Cells whose maximum cannot improve on the best value found so
+    /// far are skipped.
+    fn box_max(&self, j: usize, level: usize) -> Option<f64> {
+        let f = self.fns[j];
+        let g = f.grid();
+        let info = self.s.info[j];
+        let fdims = f.dim();
+        let dim = self.s.dim;
+        let mut qlo = [0u32; MAX_DIMS];
+        let mut qhi = [0u32; MAX_DIMS];
+        for pd in 0..dim {
+            let fd = self.s.fdim[j * MAX_DIMS + pd];
+            if fd != NONE {
+                qlo[fd] = self.s.lo[level * dim + pd];
+                qhi[fd] = self.s.hi[level * dim + pd];
+            }
+        }
+        let (qlo, qhi) = (&qlo[..fdims], &qhi[..fdims]);
+        let mut clo = [0u32; MAX_DIMS];
+        let mut chi = [0u32; MAX_DIMS];
+        g.cell_span(qlo, qhi, &mut clo[..fdims], &mut chi[..fdims]);
+        let mut ilo = [0u32; MAX_DIMS];
+        let mut ihi = [0u32; MAX_DIMS];
+        for d in 0..fdims {
+            (ilo[d], ihi[d]) = g.inner_cells(d, qlo[d], qhi[d]);
+        }
+        let mut best = f64::NEG_INFINITY;
+        g.for_each_cell_at(&clo[..fdims], &chi[..fdims], |c, k| {
+            let cm = g.cell_max(c);
+            if cm <= best {
+                return;
+            }
+            let inside = (0..fdims).all(|d| ilo[d] <= k[d] && k[d] <= ihi[d]);
+            if inside {
+                best = cm;
+                return;
+            }
+            for &i in g.cell_members(c) {
+                if let Some(v) = f.piece(i as usize).max_within(qlo, qhi) {
+                    best = best.max(v);
+                }
+            }
+        });
+        if best == f64::NEG_INFINITY {
+            None
+        } else {
+            Some((best + info.shift) * info.scale)
+        }
+    }
+
+    /// Fills `cand[level]` with the pieces of `F[level]` overlapping the node box at
+    /// `level`, each once, in ascending piece order.
+    fn collect(&mut self, level: usize) {
+        let f = self.fns[level];
+        let g = f.grid();
+        let fdims = f.dim();
+        let dim = self.s.dim;
+        let mut qlo = [0u32; MAX_DIMS];
+        let mut qhi = [0u32; MAX_DIMS];
+        for pd in 0..dim {
+            let fd = self.s.fdim[level * MAX_DIMS + pd];
+            if fd != NONE {
+                qlo[fd] = self.s.lo[level * dim + pd];
+                qhi[fd] = self.s.hi[level * dim + pd];
+            }
+        }
+        let (qlo, qhi) = (&qlo[..fdims], &qhi[..fdims]);
+        let mut clo = [0u32; MAX_DIMS];
+        let mut chi = [0u32; MAX_DIMS];
+        g.cell_span(qlo, qhi, &mut clo[..fdims], &mut chi[..fdims]);
+        let mut cand = std::mem::take(&mut self.s.cand[level]);
+        cand.clear();
+        let mut corner = [0u32; MAX_DIMS];
+        g.for_each_cell(&clo[..fdims], &chi[..fdims], |c| {
+            for &i in g.cell_members(c) {
+                let p = f.piece(i as usize);
+                if !p.overlaps(qlo, qhi) {
+                    continue;
+                }
+                // A piece spanning several cells is taken only in the cell holding the
+                // low corner of its overlap with the query.
+                for d in 0..fdims {
+                    corner[d] = p.lo[d].max(qlo[d]);
+                }
+                if g.cell_of(&corner[..fdims]) == c {
+                    cand.push(i);
+                }
+            }
+        });
+        cand.sort_unstable();
+        self.s.cand[level] = cand;
+    }
+}
