@@ -23,6 +23,12 @@ pub struct IvpFunction {
     pwt: f64,
     context: String,
     grid: Grid,
+    /// Cached `min_wt`, `max_wt` and the first piece reaching `max_wt`.
+    min: f64,
+    max: f64,
+    top: usize,
+    /// Each piece's maximum over its own box.
+    piece_max: Vec<f64>,
 }
 
 impl IvpFunction {
@@ -64,14 +70,20 @@ impl IvpFunction {
         let points: Vec<u32> = domain.dims().iter().map(|d| d.points()).collect();
         let n = coefs.len() / (dim + 1);
         let grid = Grid::build(&points, n, |i| piece_at(&bounds, &coefs, dim, i));
-        Ok(IvpFunction {
+        let mut f = IvpFunction {
             domain,
             bounds,
             coefs,
             pwt: 10.0,
             context: String::new(),
             grid,
-        })
+            min: 0.0,
+            max: 0.0,
+            top: 0,
+            piece_max: Vec::new(),
+        };
+        f.recompute_extremes();
+        Ok(f)
     }
 
     /// The function's domain.
@@ -95,6 +107,7 @@ impl IvpFunction {
     }
 
     /// Piece `i`.
+    #[inline]
     pub fn piece(&self, i: usize) -> PieceRef<'_> {
         piece_at(&self.bounds, &self.coefs, self.dim(), i)
     }
@@ -175,23 +188,45 @@ impl IvpFunction {
 
     /// The smallest value over all pieces (the reference's `getMinWT`; 0 if empty).
     pub fn min_wt(&self) -> f64 {
-        self.extreme(false)
+        self.min
     }
 
     /// The largest value over all pieces (the reference's `getMaxWT`; 0 if empty).
     pub fn max_wt(&self) -> f64 {
-        self.extreme(true)
+        self.max
     }
 
-    fn extreme(&self, max: bool) -> f64 {
-        let mut it = self
-            .pieces()
-            .map(|p| if max { p.max_val() } else { p.min_val() });
-        let first = match it.next() {
-            Some(v) => v,
-            None => return 0.0,
-        };
-        it.fold(first, |a, v| if max { a.max(v) } else { a.min(v) })
+    /// The index of the first piece whose maximum is [`max_wt`](Self::max_wt)
+    /// (0 if empty); its [`PieceRef::max_pt`] is an argmax of the function.
+    pub fn top_piece(&self) -> usize {
+        self.top
+    }
+
+    /// Piece `i`'s maximum over its own box (cached).
+    #[inline]
+    pub fn piece_max(&self, i: usize) -> f64 {
+        self.piece_max[i]
+    }
+
+    /// Refreshes the cached extremes after the coefficients changed.
+    fn recompute_extremes(&mut self) {
+        let (mut min, mut max, mut top) = (f64::INFINITY, f64::NEG_INFINITY, 0);
+        let mut piece_max = std::mem::take(&mut self.piece_max);
+        piece_max.clear();
+        for (i, p) in self.pieces().enumerate() {
+            min = min.min(p.min_val());
+            let m = p.max_val();
+            piece_max.push(m);
+            if m > max {
+                max = m;
+                top = i;
+            }
+        }
+        self.piece_max = piece_max;
+        if self.is_empty() {
+            (min, max) = (0.0, 0.0);
+        }
+        (self.min, self.max, self.top) = (min, max, top);
     }
 
     /// Multiplies every slope and intercept by `k` (the reference's `applyWeight`).
@@ -204,6 +239,7 @@ impl IvpFunction {
         } else {
             self.refresh_grid();
         }
+        self.recompute_extremes();
     }
 
     /// Adds `v` to every intercept.
@@ -213,6 +249,7 @@ impl IvpFunction {
             self.coefs[i * (dim + 1) + dim] += v;
         }
         self.grid.transform(v, 1.0);
+        self.recompute_extremes();
     }
 
     /// Shifts and scales the function so it spans `[base·k, base·k + range]` where
@@ -236,6 +273,7 @@ impl IvpFunction {
         } else {
             self.refresh_grid();
         }
+        self.recompute_extremes();
     }
 
     fn refresh_grid(&mut self) {
@@ -322,6 +360,7 @@ impl IvpFunction {
     }
 }
 
+#[inline]
 fn piece_at<'a>(bounds: &'a [u32], coefs: &'a [f64], dim: usize, i: usize) -> PieceRef<'a> {
     let b = &bounds[i * 2 * dim..(i + 1) * 2 * dim];
     let c = &coefs[i * (dim + 1)..(i + 1) * (dim + 1)];

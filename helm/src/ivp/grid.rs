@@ -20,6 +20,10 @@ const MAX_CELLS: u64 = 1 << 16;
 pub struct Grid {
     /// Points per cell along each dimension.
     cell_size: Vec<u32>,
+    /// Start of each dimension's table in `coord`.
+    offset: Vec<usize>,
+    /// Cell coordinate of each point index, per dimension.
+    coord: Vec<u32>,
     /// Cells along each dimension.
     cells: Vec<u32>,
     /// Highest point index per dimension.
@@ -43,36 +47,61 @@ impl Grid {
         piece: impl Fn(usize) -> PieceRef<'a>,
     ) -> Grid {
         let dim = points.len();
-        // Cell edge = the mean piece extent per dimension, then doubled where the
-        // cell count would be excessive.
+        // Cell edge per dimension: the most common piece extent when at least half the
+        // pieces share it (uniform tilings then get one piece per cell), otherwise the
+        // mean extent; then doubled where the cell count would be excessive.
         let mut cell_size: Vec<u32> = (0..dim)
             .map(|d| {
                 if n == 0 {
                     return points[d].max(1);
                 }
-                let total: u64 = (0..n)
+                let mut extents: Vec<u32> = (0..n)
                     .map(|i| {
                         let p = piece(i);
-                        u64::from(p.hi[d] - p.lo[d] + 1)
+                        p.hi[d] - p.lo[d] + 1
                     })
-                    .sum();
-                let mean = (total as f64 / n as f64).round() as u32;
-                mean.clamp(1, points[d].max(1))
+                    .collect();
+                let mean = extents.iter().map(|&e| u64::from(e)).sum::<u64>() as f64 / n as f64;
+                extents.sort_unstable();
+                let (mut mode, mut best, mut run) = (extents[0], 0usize, 0usize);
+                for (k, &e) in extents.iter().enumerate() {
+                    run = if k > 0 && extents[k - 1] == e {
+                        run + 1
+                    } else {
+                        1
+                    };
+                    if run > best {
+                        (mode, best) = (e, run);
+                    }
+                }
+                let size = if 2 * best >= n {
+                    mode
+                } else {
+                    mean.round() as u32
+                };
+                size.clamp(1, points[d].max(1))
             })
             .collect();
-        let count = |cs: &[u32]| -> u64 {
-            (0..dim)
-                .map(|d| u64::from(points[d].div_ceil(cs[d])))
-                .product::<u64>()
-        };
-        while count(&cell_size) > MAX_CELLS {
-            // Double the dimension with the most cells.
+        let cells_along = |d: usize, cs: &[u32]| points[d].max(1).div_ceil(cs[d]);
+        while (0..dim)
+            .map(|d| u64::from(cells_along(d, &cell_size)))
+            .product::<u64>()
+            > MAX_CELLS
+        {
+            // Double the cells of the dimension that has the most.
             let d = (0..dim)
-                .max_by_key(|&d| points[d].div_ceil(cell_size[d]))
+                .max_by_key(|&d| cells_along(d, &cell_size))
                 .unwrap_or(0);
-            cell_size[d] = (cell_size[d] * 2).min(points[d]);
+            cell_size[d] = (cell_size[d] * 2).min(points[d].max(1));
         }
-        let cells: Vec<u32> = (0..dim).map(|d| points[d].div_ceil(cell_size[d])).collect();
+        let cells: Vec<u32> = (0..dim).map(|d| cells_along(d, &cell_size)).collect();
+        // Cell coordinate of every point index, so lookups need no division.
+        let mut offset = Vec::with_capacity(dim);
+        let mut coord = Vec::new();
+        for d in 0..dim {
+            offset.push(coord.len());
+            coord.extend((0..points[d].max(1)).map(|p| p / cell_size[d]));
+        }
         let mut stride = vec![1usize; dim];
         for d in (0..dim.saturating_sub(1)).rev() {
             stride[d] = stride[d + 1] * cells[d + 1] as usize;
@@ -81,6 +110,8 @@ impl Grid {
         let max_index: Vec<u32> = points.iter().map(|&p| p.saturating_sub(1)).collect();
         let mut grid = Grid {
             cell_size,
+            offset,
+            coord,
             cells,
             max_index,
             stride,
@@ -156,46 +187,63 @@ impl Grid {
         self.cell_max.len()
     }
 
+    /// Cells along each dimension.
+    pub fn cells(&self) -> &[u32] {
+        &self.cells
+    }
+
     /// Points per cell along each dimension.
     pub fn cell_size(&self) -> &[u32] {
         &self.cell_size
     }
 
     /// The pieces overlapping cell `c`, in ascending order.
+    #[inline]
     pub fn cell_members(&self, c: usize) -> &[u32] {
         &self.members[self.start[c] as usize..self.start[c + 1] as usize]
     }
 
     /// The exact maximum of the function inside cell `c`.
+    #[inline]
     pub fn cell_max(&self, c: usize) -> f64 {
         self.cell_max[c]
     }
 
     /// The linear index of the cell holding point `p`.
+    #[inline]
     pub fn cell_of(&self, p: &[u32]) -> usize {
         (0..self.dim())
-            .map(|d| (p[d].min(self.max_index[d]) / self.cell_size[d]) as usize * self.stride[d])
+            .map(|d| self.coord_of(d, p[d]) as usize * self.stride[d])
             .sum()
     }
 
     /// The cell coordinate range covering the index box `qlo..=qhi`.
+    #[inline]
     pub(crate) fn cell_span(&self, qlo: &[u32], qhi: &[u32], lo: &mut [u32], hi: &mut [u32]) {
         for d in 0..self.dim() {
-            lo[d] = qlo[d].min(self.max_index[d]) / self.cell_size[d];
-            hi[d] = qhi[d].min(self.max_index[d]) / self.cell_size[d];
+            lo[d] = self.coord_of(d, qlo[d]);
+            hi[d] = self.coord_of(d, qhi[d]);
         }
+    }
+
+    /// The cell coordinate along `d` of point index `p` (clamped to the domain).
+    #[inline]
+    pub(crate) fn coord_of(&self, d: usize, p: u32) -> u32 {
+        self.coord[self.offset[d] + p.min(self.max_index[d]) as usize]
     }
 
     /// The range of cell coordinates along `d` whose cells lie wholly inside
     /// `qlo..=qhi`; empty (`lo > hi`) when there is none.
+    #[inline]
     pub(crate) fn inner_cells(&self, d: usize, qlo: u32, qhi: u32) -> (u32, u32) {
         let cs = self.cell_size[d];
-        let first = qlo.div_ceil(cs);
+        let c = self.coord_of(d, qlo);
+        let first = if c * cs < qlo { c + 1 } else { c };
         // The last cell may be short: it is inside when the query reaches the top.
         let last = if qhi >= self.max_index[d] {
-            self.max_index[d] / cs
+            self.coord_of(d, self.max_index[d])
         } else {
-            match (qhi + 1) / cs {
+            match self.coord_of(d, qhi + 1) {
                 0 => return (1, 0),
                 n => n - 1,
             }
@@ -216,11 +264,13 @@ impl Grid {
 
     /// Calls `f(linear index)` for every cell in the coordinate box `lo..=hi`
     /// (last dimension fastest).
+    #[inline]
     pub(crate) fn for_each_cell(&self, lo: &[u32], hi: &[u32], mut f: impl FnMut(usize)) {
         self.for_each_cell_at(lo, hi, |c, _| f(c));
     }
 
     /// Like [`for_each_cell`](Self::for_each_cell), also passing the cell's coordinates.
+    #[inline]
     pub(crate) fn for_each_cell_at(
         &self,
         lo: &[u32],

@@ -96,6 +96,7 @@ impl PieceRef<'_> {
 
     /// The maximum over the part of the box inside `qlo..=qhi`, or `None` if they do
     /// not overlap.
+    #[inline]
     pub fn max_within(&self, qlo: &[u32], qhi: &[u32]) -> Option<f64> {
         let mut v = self.intercept;
         for d in 0..self.lo.len() {
@@ -115,6 +116,7 @@ impl PieceRef<'_> {
     }
 
     /// `true` when the box overlaps `qlo..=qhi`.
+    #[inline]
     pub fn overlaps(&self, qlo: &[u32], qhi: &[u32]) -> bool {
         (0..self.lo.len()).all(|d| self.lo[d] <= qhi[d] && qlo[d] <= self.hi[d])
     }

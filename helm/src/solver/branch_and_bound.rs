@@ -40,8 +40,11 @@ use super::SolveError;
 
 const NONE: usize = usize::MAX;
 
+/// `F[0]` needs at least this many pieces before level 0 is pruned block by block.
+const BLOCK_MIN_PIECES: usize = 64;
+
 /// Search statistics of one solve.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Stats {
     /// Tree nodes created (non-empty intersections examined).
     pub nodes: u64,
@@ -49,6 +52,10 @@ pub struct Stats {
     pub leaves: u64,
     /// Nodes discarded because their bound could not beat the incumbent.
     pub pruned: u64,
+    /// Per-function box bounds computed.
+    pub bound_queries: u64,
+    /// The starting threshold from the argmax points (−∞ if none).
+    pub seed: f64,
 }
 
 /// The result of a solve: the optimum and where it is reached.
@@ -81,14 +88,17 @@ pub struct Solver {
     info: Vec<FnInfo>,
     /// `fdim[j·MAX_DIMS + pd]`: function `j`'s dimension for problem dimension `pd`.
     fdim: Vec<usize>,
-    /// Σ of `gmax` over functions `k..n`.
-    suffix: Vec<f64>,
+    /// `bound[level·n + j]`: the weighted maximum of function `j ≥ level` over the node
+    /// box at `level` (row 0: global maxima). A child starts from its parent's row.
+    bound: Vec<f64>,
     /// Node boxes per level: `(n+1)·dim` bounds and `(n+1)·(dim+1)` coefficients.
     lo: Vec<u32>,
     hi: Vec<u32>,
     w: Vec<f64>,
     /// Candidate pieces per level.
     cand: Vec<Vec<u32>>,
+    /// Per cell of `F[0]`'s grid: no leaf above the threshold meets it.
+    cell_pruned: Vec<bool>,
     best_lo: Vec<u32>,
     best_hi: Vec<u32>,
     best_w: Vec<f64>,
@@ -172,10 +182,10 @@ impl Solver {
                 gmax: (hi + shift) * scale,
             });
         }
-        self.suffix.clear();
-        self.suffix.resize(n + 1, 0.0);
-        for j in (0..n).rev() {
-            self.suffix[j] = self.suffix[j + 1] + self.info[j].gmax;
+        self.bound.clear();
+        self.bound.resize((n + 1) * n, 0.0);
+        for j in 0..n {
+            self.bound[j] = self.info[j].gmax;
         }
         self.lo.clear();
         self.lo.resize((n + 1) * dim, 0);
@@ -197,44 +207,68 @@ impl Solver {
         Ok(())
     }
 
-    /// Sets the pruning threshold from the objective at each function's own argmax.
+    /// Sets the pruning threshold: from each function's own argmax, climb over leaf
+    /// boxes (the intersection of the pieces holding the current point, whose summed
+    /// linear function is maximised at one of its corners) until the point stops
+    /// moving, and keep the best value seen.
     fn seed_threshold(&mut self, domain: &Domain, functions: &[&IvpFunction]) {
+        const MAX_CLIMB: usize = 12;
         let dim = self.dim;
         let mut best = f64::NEG_INFINITY;
         let mut point = [0u32; MAX_DIMS];
         let mut fpoint = [0u32; MAX_DIMS];
+        let mut lo = [0u32; MAX_DIMS];
+        let mut hi = [0u32; MAX_DIMS];
+        let mut w = [0f64; MAX_DIMS + 1];
         for (j, f) in functions.iter().enumerate() {
-            // The piece holding f's maximum and the point inside it.
-            let Some(top) =
-                (0..f.len()).max_by(|&a, &b| f.piece(a).max_val().total_cmp(&f.piece(b).max_val()))
-            else {
-                continue;
-            };
-            let p = f.piece(top);
-            p.max_pt(&mut fpoint[..f.dim()]);
+            f.piece(f.top_piece()).max_pt(&mut fpoint[..f.dim()]);
             for pd in 0..dim {
                 point[pd] = match self.fdim[j * MAX_DIMS + pd] {
                     NONE => domain.dim(pd).max_index(),
                     fd => fpoint[fd],
                 };
             }
-            let mut total = 0.0;
-            for (i, g) in functions.iter().enumerate() {
-                for (pd, &v) in point[..dim].iter().enumerate() {
-                    let fd = self.fdim[i * MAX_DIMS + pd];
-                    if fd != NONE {
-                        fpoint[fd] = v;
-                    }
+            'climb: for _ in 0..MAX_CLIMB {
+                for pd in 0..dim {
+                    lo[pd] = 0;
+                    hi[pd] = domain.dim(pd).max_index();
                 }
-                match g.eval(&fpoint[..g.dim()]) {
-                    Some(v) => total += (v + self.info[i].shift) * self.info[i].scale,
-                    None => {
-                        total = f64::NEG_INFINITY;
-                        break;
+                w[..=dim].fill(0.0);
+                for (i, g) in functions.iter().enumerate() {
+                    let map = &self.fdim[i * MAX_DIMS..i * MAX_DIMS + dim];
+                    for pd in 0..dim {
+                        if map[pd] != NONE {
+                            fpoint[map[pd]] = point[pd];
+                        }
                     }
+                    let Some(pi) = g.piece_index_at(&fpoint[..g.dim()]) else {
+                        break 'climb;
+                    };
+                    let p = g.piece(pi);
+                    let info = self.info[i];
+                    for pd in 0..dim {
+                        let fd = map[pd];
+                        if fd != NONE {
+                            lo[pd] = lo[pd].max(p.lo[fd]);
+                            hi[pd] = hi[pd].min(p.hi[fd]);
+                            w[pd] += p.slopes[fd] * info.scale;
+                        }
+                    }
+                    w[dim] += (p.intercept + info.shift) * info.scale;
+                }
+                let mut v = w[dim];
+                let mut moved = false;
+                for pd in 0..dim {
+                    let to = if w[pd] < 0.0 { lo[pd] } else { hi[pd] };
+                    v += w[pd] * f64::from(to);
+                    moved |= to != point[pd];
+                    point[pd] = to;
+                }
+                best = best.max(v);
+                if !moved {
+                    break;
                 }
             }
-            best = best.max(total);
         }
         self.thresh = if best.is_finite() {
             best - 1e-12 * best.abs().max(1.0)
@@ -275,10 +309,112 @@ struct Search<'s, 'f> {
 impl Search<'_, '_> {
     fn level0(&mut self) {
         let f0 = self.fns[0];
-        let c = &mut self.s.cand[0];
+        self.s.stats.seed = self.s.thresh;
+        let mut c = std::mem::take(&mut self.s.cand[0]);
         c.clear();
-        c.extend(0..f0.len() as u32);
+        if self.fns.len() >= 2 && f0.len() >= BLOCK_MIN_PIECES {
+            self.prune_blocks();
+            let g = f0.grid();
+            let fdims = f0.dim();
+            let mut clo = [0u32; MAX_DIMS];
+            let mut chi = [0u32; MAX_DIMS];
+            for i in 0..f0.len() {
+                let p = f0.piece(i);
+                g.cell_span(p.lo, p.hi, &mut clo[..fdims], &mut chi[..fdims]);
+                let mut live = false;
+                g.for_each_cell(&clo[..fdims], &chi[..fdims], |cell| {
+                    live |= !self.s.cell_pruned[cell];
+                });
+                if live {
+                    c.push(i as u32);
+                } else {
+                    self.s.stats.pruned += 1;
+                }
+            }
+        } else {
+            c.extend(0..f0.len() as u32);
+        }
+        self.s.cand[0] = c;
         self.expand(0);
+    }
+
+    /// Marks the cells of `F[0]`'s grid that no leaf above the threshold can touch,
+    /// testing blocks of about √cells cells per dimension at once: the block's maximum
+    /// of `F[0]` plus every other function's exact maximum over the block's box. The
+    /// level-1 scratch box holds the block while it is tested.
+    fn prune_blocks(&mut self) {
+        let n = self.fns.len();
+        let dim = self.s.dim;
+        let f0 = self.fns[0];
+        let g = f0.grid();
+        let fdims = f0.dim();
+        let info = self.s.info[0];
+        let rest: f64 = self.s.info[1..].iter().map(|i| i.gmax).sum();
+        self.s.cell_pruned.clear();
+        self.s.cell_pruned.resize(g.cell_count(), false);
+        let mut bf = [1u32; MAX_DIMS];
+        let mut nb = [1u32; MAX_DIMS];
+        for d in 0..fdims {
+            let cells = g.cells()[d];
+            bf[d] = (f64::from(cells).sqrt().ceil() as u32).max(1);
+            nb[d] = cells.div_ceil(bf[d]);
+        }
+        let mut b = [0u32; MAX_DIMS];
+        let mut clo = [0u32; MAX_DIMS];
+        let mut chi = [0u32; MAX_DIMS];
+        loop {
+            for d in 0..fdims {
+                clo[d] = b[d] * bf[d];
+                chi[d] = (clo[d] + bf[d] - 1).min(g.cells()[d] - 1);
+            }
+            let mut top = f64::NEG_INFINITY;
+            g.for_each_cell(&clo[..fdims], &chi[..fdims], |c| {
+                top = top.max(g.cell_max(c))
+            });
+            let top = (top + info.shift) * info.scale;
+            let mut ub = top + rest;
+            if ub > self.s.thresh {
+                // The block's box in problem dimensions, into the level-1 scratch.
+                for pd in 0..dim {
+                    let (l, h) = match self.s.fdim[pd] {
+                        NONE => (0, self.s.hi[pd]),
+                        fd => {
+                            let cs = g.cell_size()[fd];
+                            (clo[fd] * cs, (chi[fd] * cs + cs - 1).min(self.s.hi[pd]))
+                        }
+                    };
+                    self.s.lo[dim + pd] = l;
+                    self.s.hi[dim + pd] = h;
+                }
+                for j in 1..n {
+                    self.s.stats.bound_queries += 1;
+                    match self.box_max(j, 1) {
+                        Some(m) => ub += m - self.s.info[j].gmax,
+                        None => ub = f64::NEG_INFINITY,
+                    }
+                    if ub <= self.s.thresh {
+                        break;
+                    }
+                }
+            }
+            if ub <= self.s.thresh {
+                let pruned = &mut self.s.cell_pruned;
+                g.for_each_cell(&clo[..fdims], &chi[..fdims], |c| pruned[c] = true);
+            }
+            // Next block (odometer, last dimension fastest).
+            let mut d = fdims;
+            loop {
+                if d == 0 {
+                    return;
+                }
+                d -= 1;
+                if b[d] + 1 < nb[d] {
+                    b[d] += 1;
+                    break;
+                }
+                b[d] = 0;
+            }
+        }
     }
 
     /// Explores the children of the node at depth `k` (its candidates are in `cand[k]`).
@@ -288,36 +424,24 @@ impl Search<'_, '_> {
         let f = self.fns[k];
         let info = self.s.info[k];
         let cands = std::mem::take(&mut self.s.cand[k]);
+        // The parent's bounds on the functions after the child's level.
+        let rest: f64 = self.s.bound[k * n + k + 1..(k + 1) * n].iter().sum();
+        // No child can exceed the parent's own maximum plus the piece's maximum plus
+        // the rest: a test that costs nothing and discards most candidates.
+        let parent_max = if k == 0 { 0.0 } else { self.node_max(k) };
         for &ci in &cands {
-            let p = f.piece(ci as usize);
-            // child = node(k) ∩ piece, weights summed, written to level k+1.
-            let (parent, child) = (k * dim, (k + 1) * dim);
-            let (wp, wc) = (k * (dim + 1), (k + 1) * (dim + 1));
-            let mut empty = false;
-            for pd in 0..dim {
-                let (mut l, mut h) = (self.s.lo[parent + pd], self.s.hi[parent + pd]);
-                let mut slope = 0.0;
-                let fd = self.s.fdim[k * MAX_DIMS + pd];
-                if fd != NONE {
-                    l = l.max(p.lo[fd]);
-                    h = h.min(p.hi[fd]);
-                    slope = p.slopes[fd] * info.scale;
-                }
-                if l > h {
-                    empty = true;
-                    break;
-                }
-                self.s.lo[child + pd] = l;
-                self.s.hi[child + pd] = h;
-                self.s.w[wc + pd] = self.s.w[wp + pd] + slope;
-            }
-            if empty {
+            let piece_top = (f.piece_max(ci as usize) + info.shift) * info.scale;
+            if parent_max + piece_top + rest <= self.s.thresh {
+                self.s.stats.pruned += 1;
                 continue;
             }
-            self.s.w[wc + dim] = self.s.w[wp + dim] + (p.intercept + info.shift) * info.scale;
+            if !self.make_child(k, ci as usize) {
+                continue;
+            }
             self.s.stats.nodes += 1;
             let here = self.node_max(k + 1);
             if k + 1 == n {
+                let (child, wc) = ((k + 1) * dim, (k + 1) * (dim + 1));
                 self.s.stats.leaves += 1;
                 if here > self.s.thresh {
                     self.s.thresh = here;
@@ -332,7 +456,7 @@ impl Search<'_, '_> {
                 }
                 continue;
             }
-            if !self.bound_beats(k + 1, here) {
+            if !self.bound_beats(k + 1, here, rest) {
                 self.s.stats.pruned += 1;
                 continue;
             }
@@ -340,6 +464,36 @@ impl Search<'_, '_> {
             self.expand(k + 1);
         }
         self.s.cand[k] = cands;
+    }
+
+    /// Writes `node(k) ∩ piece ci of F[k]` (weights summed) to level `k+1`; `false` if
+    /// the intersection is empty.
+    #[inline]
+    fn make_child(&mut self, k: usize, ci: usize) -> bool {
+        let dim = self.s.dim;
+        let p = self.fns[k].piece(ci);
+        let info = self.s.info[k];
+        let (parent, child) = (k * dim, (k + 1) * dim);
+        let (wp, wc) = (k * (dim + 1), (k + 1) * (dim + 1));
+        let map = &self.s.fdim[k * MAX_DIMS..k * MAX_DIMS + dim];
+        for pd in 0..dim {
+            let (mut l, mut h) = (self.s.lo[parent + pd], self.s.hi[parent + pd]);
+            let mut slope = 0.0;
+            let fd = map[pd];
+            if fd != NONE {
+                l = l.max(p.lo[fd]);
+                h = h.min(p.hi[fd]);
+                slope = p.slopes[fd] * info.scale;
+            }
+            if l > h {
+                return false;
+            }
+            self.s.lo[child + pd] = l;
+            self.s.hi[child + pd] = h;
+            self.s.w[wc + pd] = self.s.w[wp + pd] + slope;
+        }
+        self.s.w[wc + dim] = self.s.w[wp + dim] + (p.intercept + info.shift) * info.scale;
+        true
     }
 
     /// The maximum of the node at `level`'s summed linear function over its box.
@@ -359,31 +513,52 @@ impl Search<'_, '_> {
     }
 
     /// `true` if the node at `level` (value `here`) may still hold a leaf above the
-    /// threshold, tightening the remaining functions' bounds one at a time.
-    fn bound_beats(&self, level: usize, here: f64) -> bool {
+    /// threshold. Starts from the parent's bounds (`rest` is their sum over the
+    /// functions still to come), replaces them with exact maxima over the node's box
+    /// one function at a time, and gives up as soon as the bound fails. When
+    /// the node survives, its row of `bound` is complete for its children.
+    fn bound_beats(&mut self, level: usize, here: f64, rest: f64) -> bool {
         let n = self.fns.len();
         let thresh = self.s.thresh;
-        let mut ub = here + self.s.suffix[level];
+        let parent = (level - 1) * n;
+        let row = level * n;
+        let mut ub = here + rest;
         if ub <= thresh {
             return false;
         }
+        self.s
+            .bound
+            .copy_within(parent + level..parent + n, row + level);
+        // When the piece contains the parent's box the box is unchanged, and so are
+        // the parent's (exact) bounds.
+        let dim = self.s.dim;
+        let (pb, cb) = ((level - 1) * dim, level * dim);
+        if self.s.lo[pb..pb + dim] == self.s.lo[cb..cb + dim]
+            && self.s.hi[pb..pb + dim] == self.s.hi[cb..cb + dim]
+        {
+            return true;
+        }
         for j in level..n {
-            let info = self.s.info[j];
-            ub -= info.gmax;
-            match self.box_max(j, level) {
-                Some(m) => ub += m,
-                None => return false,
-            }
-            if ub <= thresh {
+            let old = self.s.bound[row + j];
+            self.s.stats.bound_queries += 1;
+            let Some(m) = self.box_max(j, level) else {
                 return false;
+            };
+            if m < old {
+                ub += m - old;
+                self.s.bound[row + j] = m;
+                if ub <= thresh {
+                    return false;
+                }
             }
         }
         true
     }
 
-    /// The weighted maximum of function `j` over the node box at `level`, or `None` if no
-    /// piece meets it. Cells whose maximum cannot improve on the best value found so
-    /// far are skipped.
+    /// The exact weighted maximum of function `j` over the node box at `level`, or
+    /// `None` if no piece meets it: cells wholly inside the box give their maximum,
+    /// boundary cells are scanned piece by piece, and cells or pieces whose maximum
+    /// cannot raise the value found so far are skipped.
     fn box_max(&self, j: usize, level: usize) -> Option<f64> {
         let f = self.fns[j];
         let g = f.grid();
@@ -392,11 +567,16 @@ impl Search<'_, '_> {
         let dim = self.s.dim;
         let mut qlo = [0u32; MAX_DIMS];
         let mut qhi = [0u32; MAX_DIMS];
+        let fdim = &self.s.fdim[j * MAX_DIMS..j * MAX_DIMS + dim];
+        let (lo, hi) = (
+            &self.s.lo[level * dim..(level + 1) * dim],
+            &self.s.hi[level * dim..(level + 1) * dim],
+        );
         for pd in 0..dim {
-            let fd = self.s.fdim[j * MAX_DIMS + pd];
+            let fd = fdim[pd];
             if fd != NONE {
-                qlo[fd] = self.s.lo[level * dim + pd];
-                qhi[fd] = self.s.hi[level * dim + pd];
+                qlo[fd] = lo[pd];
+                qhi[fd] = hi[pd];
             }
         }
         let (qlo, qhi) = (&qlo[..fdims], &qhi[..fdims]);
@@ -409,27 +589,41 @@ impl Search<'_, '_> {
             (ilo[d], ihi[d]) = g.inner_cells(d, qlo[d], qhi[d]);
         }
         let mut best = f64::NEG_INFINITY;
+        let mut any = false;
         g.for_each_cell_at(&clo[..fdims], &chi[..fdims], |c, k| {
             let cm = g.cell_max(c);
-            if cm <= best {
+            if cm == f64::NEG_INFINITY {
                 return;
             }
-            let inside = (0..fdims).all(|d| ilo[d] <= k[d] && k[d] <= ihi[d]);
-            if inside {
-                best = cm;
+            if (0..fdims).all(|d| ilo[d] <= k[d] && k[d] <= ihi[d]) {
+                any = true;
+                best = best.max(cm);
+                return;
+            }
+            if cm <= best {
+                any = true;
                 return;
             }
             for &i in g.cell_members(c) {
-                if let Some(v) = f.piece(i as usize).max_within(qlo, qhi) {
+                let i = i as usize;
+                if f.piece_max(i) <= best {
+                    // Cannot raise the maximum; it still proves the box is covered
+                    // if it overlaps, but another piece will show that too.
+                    if !any && f.piece(i).overlaps(qlo, qhi) {
+                        any = true;
+                    }
+                    continue;
+                }
+                if let Some(v) = f.piece(i).max_within(qlo, qhi) {
+                    any = true;
                     best = best.max(v);
                 }
             }
         });
-        if best == f64::NEG_INFINITY {
-            None
-        } else {
-            Some((best + info.shift) * info.scale)
+        if !any {
+            return None;
         }
+        Some((best + info.shift) * info.scale)
     }
 
     /// Fills `cand[level]` with the pieces of `F[level]` overlapping the node box at
