@@ -20,9 +20,8 @@ const MAX_CELLS: u64 = 1 << 16;
 pub struct Grid {
     /// Points per cell along each dimension.
     cell_size: Vec<u32>,
-    /// Start of each dimension's table in `coord`.
-    offset: Vec<usize>,
-    /// Cell coordinate of each point index, per dimension.
+    /// Cell coordinate of point index `p` along `d` at `p·dim + d` (indices past a
+    /// dimension's end map to its last cell).
     coord: Vec<u32>,
     /// Cells along each dimension.
     cells: Vec<u32>,
@@ -95,12 +94,15 @@ impl Grid {
             cell_size[d] = (cell_size[d] * 2).min(points[d].max(1));
         }
         let cells: Vec<u32> = (0..dim).map(|d| cells_along(d, &cell_size)).collect();
-        // Cell coordinate of every point index, so lookups need no division.
-        let mut offset = Vec::with_capacity(dim);
-        let mut coord = Vec::new();
-        for d in 0..dim {
-            offset.push(coord.len());
-            coord.extend((0..points[d].max(1)).map(|p| p / cell_size[d]));
+        // Cell coordinate of every point index (interleaved by dimension), so lookups
+        // need no division.
+        let longest = points.iter().copied().max().unwrap_or(1).max(1) as usize;
+        let mut coord = vec![0u32; longest * dim];
+        for p in 0..longest {
+            for d in 0..dim {
+                let q = (p as u32).min(points[d].max(1) - 1);
+                coord[p * dim + d] = q / cell_size[d];
+            }
         }
         let mut stride = vec![1usize; dim];
         for d in (0..dim.saturating_sub(1)).rev() {
@@ -110,7 +112,6 @@ impl Grid {
         let max_index: Vec<u32> = points.iter().map(|&p| p.saturating_sub(1)).collect();
         let mut grid = Grid {
             cell_size,
-            offset,
             coord,
             cells,
             max_index,
@@ -229,7 +230,11 @@ impl Grid {
     /// The cell coordinate along `d` of point index `p` (clamped to the domain).
     #[inline]
     pub(crate) fn coord_of(&self, d: usize, p: u32) -> u32 {
-        self.coord[self.offset[d] + p.min(self.max_index[d]) as usize]
+        let dim = self.cells.len();
+        match self.coord.get(p as usize * dim + d) {
+            Some(&c) => c,
+            None => self.cells[d] - 1,
+        }
     }
 
     /// The range of cell coordinates along `d` whose cells lie wholly inside
@@ -249,6 +254,13 @@ impl Grid {
             }
         };
         (first, last)
+    }
+
+    /// The point range of cell coordinate `k` along `d`.
+    #[inline]
+    pub(crate) fn cell_extent(&self, d: usize, k: u32) -> (u32, u32) {
+        let lo = k * self.cell_size[d];
+        (lo, (lo + self.cell_size[d] - 1).min(self.max_index[d]))
     }
 
     /// The point bounds of cell `c`.

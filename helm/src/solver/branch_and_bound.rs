@@ -583,6 +583,40 @@ impl Search<'_, '_> {
         let mut clo = [0u32; MAX_DIMS];
         let mut chi = [0u32; MAX_DIMS];
         g.cell_span(qlo, qhi, &mut clo[..fdims], &mut chi[..fdims]);
+        if clo[..fdims] == chi[..fdims] {
+            // One cell (the usual case deep in the tree): its maximum if the box
+            // covers it, otherwise a scan of its pieces.
+            let c = g.cell_of(qlo);
+            let cm = g.cell_max(c);
+            if cm == f64::NEG_INFINITY {
+                return None;
+            }
+            let covered = (0..fdims).all(|d| {
+                let (l, h) = g.cell_extent(d, clo[d]);
+                qlo[d] <= l && h <= qhi[d]
+            });
+            let best = if covered {
+                cm
+            } else {
+                let mut best = f64::NEG_INFINITY;
+                for &i in g.cell_members(c) {
+                    let i = i as usize;
+                    if f.piece_max(i) > best {
+                        if let Some(v) = f.piece(i).max_within(qlo, qhi) {
+                            best = best.max(v);
+                        }
+                    }
+                }
+                if best == f64::NEG_INFINITY {
+                    // Only pieces no higher than −∞ (or none) meet the box.
+                    if !g.cell_members(c).iter().any(|&i| f.piece(i as usize).overlaps(qlo, qhi)) {
+                        return None;
+                    }
+                }
+                best
+            };
+            return Some((best + info.shift) * info.scale);
+        }
         let mut ilo = [0u32; MAX_DIMS];
         let mut ihi = [0u32; MAX_DIMS];
         for d in 0..fdims {
