@@ -6,9 +6,13 @@
 //! * [`ivp`]: decision domains and piecewise-linear IvP functions (`lib_ivpcore`).
 //! * [`solver`]: the exact branch-and-bound IvP solver (`lib_ivpsolve`).
 //! * [`build`]: builders that turn preferences into IvP functions (`lib_ivpbuild`).
+//! * [`mission`]: `.bhv`/`.moos` parsing and the nsplug preprocessor (spec §5).
+//! * [`logic`]: conditions, InfoBuffer, flags, modes, updates and macros (spec §4.4, §5.5–§7.1).
 #![warn(missing_docs)]
 #![deny(unsafe_code)]
 
 pub mod build;
 pub mod ivp;
+pub mod logic;
+pub mod mission;
 pub mod solver;
