@@ -6,6 +6,7 @@
 
 pub mod bhv;
 pub mod error;
+pub mod nsplug;
 
 pub use bhv::{
     parse_bhv, parse_bhv_file, BehaviorSpec, GenericParams, InitVar, MissionSpec, Param,
