@@ -420,17 +420,17 @@ impl Ctx<'_> {
                         top.had_else = left == "#else";
                     }
                 }
-                "#endif" => {
-                    if frames.pop().is_none() {
-                        return Err(Error::expected(
-                            file,
-                            line_no,
-                            1,
-                            "an open #ifdef or #ifndef before #endif",
-                            trimmed,
-                        ));
-                    }
+                // The guard pops the frame; the arm only runs when there was none.
+                "#endif" if frames.pop().is_none() => {
+                    return Err(Error::expected(
+                        file,
+                        line_no,
+                        1,
+                        "an open #ifdef or #ifndef before #endif",
+                        trimmed,
+                    ));
                 }
+                "#endif" => {}
                 "#define" if active => {
                     let compact = rest.split_whitespace().collect::<Vec<_>>().join(" ");
                     let (mut name, value) = first_word(&compact);
