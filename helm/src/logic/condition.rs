@@ -195,6 +195,32 @@ impl Condition {
         }
     }
 
+    /// A copy with every occurrence of `from` replaced by `to` in variable names and
+    /// string operands. Contact behaviours use it after configuration to replace
+    /// `$[CONTACT]` / `$[contact]` / `$[Contact]` by the contact name (§5.4).
+    pub fn substitute(&self, from: &str, to: &str) -> Condition {
+        match self {
+            Condition::Rel { var, op, rhs } => Condition::Rel {
+                var: var.replace(from, to),
+                op: *op,
+                rhs: match rhs {
+                    Operand::Num(d) => Operand::Num(*d),
+                    Operand::Str(s) => Operand::Str(s.replace(from, to)),
+                    Operand::Var(v) => Operand::Var(v.replace(from, to)),
+                },
+            },
+            Condition::Not(c) => Condition::Not(Box::new(c.substitute(from, to))),
+            Condition::And(a, b) => Condition::And(
+                Box::new(a.substitute(from, to)),
+                Box::new(b.substitute(from, to)),
+            ),
+            Condition::Or(a, b) => Condition::Or(
+                Box::new(a.substitute(from, to)),
+                Box::new(b.substitute(from, to)),
+            ),
+        }
+    }
+
     /// Every variable the condition reads (left sides and `$(VAR)` operands), in order of
     /// first appearance, without duplicates.
     pub fn vars(&self) -> Vec<String> {
@@ -661,6 +687,15 @@ mod tests {
             Err(ConditionError::DoubleEqualsNotAllowed { .. })
         ));
         assert!(Condition::parse_mode("(A == 1) and (B = 2)").is_ok());
+    }
+
+    #[test]
+    fn substitute_contact_macro() {
+        let c = Condition::parse("(AVOID_$[CONTACT] = true) and (TARGET = $[contact])").unwrap();
+        let c = c
+            .substitute("$[CONTACT]", "GILDA")
+            .substitute("$[contact]", "gilda");
+        assert_eq!(c.to_string(), "(AVOID_GILDA = true) and (TARGET = gilda)");
     }
 
     #[test]

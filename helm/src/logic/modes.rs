@@ -11,7 +11,10 @@
 //! * else, if its mode-var condition holds (vacuously if it has none) → its ELSE value
 //!   (possibly empty);
 //! * a non-empty result gets `prefix:` prepended, is recorded (later entries overwrite
-//!   earlier ones) and is immediately visible to the following entries.
+//!   earlier ones) and is immediately visible to the following entries, as a string —
+//!   except to a variable whose current value is a double, which keeps that double for
+//!   the rest of the iteration (the original's typed condition slots; only numeric mode
+//!   values are affected).
 //!
 //! The result lists each recorded variable once, alphabetically. The engine writes them
 //! into the InfoBuffer and posts them (all under one dedup key, §14.12). Reports:
@@ -158,9 +161,16 @@ struct Overlay<'a> {
 
 impl VarLookup for Overlay<'_> {
     fn lookup(&self, name: &str) -> Option<Value> {
+        let base = self.base.lookup(name);
+        // As in the original, a value propagated during evaluation is a string, and a
+        // condition variable already loaded with a double cannot take a string: it keeps
+        // the double (only matters for numeric mode values).
+        if let Some(Value::Double(d)) = base {
+            return Some(Value::Double(d));
+        }
         match self.set.get(name) {
             Some(v) => Some(Value::Str(v.clone())),
-            None => self.base.lookup(name),
+            None => base,
         }
     }
 }
@@ -358,6 +368,23 @@ mod tests {
         assert_eq!(out[0].0, "AMODE");
         assert_eq!(out[1].0, "ZMODE");
         assert_eq!(m.modeset_string(), "ZMODE#---,Z#AMODE#---,A");
+    }
+
+    #[test]
+    fn numeric_mode_value_is_not_propagated_over_a_double() {
+        let m = ModeSet::new(vec![
+            entry("LEVEL", "2", &["GO = yes"], None),
+            entry("SEEN", "two", &["LEVEL = 2"], Some("other")),
+        ]);
+        let mut v = vars(&[("GO", "yes")]);
+        // LEVEL unknown before: the propagated string "2" is seen.
+        assert_eq!(
+            m.evaluate(&v),
+            vec![("LEVEL".into(), "2".into()), ("SEEN".into(), "two".into())]
+        );
+        // LEVEL was posted as a double 1 last iteration: SEEN still sees 1.
+        v.insert("LEVEL".into(), Value::Double(1.0));
+        assert_eq!(m.evaluate(&v)[1].1, "other");
     }
 
     #[test]

@@ -151,6 +151,50 @@ pub struct GenericParams {
     pub us: Option<String>,
 }
 
+/// Every parameter name [`GenericParams::apply`] handles, plus the spec-level
+/// `templating` and `max_spawnings`.
+pub const GENERIC_PARAMS: &[&str] = &[
+    "name",
+    "descriptor",
+    "pwt",
+    "priwt",
+    "priority",
+    "condition",
+    "duration",
+    "duration_status",
+    "duration_reset",
+    "duration_idle_decay",
+    "perpetual",
+    "updates",
+    "nostarve",
+    "no_starve",
+    "post_mapping",
+    "runflag",
+    "run_flag",
+    "runxflag",
+    "runx_flag",
+    "idleflag",
+    "idle_flag",
+    "activeflag",
+    "active_flag",
+    "inactiveflag",
+    "inactive_flag",
+    "endflag",
+    "end_flag",
+    "spawnflag",
+    "spawn_flag",
+    "spawnxflag",
+    "spawnx_flag",
+    "configflag",
+    "config_flag",
+    "comms_policy",
+    "build_info",
+    "precision",
+    "us",
+    "templating",
+    "max_spawnings",
+];
+
 fn bad(param: &str, value: &str, expected: &str) -> ErrorKind {
     ErrorKind::BadParam {
         param: param.to_string(),
@@ -315,14 +359,8 @@ impl GenericParams {
     /// True if `name` (as [`GenericParams::apply`] sees it) is a generic parameter or
     /// one of the spec-level ones (`templating`, `max_spawnings`).
     pub fn is_generic(name: &str) -> bool {
-        let mut probe = GenericParams::default();
         let p = name.strip_prefix('_').unwrap_or(name);
-        if matches!(p, "templating" | "max_spawnings") {
-            return true;
-        }
-        // A value no generic parameter accepts tells "handled but invalid" (Err) from
-        // "not generic" (Ok(false)).
-        !matches!(probe.apply(name, "\u{1}"), Ok(false))
+        GENERIC_PARAMS.contains(&p)
     }
 
     /// Every flag list with its parameter name, for listing what a behaviour posts.
@@ -506,7 +544,10 @@ impl<'a> Parser<'a> {
         let Some(b) = self.spec.behaviors.last() else {
             return Ok(());
         };
-        if let Some(name) = b.generic.name.clone() {
+        // Spawn-only templates are not instantiated at startup, so they do not take part
+        // in the startup uniqueness check (§14.18).
+        let checked = b.templating != Templating::Spawn;
+        if let Some(name) = b.generic.name.clone().filter(|_| checked) {
             for (other, other_line) in &self.names {
                 if other.starts_with(&name) || name.starts_with(other.as_str()) {
                     let name_line = b
@@ -1174,6 +1215,25 @@ Behavior = BHV_ConstantSpeed {
         assert!(GenericParams::is_generic("_endflag"));
         assert!(GenericParams::is_generic("templating"));
         assert!(!GenericParams::is_generic("points"));
+    }
+
+    #[test]
+    fn generic_list_matches_apply() {
+        for name in GENERIC_PARAMS {
+            let mut g = GenericParams::default();
+            let handled = !matches!(g.apply(name, "\u{1}"), Ok(false));
+            let spec_level = matches!(*name, "templating" | "max_spawnings");
+            assert!(handled || spec_level, "{name}");
+        }
+        let mut g = GenericParams::default();
+        assert_eq!(g.apply("contact", "x"), Ok(false));
+    }
+
+    #[test]
+    fn spawn_templates_skip_prefix_check() {
+        let t = "Behavior = BHV_A\n{\n name = avd_\n templating = spawn\n}\n\
+                 Behavior = BHV_A\n{\n name = avd_static\n}\n";
+        assert_eq!(parse_bhv(t, "t").unwrap().behaviors.len(), 2);
     }
 
     proptest! {
