@@ -97,6 +97,11 @@ impl InfoBuffer {
         }
     }
 
+    /// Buffer time of the last update of `var` (`tQuery` with `elapsed = false`).
+    pub fn update_time(&self, var: &str) -> Option<f64> {
+        self.vars.get(var).map(|e| e.updated)
+    }
+
     /// The message time of the last posting to `var`.
     pub fn msg_time(&self, var: &str) -> Option<f64> {
         self.vars.get(var).map(|e| e.msg_time)
@@ -212,6 +217,7 @@ mod tests {
         assert_eq!(b.d_deltas("X"), [2.0]);
         assert_eq!(b.lookup("X"), Some(Value::Str("b".into())));
         assert_eq!(b.msg_time("X"), Some(101.0));
+        assert_eq!(b.update_time("X"), Some(101.5));
         b.clear_delta_vectors();
         assert!(b.s_deltas("X").is_empty());
         assert_eq!(b.s_query("X"), Some("b"));

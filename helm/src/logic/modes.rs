@@ -107,6 +107,33 @@ impl ModeEntry {
         Ok(())
     }
 
+    /// Parses the one-line form `VAR = VALUE { cond [@#!#@ cond ...] } [ELSE]` (the
+    /// original's `ModeEntry::setEntry`; `@#!#@` or a newline separates conditions).
+    pub fn parse_inline(text: &str) -> Result<ModeEntry, ModeError> {
+        let (var, rest) = text
+            .split_once('=')
+            .ok_or_else(|| ModeError::BadVariable(text.trim().to_string()))?;
+        let open = rest.find('{');
+        let close = rest.find('}');
+        let (Some(o), Some(c)) = (open, close) else {
+            return Err(ModeError::BadElse(rest.trim().to_string()));
+        };
+        if o > c || rest.matches('{').count() != 1 || rest.matches('}').count() != 1 {
+            return Err(ModeError::BadElse(rest.trim().to_string()));
+        }
+        let mut e = ModeEntry::new(var, &rest[..o])?;
+        for cond in rest[o + 1..c].split("@#!#@").flat_map(str::lines) {
+            if !cond.trim().is_empty() {
+                e.add_condition(cond)?;
+            }
+        }
+        let els = rest[c + 1..].trim();
+        if !els.is_empty() {
+            e.set_else(els)?;
+        }
+        Ok(e)
+    }
+
     /// Variables read by this entry's conditions (no duplicates).
     pub fn condition_vars(&self) -> Vec<String> {
         let mut out: Vec<String> = Vec::new();
@@ -408,6 +435,20 @@ mod tests {
             m.modeset_string(),
             "MODE#---,ACTIVE#---,INACTIVE#ACTIVE,SURVEYING#ACTIVE,RETURNING"
         );
+    }
+
+    #[test]
+    fn inline_form() {
+        let e = ModeEntry::parse_inline("MODE = ACTIVE { DEPLOY = true } INACTIVE").unwrap();
+        assert_eq!(
+            e,
+            entry("MODE", "ACTIVE", &["DEPLOY = true"], Some("INACTIVE"))
+        );
+        let e = ModeEntry::parse_inline("MODE = SUB {MODE = ACTIVE@#!#@X < 3}").unwrap();
+        assert_eq!(e.prefix, "ACTIVE");
+        assert_eq!(e.conditions.len(), 2);
+        assert!(ModeEntry::parse_inline("MODE = A } B {").is_err());
+        assert!(ModeEntry::parse_inline("MODE A").is_err());
     }
 
     #[test]

@@ -30,7 +30,7 @@
 
 use super::error::{Error, ErrorKind};
 use crate::logic::flags::add_flag_spec;
-use crate::logic::{is_number, Condition, FlagSpec, ModeEntry, ModeSet, Value};
+use crate::logic::{is_number, Condition, FlagSpec, InfoBuffer, ModeEntry, ModeSet, Value};
 
 /// One `initialize` / `initialize_` assignment (§5.2).
 #[derive(Debug, Clone, PartialEq)]
@@ -361,6 +361,36 @@ impl GenericParams {
     pub fn is_generic(name: &str) -> bool {
         let p = name.strip_prefix('_').unwrap_or(name);
         GENERIC_PARAMS.contains(&p)
+    }
+
+    /// `duration_reset`: does a fresh posting `posted` of the reset variable match the
+    /// configured value? Empty configured value: any posting matches; otherwise string
+    /// equality, or numeric equality when both sides are numeric (§5.4).
+    pub fn duration_reset_matches(&self, posted: &Value) -> bool {
+        let Some((_, want)) = &self.duration_reset else {
+            return false;
+        };
+        if want.is_empty() {
+            return true;
+        }
+        match posted {
+            Value::Str(s) => s == want,
+            Value::Double(d) => {
+                is_number(want) && want.trim().parse::<f64>().is_ok_and(|w| w == *d)
+            }
+        }
+    }
+
+    /// `nostarve`: true if the behaviour must be kept idle because one of the listed
+    /// variables is unknown or older than the configured age (§5.4).
+    pub fn starved(&self, buffer: &InfoBuffer) -> bool {
+        match &self.nostarve {
+            None => false,
+            Some((vars, secs)) => vars.iter().any(|v| {
+                let age = buffer.t_query(v);
+                age < 0.0 || age > *secs
+            }),
+        }
     }
 
     /// Every flag list with its parameter name, for listing what a behaviour posts.
@@ -1227,6 +1257,27 @@ Behavior = BHV_ConstantSpeed {
         }
         let mut g = GenericParams::default();
         assert_eq!(g.apply("contact", "x"), Ok(false));
+    }
+
+    #[test]
+    fn duration_reset_and_nostarve_helpers() {
+        let mut g = GenericParams::default();
+        assert!(!g.duration_reset_matches(&Value::Str("x".into())));
+        g.apply("duration_reset", "RESET=1").unwrap();
+        assert!(g.duration_reset_matches(&Value::Double(1.0)));
+        assert!(g.duration_reset_matches(&Value::Str("1".into())));
+        assert!(!g.duration_reset_matches(&Value::Str("true".into())));
+        g.apply("duration_reset", "RESET=").unwrap();
+        assert!(g.duration_reset_matches(&Value::Str("anything".into())));
+
+        g.apply("nostarve", "NAV_X,2").unwrap();
+        let mut b = InfoBuffer::new(10.0);
+        assert!(g.starved(&b), "unknown => starved");
+        b.set_double("NAV_X", 1.0, 10.0);
+        b.set_time(11.5);
+        assert!(!g.starved(&b));
+        b.set_time(12.5);
+        assert!(g.starved(&b));
     }
 
     #[test]
