@@ -258,7 +258,13 @@ impl fmt::Display for Operand {
             Operand::Var(v) => write!(f, "$({v})"),
             Operand::Str(s) => {
                 let lower = s.to_ascii_lowercase();
-                if s.is_empty() || is_number(s) || lower == "and" || lower == "or" || s.len() == 1 {
+                if s.is_empty()
+                    || s.trim() != s
+                    || is_number(s)
+                    || lower == "and"
+                    || lower == "or"
+                    || s.len() == 1
+                {
                     write!(f, "\"{s}\"")
                 } else {
                     f.write_str(s)
@@ -704,11 +710,16 @@ mod tests {
         assert_eq!(c.vars(), vec!["A", "B", "C", "D"]);
     }
 
+    fn arb_var() -> impl Strategy<Value = String> {
+        "[A-Z][A-Z0-9_]{0,6}".prop_filter("and/or are not variables", |v| {
+            !v.eq_ignore_ascii_case("and") && !v.eq_ignore_ascii_case("or")
+        })
+    }
     fn arb_operand() -> impl Strategy<Value = Operand> {
         prop_oneof![
             (-1.0e6f64..1.0e6).prop_map(Operand::Num),
-            "[A-Za-z0-9_:.\\-]{1,8}( [a-z]{1,4})?".prop_map(Operand::Str),
-            "[A-Z][A-Z0-9_]{0,6}".prop_map(Operand::Var),
+            " ?[A-Za-z0-9_:.\\-]{1,8}( [a-z]{1,4})? ?".prop_map(Operand::Str),
+            arb_var().prop_map(Operand::Var),
         ]
     }
     fn arb_op() -> impl Strategy<Value = RelOp> {
@@ -723,8 +734,11 @@ mod tests {
         ]
     }
     fn arb_cond() -> impl Strategy<Value = Condition> {
-        let leaf = ("[A-Z][A-Z0-9_]{0,6}", arb_op(), arb_operand())
-            .prop_map(|(var, op, rhs)| Condition::Rel { var, op, rhs });
+        let leaf = (arb_var(), arb_op(), arb_operand()).prop_map(|(var, op, rhs)| Condition::Rel {
+            var,
+            op,
+            rhs,
+        });
         leaf.prop_recursive(4, 16, 2, |inner| {
             prop_oneof![
                 inner.clone().prop_map(|c| Condition::Not(Box::new(c))),
@@ -747,6 +761,14 @@ mod tests {
         fn parse_never_panics_on_condition_like_text(s in "[()!=<> andorAB01\"$\t]{0,40}") {
             if let Ok(c) = Condition::parse(&s) {
                 let _ = c.eval(&HashMap::<String, Value>::new());
+            }
+        }
+
+        #[test]
+        fn parsed_text_round_trips(s in "[()! =<>a-dAB01.:\"$\t-]{0,40}|[A-Z]{1,3} ?[=<>!]{1,2} ?[ -~]{1,12}") {
+            if let Ok(c) = Condition::parse(&s) {
+                let text = c.to_string();
+                prop_assert_eq!(Condition::parse(&text), Ok(c), "from {:?} via {:?}", s, text);
             }
         }
 
