@@ -25,7 +25,9 @@
 //! [`GenericParams::apply`] is public so the engine can reuse it for `updates` (§7.1).
 //!
 //! Checked here (the original checks them at helm start): behaviour names unique by prefix
-//! (§5.3, §14.18). Reproduced: a template without `name` inherits the previous spec's
+//! (§5.3, §14.18), among behaviours instantiated at startup (spawn-only templates are
+//! exempt; spawned names are checked exactly by the engine). Behaviour types are not
+//! checked: any `BHV_*` word is accepted and left to the behaviour registry. Reproduced: a template without `name` inherits the previous spec's
 //! spawn prefix and `max_spawnings` (§14.19).
 
 use super::error::{Error, ErrorKind};
@@ -786,7 +788,7 @@ impl<'a> Parser<'a> {
                 b.templating = match value.to_ascii_lowercase().as_str() {
                     "spawn" => Templating::Spawn,
                     "clone" => Templating::Clone,
-                    "disallow" | "false" => Templating::Disallow,
+                    "disallow" => Templating::Disallow,
                     _ => {
                         return Err(Error::new(
                             file,
