@@ -366,6 +366,10 @@ fn own_harbor_mission() {
     );
 
     let s = summarize(&m);
+    assert_eq!(
+        backseat_helm::mission::check_bhv_file(&data().join("harbor.bhv")),
+        Ok(s.clone())
+    );
     assert!(s.writes.contains("NEXT_PT") && s.writes.contains("NEAR_MISS"));
     assert!(s.reads.contains("PATROL_UPDATE") && s.reads.contains("PATROL_LEG"));
 }

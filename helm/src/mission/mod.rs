@@ -118,6 +118,11 @@ pub fn summarize(spec: &MissionSpec) -> MissionSummary {
     s
 }
 
+/// Parses a `.bhv` file and summarises it: what `backseat check FILE.bhv` prints.
+pub fn check_bhv_file(path: &std::path::Path) -> Result<MissionSummary, Error> {
+    Ok(summarize(&parse_bhv_file(path)?))
+}
+
 fn list(f: &mut fmt::Formatter<'_>, title: &str, set: &BTreeSet<String>) -> fmt::Result {
     let items: Vec<&str> = set.iter().map(String::as_str).collect();
     writeln!(f, "{title} ({}): {}", items.len(), items.join(", "))

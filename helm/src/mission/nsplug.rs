@@ -123,6 +123,18 @@ pub struct Options {
     pub path: Vec<PathBuf>,
 }
 
+impl Options {
+    /// Appends the directories of a `--path=dir1:dir2` value (blank entries ignored).
+    pub fn add_path_list(&mut self, list: &str) {
+        self.path.extend(
+            list.split(':')
+                .map(str::trim)
+                .filter(|d| !d.is_empty())
+                .map(PathBuf::from),
+        );
+    }
+}
+
 /// Where `#include` finds files.
 pub trait IncludeSource {
     /// Loads `name`; returns an identity (for loop detection and error messages) and the
@@ -700,6 +712,16 @@ mod tests {
             )
             .unwrap()
                 == "\n"
+        );
+    }
+
+    #[test]
+    fn path_list() {
+        let mut o = Options::default();
+        o.add_path_list("a: b::c");
+        assert_eq!(
+            o.path,
+            vec![PathBuf::from("a"), PathBuf::from("b"), PathBuf::from("c")]
         );
     }
 
