@@ -7,10 +7,14 @@
 //! * [`solver`]: the exact branch-and-bound IvP solver (`lib_ivpsolve`).
 //! * [`build`]: builders that turn preferences into IvP functions (`lib_ivpbuild`).
 //! * [`bench_problems`]: the synthetic problems of `shared/bench/PROBLEMS.md`.
+//! * [`mission`]: `.bhv`/`.moos` parsing and the nsplug preprocessor (spec §5).
+//! * [`logic`]: conditions, InfoBuffer, flags, modes, updates and macros (spec §4.4, §5.5–§7.1).
 #![warn(missing_docs)]
 #![deny(unsafe_code)]
 
 pub mod bench_problems;
 pub mod build;
 pub mod ivp;
+pub mod logic;
+pub mod mission;
 pub mod solver;
