@@ -1,0 +1,235 @@
+//! OF_Coupler: joins two IvP functions over disjoint variables into one (spec §3.7,
+//! `shared/bench/PROBLEMS.md` §5.4).
+//!
+//! Each input is normalised to `[0, w]` for its weight `w`; the union domain lists the
+//! first function's variables then the second's; the result has one piece per pair of
+//! input pieces (first function in the outer loop), whose coefficients are the sums of
+//! the pair's; and it is normalised to `[0, 100]`. So a coupled course/speed function
+//! is `u = 100·(w1·ĉ + w2·ŝ)/(w1 + w2)` with ĉ and ŝ the min-max normalised inputs.
+//! BHV_Waypoint couples its course and speed ZAICs this way.
+
+use super::BuildError;
+use crate::ivp::{Domain, IvpFunction, Piece};
+
+/// Couples `f1` and `f2` with weights `w1`, `w2` (both > 0) and normalises the result
+/// to `[0, 100]`. The priority weight is left at the default; set it afterwards.
+pub fn couple(
+    f1: &IvpFunction,
+    f2: &IvpFunction,
+    w1: f64,
+    w2: f64,
+) -> Result<IvpFunction, BuildError> {
+    couple_impl(f1, f2, w1, w2, true)
+}
+
+/// As [`couple`] but without the final normalisation (the reference's
+/// `disableNormalize()`): the result spans `[0, w1 + w2]` when both inputs vary.
+pub fn couple_unnormalized(
+    f1: &IvpFunction,
+    f2: &IvpFunction,
+    w1: f64,
+    w2: f64,
+) -> Result<IvpFunction, BuildError> {
+    couple_impl(f1, f2, w1, w2, false)
+}
+
+/// Couples three functions: `couple(couple(f1, f2, w1, w2), f3, w1 + w2, w3)`, i.e.
+/// `u = 100·(w1·f̂1 + w2·f̂2 + w3·f̂3)/(w1 + w2 + w3)`.
+pub fn couple3(
+    f1: &IvpFunction,
+    f2: &IvpFunction,
+    f3: &IvpFunction,
+    w1: f64,
+    w2: f64,
+    w3: f64,
+) -> Result<IvpFunction, BuildError> {
+    check_weights(w1, w2)?;
+    check_weights(w1 + w2, w3)?;
+    let (dom12, p12) = couple_pieces(f1, f2, w1, w2, true)?;
+    let (dom, pieces) = couple_piece_sets(&dom12, p12, f3, w1 + w2, w3, true)?;
+    Ok(IvpFunction::new(dom, pieces)?)
+}
+
+fn check_weights(w1: f64, w2: f64) -> Result<(), BuildError> {
+    // NaN fails both comparisons and is rejected too.
+    if w1 > 0.0 && w2 > 0.0 && w1.is_finite() && w2.is_finite() {
+        Ok(())
+    } else {
+        Err(BuildError::BadWeights { w1, w2 })
+    }
+}
+
+fn couple_impl(
+    f1: &IvpFunction,
+    f2: &IvpFunction,
+    w1: f64,
+    w2: f64,
+    normalize: bool,
+) -> Result<IvpFunction, BuildError> {
+    check_weights(w1, w2)?;
+    let (dom, pieces) = couple_pieces(f1, f2, w1, w2, normalize)?;
+    Ok(IvpFunction::new(dom, pieces)?)
+}
+
+fn to_pieces(f: &IvpFunction) -> Vec<Piece> {
+    f.pieces().map(|p| p.to_piece()).collect()
+}
+
+fn couple_pieces(
+    f1: &IvpFunction,
+    f2: &IvpFunction,
+    w1: f64,
+    w2: f64,
+    normalize: bool,
+) -> Result<(Domain, Vec<Piece>), BuildError> {
+    couple_piece_sets(f1.domain(), to_pieces(f1), f2, w1, w2, normalize)
+}
+
+fn couple_piece_sets(
+    d1: &Domain,
+    p1: Vec<Piece>,
+    f2: &IvpFunction,
+    w1: f64,
+    w2: f64,
+    normalize: bool,
+) -> Result<(Domain, Vec<Piece>), BuildError> {
+    check_weights(w1, w2)?;
+    let mut a = p1;
+    let mut b = to_pieces(f2);
+    let dom = union_domain(d1, f2.domain())?;
+    normalize_piece_list(&mut a, 0.0, w1);
+    normalize_piece_list(&mut b, 0.0, w2);
+    let mut out = cross_product_pieces(&a, &b);
+    if normalize {
+        normalize_piece_list(&mut out, 0.0, 100.0);
+    }
+    Ok((dom, out))
+}
+
+/// The union of two disjoint domains, first's variables first.
+pub(crate) fn union_domain(d1: &Domain, d2: &Domain) -> Result<Domain, BuildError> {
+    let mut dom = d1.clone();
+    for d in d2.dims() {
+        if dom.index(d.name()).is_some() {
+            return Err(BuildError::SharedVariable {
+                name: d.name().to_string(),
+            });
+        }
+        dom.push(d.clone())?;
+    }
+    Ok(dom)
+}
+
+/// Every pairwise product (the coupler's raw couple on piece lists): of `a` (outer) and `b` (inner): bounds and slopes
+/// concatenated, intercepts summed.
+pub fn cross_product_pieces(a: &[Piece], b: &[Piece]) -> Vec<Piece> {
+    let mut out = Vec::with_capacity(a.len() * b.len());
+    for pa in a {
+        for pb in b {
+            let cat = |x: &[u32], y: &[u32]| {
+                let mut v = Vec::with_capacity(x.len() + y.len());
+                v.extend_from_slice(x);
+                v.extend_from_slice(y);
+                v
+            };
+            let mut slopes = Vec::with_capacity(pa.slopes.len() + pb.slopes.len());
+            slopes.extend_from_slice(&pa.slopes);
+            slopes.extend_from_slice(&pb.slopes);
+            out.push(Piece::new(
+                cat(&pa.lo, &pb.lo),
+                cat(&pa.hi, &pb.hi),
+                slopes,
+                pa.intercept + pb.intercept,
+            ));
+        }
+    }
+    out
+}
+
+/// The PDMap normalisation of spec §1.3 on a piece list: shift by `base − min`, then
+/// scale every coefficient by `range/(max − min)`; nothing for a flat list.
+pub fn normalize_piece_list(pieces: &mut [Piece], base: f64, range: f64) {
+    let mut it = pieces.iter().map(|p| {
+        let r = p.as_ref();
+        (r.min_val(), r.max_val())
+    });
+    let (mut lo, mut hi) = match it.next() {
+        Some(v) => v,
+        None => return,
+    };
+    for (mn, mx) in it {
+        lo = lo.min(mn);
+        hi = hi.max(mx);
+    }
+    if hi - lo <= 0.0 {
+        return;
+    }
+    let k = range / (hi - lo);
+    for p in pieces.iter_mut() {
+        p.intercept += base - lo;
+        p.intercept *= k;
+        for s in &mut p.slopes {
+            *s *= k;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::build::ZaicPeak;
+
+    fn peak(dom: &Domain, var: &str, summit: f64, pw: f64, bw: f64) -> IvpFunction {
+        let mut z = ZaicPeak::new(dom, var).unwrap();
+        z.set_params(summit, pw, bw, 10.0, 0.0, 100.0, 0).unwrap();
+        z.extract(true).unwrap()
+    }
+
+    #[test]
+    fn coupled_value_is_the_weighted_mean() {
+        let dom: Domain = "course:0:359:360 speed:0:4:41 depth:0:50:51"
+            .parse()
+            .unwrap();
+        let c = peak(&dom, "course", 90.0, 20.0, 60.0);
+        let s = peak(&dom, "speed", 2.0, 0.5, 1.0);
+        let (w1, w2) = (70.0, 30.0);
+        let f = couple(&c, &s, w1, w2).unwrap();
+        f.check_partition().unwrap();
+        assert_eq!(f.domain().dim(0).name(), "course");
+        assert_eq!(f.len(), c.len() * s.len());
+        let norm = |g: &IvpFunction, x: u32| {
+            (g.eval(&[x]).unwrap() - g.min_wt()) / (g.max_wt() - g.min_wt())
+        };
+        for &(ci, si) in &[(0u32, 0u32), (90, 20), (100, 35), (359, 40), (75, 13)] {
+            let want = 100.0 * (w1 * norm(&c, ci) + w2 * norm(&s, si)) / (w1 + w2);
+            let got = f.eval(&[ci, si]).unwrap();
+            assert!((got - want).abs() < 1e-9, "{ci},{si}: {got} vs {want}");
+        }
+        assert!((f.max_wt() - 100.0).abs() < 1e-9);
+        assert!(f.min_wt().abs() < 1e-9);
+
+        let u = couple_unnormalized(&c, &s, w1, w2).unwrap();
+        assert!((u.max_wt() - 100.0).abs() < 1e-9);
+        let d = peak(&dom, "depth", 10.0, 2.0, 20.0);
+        let g = couple3(&c, &s, &d, 50.0, 30.0, 20.0).unwrap();
+        g.check_partition().unwrap();
+        let want = 100.0 * (50.0 * norm(&c, 80) + 30.0 * norm(&s, 7) + 20.0 * norm(&d, 12)) / 100.0;
+        assert!((g.eval(&[80, 7, 12]).unwrap() - want).abs() < 1e-9);
+    }
+
+    #[test]
+    fn rejects_bad_inputs() {
+        let dom: Domain = "course:0:359:360 speed:0:4:41".parse().unwrap();
+        let c = peak(&dom, "course", 90.0, 20.0, 60.0);
+        let s = peak(&dom, "speed", 2.0, 0.5, 1.0);
+        assert!(matches!(
+            couple(&c, &c, 1.0, 1.0),
+            Err(BuildError::SharedVariable { .. })
+        ));
+        assert!(matches!(
+            couple(&c, &s, 0.0, 1.0),
+            Err(BuildError::BadWeights { .. })
+        ));
+        assert!(couple(&c, &s, 1.0, f64::NAN).is_err());
+    }
+}

@@ -1,0 +1,1315 @@
+//! OF_Reflector: approximates an arbitrary objective function by linear pieces
+//! (spec §3.6, §14 item 23; `shared/bench/PROBLEMS.md` §5 "refl").
+//!
+//! An [`Aof`] (the reference's "abstract objective function") gives a utility at any
+//! grid point. The [`Reflector`] tiles the domain with equal boxes, cuts out plateau and
+//! basin regions, re-tiles `refine_region`s finer, fits each box with the corner +
+//! centre [`Regressor`] and, if asked, repeatedly halves the worst-fitting boxes (smart
+//! refinement). Behaviours such as AvoidCollision describe their objective this way.
+//!
+//! Compatibility notes:
+//! * Uniform boxes are generated with dimension 0 fastest and stored in **reverse**
+//!   order, as the reference's `BoxSet` does, so the pieces match its dumps one for one.
+//! * The reference's bounded priority queue replaces a `rand()`-chosen leaf when full
+//!   (and duplicates its first entry). Ours is a clean bounded max-heap whose full-queue
+//!   replacement leaf is drawn from a [`SplitMix64`] seeded with [`DEFAULT_SEED`] or
+//!   [`Reflector::set_seed`], so a build is deterministic for a seed.
+//! * Box subtraction (directed refinement, plateau/basin regions) yields a true
+//!   partition of the remainder.
+//! * `auto_peak`, `refine_point`, `uniform_grid` and `pcheck_thresh` are parsed and kept
+//!   but have no effect (auto-peak refinement is not implemented; our IvP functions
+//!   build their own grids).
+
+use super::rng::SplitMix64;
+use super::BuildError;
+use crate::build::coupler::normalize_piece_list;
+use crate::ivp::{Domain, IvpFunction, Piece, Snap};
+
+/// The seed of the smart-refinement queue's replacement choices unless set.
+pub const DEFAULT_SEED: u64 = 0x5EED_1DEA_2005_0829;
+
+/// An objective function the Reflector can sample.
+pub trait Aof {
+    /// The domain the function is defined over.
+    fn domain(&self) -> &Domain;
+    /// The utility at a point given in native values (one per dimension, in order).
+    fn eval_point(&self, vals: &[f64]) -> f64;
+    /// The utility at a point given by indices; consulted only when
+    /// [`eval_point`](Self::eval_point) returns exactly 0 (as the reference does).
+    fn eval_box(&self, _index: &[u32]) -> f64 {
+        0.0
+    }
+    /// The function's known minimum and maximum, if any (for basins and plateaus).
+    fn min_max_known(&self) -> Option<(f64, f64)> {
+        None
+    }
+}
+
+/// An index-space box: `lo[d]..=hi[d]` per dimension.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct IndexBox {
+    /// Lowest index per dimension.
+    pub lo: Vec<u32>,
+    /// Highest index per dimension.
+    pub hi: Vec<u32>,
+}
+
+impl IndexBox {
+    fn intersects(&self, lo: &[u32], hi: &[u32]) -> bool {
+        (0..lo.len()).all(|d| self.lo[d] <= hi[d] && lo[d] <= self.hi[d])
+    }
+
+    fn contains_box(&self, lo: &[u32], hi: &[u32]) -> bool {
+        (0..lo.len()).all(|d| self.lo[d] <= lo[d] && hi[d] <= self.hi[d])
+    }
+}
+
+/// The Reflector's settings, as set by a create string or directly.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReflectorParams {
+    /// Requested number of uniform pieces (≥ 1; used when no uniform piece is given).
+    pub uniform_amount: u32,
+    /// Uniform piece edge lengths in points per dimension (overrides the amount).
+    pub uniform_piece: Option<Vec<u32>>,
+    /// Requested grid cell size (kept for compatibility, no effect).
+    pub uniform_grid: Option<Vec<u32>>,
+    /// Regions to re-tile finer, each paired with `refine_pieces[i]`.
+    pub refine_regions: Vec<IndexBox>,
+    /// Piece edge lengths for each refine region.
+    pub refine_pieces: Vec<Vec<u32>>,
+    /// Points of interest (kept for compatibility, no effect).
+    pub refine_points: Vec<Vec<u32>>,
+    /// Regions that become one constant piece at the known maximum.
+    pub plateau_regions: Vec<IndexBox>,
+    /// Regions that become one constant piece at the known minimum.
+    pub basin_regions: Vec<IndexBox>,
+    /// Pieces to add by smart refinement.
+    pub smart_amount: u32,
+    /// Pieces to add by smart refinement, as a percentage of the pieces so far.
+    pub smart_percent: u32,
+    /// Stop smart refinement when the worst fit error is at most this.
+    pub smart_thresh: f64,
+    /// Priority-queue levels: the queue holds `2^(levels-1) - 1` pieces (0 disables).
+    pub queue_levels: u32,
+    /// Auto-peak refinement (accepted, not implemented).
+    pub auto_peak: bool,
+    /// Auto-peak piece budget (accepted, not implemented).
+    pub auto_peak_max_pcs: u32,
+    /// Clamp each piece's intercept so it stays within its sampled range.
+    pub strict_range: bool,
+    /// Partition-check threshold (accepted, no effect).
+    pub pcheck_thresh: f64,
+}
+
+impl Default for ReflectorParams {
+    fn default() -> Self {
+        ReflectorParams {
+            uniform_amount: 1,
+            uniform_piece: None,
+            uniform_grid: None,
+            refine_regions: Vec::new(),
+            refine_pieces: Vec::new(),
+            refine_points: Vec::new(),
+            plateau_regions: Vec::new(),
+            basin_regions: Vec::new(),
+            smart_amount: 0,
+            smart_percent: 0,
+            smart_thresh: 0.0,
+            queue_levels: 8,
+            auto_peak: false,
+            auto_peak_max_pcs: 0,
+            strict_range: true,
+            pcheck_thresh: 0.0,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    Fitted,
+    Plateau,
+    Basin,
+}
+
+/// The reference's degree-1 `Regressor`: fits a linear function to a box from its
+/// corners and centre (spec §3.6).
+pub(crate) struct Regressor<'a, A: Aof + ?Sized> {
+    aof: &'a A,
+    strict_range: bool,
+    corner_val: Vec<f64>,
+    corner_pt: Vec<u32>,
+    native: Vec<f64>,
+    pt: Vec<u32>,
+}
+
+impl<'a, A: Aof + ?Sized> Regressor<'a, A> {
+    /// A regressor over `aof`.
+    pub(crate) fn new(aof: &'a A, strict_range: bool) -> Self {
+        let dim = aof.domain().len();
+        let corners = 1usize << dim.min(20);
+        Regressor {
+            aof,
+            strict_range,
+            corner_val: vec![0.0; corners],
+            corner_pt: vec![0; corners * dim],
+            native: vec![0.0; dim],
+            pt: vec![0; dim],
+        }
+    }
+
+    fn eval_at(&mut self) -> f64 {
+        let dom = self.aof.domain();
+        for (d, v) in self.native.iter_mut().enumerate() {
+            *v = dom.dim(d).value(self.pt[d]);
+        }
+        let v = self.aof.eval_point(&self.native);
+        if v == 0.0 {
+            self.aof.eval_box(&self.pt)
+        } else {
+            v
+        }
+    }
+
+    /// Fits box `lo..=hi`: writes the slopes, returns `(intercept, fit error)` where
+    /// the error is `sqrt(Σ residual²)` over the samples divided by their count.
+    pub(crate) fn fit(&mut self, lo: &[u32], hi: &[u32], slopes: &mut [f64]) -> (f64, f64) {
+        let dim = lo.len();
+        let corners = 1usize << dim;
+        let mut emask = 0usize;
+        for d in 0..dim {
+            if lo[d] == hi[d] {
+                emask |= 1 << d;
+            }
+        }
+        for i in 0..corners {
+            for d in 0..dim {
+                self.corner_pt[i * dim + d] = if i & (1 << d) != 0 { hi[d] } else { lo[d] };
+            }
+            if i > 0 && i & emask != 0 {
+                self.corner_val[i] = self.corner_val[i & !emask];
+            } else {
+                self.pt
+                    .copy_from_slice(&self.corner_pt[i * dim..(i + 1) * dim]);
+                self.corner_val[i] = self.eval_at();
+            }
+        }
+        let mut center = false;
+        for d in 0..dim {
+            let diff = hi[d] - lo[d];
+            if diff > 1 {
+                center = true;
+            }
+            self.pt[d] = lo[d] + diff / 2;
+        }
+        let center_val = if center { self.eval_at() } else { 0.0 };
+
+        let cv = &self.corner_val[..corners];
+        let mut high = cv[0];
+        let mut low = cv[0];
+        for &v in &cv[1..] {
+            if v > high {
+                high = v;
+            }
+            if v < low {
+                low = v;
+            }
+        }
+        if center {
+            high = high.max(center_val);
+            low = low.min(center_val);
+        }
+        for d in 0..dim {
+            let run = f64::from(hi[d] - lo[d]);
+            slopes[d] = if run == 0.0 {
+                0.0
+            } else {
+                let mask = 1usize << d;
+                let mut rise = 0.0;
+                for i in (0..corners).filter(|i| i & mask != 0) {
+                    rise += cv[i] - cv[i - mask];
+                }
+                rise /= corners as f64 / 2.0;
+                rise / run
+            };
+        }
+        let plane = |p: &[u32]| -> f64 {
+            let mut s = 0.0;
+            for d in 0..dim {
+                s += slopes[d] * f64::from(p[d]);
+            }
+            s
+        };
+        let mut total = 0.0;
+        let mut max_i = f64::INFINITY;
+        let mut min_i = f64::NEG_INFINITY;
+        for (pt, &v) in self.corner_pt.chunks_exact(dim.max(1)).zip(cv) {
+            let pv = plane(pt);
+            total += v - pv;
+            max_i = max_i.min(high - pv);
+            min_i = min_i.max(low - pv);
+        }
+        if center {
+            let pv = plane(&self.pt);
+            total += center_val - pv;
+            max_i = max_i.min(high - pv);
+            min_i = min_i.max(low - pv);
+        }
+        let count = corners + usize::from(center);
+        let mut intercept = total / count as f64;
+        if self.strict_range {
+            if intercept > max_i {
+                intercept = max_i;
+            }
+            if intercept < min_i {
+                intercept = min_i;
+            }
+        }
+        let lin = |p: &[u32]| -> f64 {
+            let mut s = intercept;
+            for d in 0..dim {
+                s += slopes[d] * f64::from(p[d]);
+            }
+            s
+        };
+        let mut err = 0.0;
+        for (pt, &v) in self.corner_pt.chunks_exact(dim.max(1)).zip(cv) {
+            let r = lin(pt) - v;
+            err += r * r;
+        }
+        if center {
+            let r = lin(&self.pt) - center_val;
+            err += r * r;
+        }
+        (intercept, err.sqrt() / count as f64)
+    }
+}
+
+/// A bounded max-priority queue of piece indices keyed by fit error. When full, a new
+/// entry replaces a leaf chosen by the seeded generator if it is at least as bad.
+struct PQueue {
+    cap: usize,
+    keys: Vec<usize>,
+    vals: Vec<f64>,
+    rng: SplitMix64,
+}
+
+impl PQueue {
+    fn new(levels: u32, seed: u64) -> Option<Self> {
+        if levels == 0 {
+            return None;
+        }
+        let cap = (1usize << (levels.min(21) - 1)).saturating_sub(1).max(1);
+        Some(PQueue {
+            cap,
+            keys: Vec::with_capacity(cap),
+            vals: Vec::with_capacity(cap),
+            rng: SplitMix64::new(seed),
+        })
+    }
+
+    fn insert(&mut self, key: usize, val: f64) {
+        let mut ix = if self.keys.len() < self.cap {
+            self.keys.push(key);
+            self.vals.push(val);
+            self.keys.len() - 1
+        } else {
+            let n = self.keys.len();
+            let first_leaf = n / 2;
+            let leaf = first_leaf + self.rng.below(n - first_leaf);
+            if val < self.vals[leaf] {
+                return;
+            }
+            self.keys[leaf] = key;
+            self.vals[leaf] = val;
+            leaf
+        };
+        while ix > 0 {
+            let parent = (ix - 1) / 2;
+            if self.vals[parent] >= self.vals[ix] {
+                break;
+            }
+            self.keys.swap(ix, parent);
+            self.vals.swap(ix, parent);
+            ix = parent;
+        }
+    }
+
+    fn pop(&mut self) -> Option<(usize, f64)> {
+        if self.keys.is_empty() {
+            return None;
+        }
+        let top = (self.keys[0], self.vals[0]);
+        let last = self.keys.len() - 1;
+        self.keys.swap(0, last);
+        self.vals.swap(0, last);
+        self.keys.pop();
+        self.vals.pop();
+        let n = self.keys.len();
+        let mut ix = 0;
+        loop {
+            let (l, r) = (2 * ix + 1, 2 * ix + 2);
+            let mut big = ix;
+            if l < n && self.vals[l] > self.vals[big] {
+                big = l;
+            }
+            if r < n && self.vals[r] > self.vals[big] {
+                big = r;
+            }
+            if big == ix {
+                break;
+            }
+            self.keys.swap(ix, big);
+            self.vals.swap(ix, big);
+            ix = big;
+        }
+        Some(top)
+    }
+
+    fn drain(&mut self) -> Vec<(usize, f64)> {
+        let mut out = Vec::with_capacity(self.keys.len());
+        while let Some(e) = self.pop() {
+            out.push(e);
+        }
+        out
+    }
+}
+
+/// The uniform piece size for at most `amount` pieces (the reference's `genUnifBox`):
+/// edge lengths in points per dimension. Repeatedly adds a split to the not-yet-maxed
+/// dimension with the largest current edge (first on ties) while the piece count stays
+/// within `amount`.
+pub fn gen_unif_box(domain: &Domain, amount: u32) -> Vec<u32> {
+    let dim = domain.len();
+    let pts: Vec<f64> = domain
+        .dims()
+        .iter()
+        .map(|d| f64::from(d.points()))
+        .collect();
+    let max_split: Vec<f64> = pts.iter().map(|&p| ((p + 1.0) / 2.0).ceil()).collect();
+    let mut split = vec![1.0f64; dim];
+    let mut maxed = vec![false; dim];
+    let mut size = pts.clone();
+    let amount = f64::from(amount.max(1));
+    while maxed.iter().any(|m| !m) {
+        let mut bd = usize::MAX;
+        let mut best = 0.0;
+        for d in 0..dim {
+            if !maxed[d] && size[d] > best {
+                best = size[d];
+                bd = d;
+            }
+        }
+        if bd == usize::MAX {
+            break;
+        }
+        let mut amt = 1.0;
+        for d in 0..dim {
+            let s = if d == bd { split[d] + 1.0 } else { split[d] };
+            let edge = (pts[d] / s).ceil();
+            amt *= (pts[d] / edge).ceil();
+        }
+        if amt > amount {
+            maxed[bd] = true;
+        } else {
+            split[bd] += 1.0;
+            size[bd] = pts[bd] / split[bd];
+        }
+        if split[bd] >= max_split[bd] {
+            maxed[bd] = true;
+        }
+    }
+    (0..dim)
+        .map(|d| (pts[d] / split[d]).ceil() as u32)
+        .collect()
+}
+
+/// Tiles `outer` with boxes of `edge` points per dimension (truncated at the high
+/// edge), dimension 0 fastest, and appends them to `out` in **reverse** order.
+fn tile_reversed(outer: &IndexBox, edge: &[u32], out: &mut Vec<(Vec<u32>, Vec<u32>)>) {
+    let dim = outer.lo.len();
+    let start = out.len();
+    let mut low = outer.lo.clone();
+    loop {
+        let hi: Vec<u32> = (0..dim)
+            .map(|d| (low[d].saturating_add(edge[d].max(1) - 1)).min(outer.hi[d]))
+            .collect();
+        out.push((low.clone(), hi));
+        let mut advanced = false;
+        for d in 0..dim {
+            let next = low[d].saturating_add(edge[d].max(1));
+            if next <= outer.hi[d] && next > low[d] {
+                low[d] = next;
+                advanced = true;
+                break;
+            }
+            low[d] = outer.lo[d];
+        }
+        if !advanced {
+            break;
+        }
+    }
+    out[start..].reverse();
+}
+
+/// `orig` minus `sub` as disjoint boxes (appended to `out`); nothing if `sub` covers it.
+fn subtract(lo: &[u32], hi: &[u32], sub: &IndexBox, out: &mut Vec<(Vec<u32>, Vec<u32>)>) {
+    if sub.contains_box(lo, hi) {
+        return;
+    }
+    if !sub.intersects(lo, hi) {
+        out.push((lo.to_vec(), hi.to_vec()));
+        return;
+    }
+    let mut wlo = lo.to_vec();
+    let mut whi = hi.to_vec();
+    for d in 0..lo.len() {
+        if sub.hi[d] < whi[d] {
+            let mut l = wlo.clone();
+            l[d] = sub.hi[d] + 1;
+            out.push((l, whi.clone()));
+            whi[d] = sub.hi[d];
+        }
+        if sub.lo[d] > wlo[d] {
+            let mut h = whi.clone();
+            h[d] = sub.lo[d] - 1;
+            out.push((wlo.clone(), h));
+            wlo[d] = sub.lo[d];
+        }
+    }
+}
+
+/// Builds a piecewise-linear approximation of an [`Aof`].
+pub struct Reflector<'a, A: Aof + ?Sized> {
+    aof: &'a A,
+    params: ReflectorParams,
+    seed: u64,
+    pieces: Vec<Piece>,
+    kinds: Vec<Kind>,
+    warnings: Vec<String>,
+}
+
+impl<'a, A: Aof + ?Sized> Reflector<'a, A> {
+    /// A reflector over `aof` with default parameters (one uniform piece).
+    pub fn new(aof: &'a A) -> Self {
+        Reflector {
+            aof,
+            params: ReflectorParams::default(),
+            seed: DEFAULT_SEED,
+            pieces: Vec::new(),
+            kinds: Vec::new(),
+            warnings: Vec::new(),
+        }
+    }
+
+    /// The current parameters.
+    pub fn params(&self) -> &ReflectorParams {
+        &self.params
+    }
+
+    /// The parameters, for direct editing.
+    pub fn params_mut(&mut self) -> &mut ReflectorParams {
+        &mut self.params
+    }
+
+    /// Seeds the smart-refinement queue's replacement choices.
+    pub fn set_seed(&mut self, seed: u64) {
+        self.seed = seed;
+    }
+
+    /// Notes about requests that were ignored during the last build.
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+
+    /// Applies a create string `param=value # param=value ...` (lower-cased; entries
+    /// that do not split into exactly two parts on `=` are ignored, as in the
+    /// reference). Stops at the first bad parameter.
+    pub fn set_params_str(&mut self, s: &str) -> Result<(), BuildError> {
+        let s = s.trim().to_lowercase();
+        for entry in s.split('#') {
+            let parts: Vec<&str> = entry.trim().split('=').collect();
+            if parts.len() == 2 {
+                self.set_param(parts[0], parts[1])?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Sets one parameter by name (see spec §3.6 for the list).
+    pub fn set_param(&mut self, param: &str, value: &str) -> Result<(), BuildError> {
+        let param = param.trim().to_lowercase();
+        let value = value.trim().to_lowercase();
+        let bad = |why: &str| BuildError::ReflectorParam {
+            param: param.clone(),
+            value: value.clone(),
+            why: why.to_string(),
+        };
+        let int = |min: i64| -> Result<u32, BuildError> {
+            let v: i64 = value
+                .parse()
+                .map_err(|_| bad("the value must be an integer"))?;
+            if v < min {
+                return Err(bad(&format!("the value must be >= {min}")));
+            }
+            u32::try_from(v).map_err(|_| bad("the value is too large"))
+        };
+        let boolean = || -> Result<bool, BuildError> {
+            match value.as_str() {
+                "true" => Ok(true),
+                "false" => Ok(false),
+                _ => Err(bad("the value must be true or false")),
+            }
+        };
+        let dom = self.aof.domain();
+        let p = &mut self.params;
+        match param.as_str() {
+            "strict_range" => p.strict_range = boolean()?,
+            "uniform_amount" | "uniform_amt" => p.uniform_amount = int(1)?,
+            "uniform_piece" | "uniform_box" => {
+                p.uniform_piece = Some(parse_point_box(&value, dom)?)
+            }
+            "uniform_grid" => p.uniform_grid = Some(parse_point_box(&value, dom)?),
+            "refine_region" | "focus_region" => {
+                if p.refine_regions.len() != p.refine_pieces.len() {
+                    return Err(bad("refine_region and refine_piece must come in pairs"));
+                }
+                p.refine_regions.push(parse_region_box(&value, dom)?);
+            }
+            "refine_piece" | "focus_box" => {
+                if p.refine_regions.len() != p.refine_pieces.len() + 1 {
+                    return Err(bad("a refine_piece must follow a refine_region"));
+                }
+                match parse_point_box(&value, dom) {
+                    Ok(b) => p.refine_pieces.push(b),
+                    Err(e) => {
+                        p.refine_regions.pop();
+                        return Err(e);
+                    }
+                }
+            }
+            "refine_clear" => {
+                p.refine_regions.clear();
+                p.refine_pieces.clear();
+            }
+            "refine_point" => p.refine_points.push(parse_point_box(&value, dom)?),
+            "plateau_region" => p.plateau_regions.push(parse_region_box(&value, dom)?),
+            "basin_region" => p.basin_regions.push(parse_region_box(&value, dom)?),
+            "smart_amount" | "priority_amt" => p.smart_amount = int(0)?,
+            "smart_percent" => p.smart_percent = int(0)?,
+            "smart_thresh" | "priority_thresh" => {
+                let v: f64 = value
+                    .parse()
+                    .map_err(|_| bad("the value must be a number"))?;
+                if !(v >= 0.0 && v.is_finite()) {
+                    return Err(bad("the value must be >= 0"));
+                }
+                p.smart_thresh = v;
+            }
+            "queue_levels" => p.queue_levels = int(0)?.min(21),
+            "auto_peak" => p.auto_peak = boolean()?,
+            "auto_peak_max_pcs" => p.auto_peak_max_pcs = int(0)?,
+            "pcheck_thresh" => {
+                p.pcheck_thresh = value
+                    .parse()
+                    .map_err(|_| bad("the value must be a number"))?;
+            }
+            _ => return Err(bad("unknown parameter")),
+        }
+        Ok(())
+    }
+
+    /// Parses a create string and builds; returns the number of pieces.
+    pub fn create(&mut self, s: &str) -> Result<usize, BuildError> {
+        self.set_params_str(s)?;
+        self.build()
+    }
+
+    /// Overrides the uniform amount, smart amount and smart threshold (negative values
+    /// keep the current setting) and builds; returns the number of pieces.
+    pub fn create_with(
+        &mut self,
+        uniform_amount: i64,
+        smart_amount: i64,
+        smart_thresh: f64,
+    ) -> Result<usize, BuildError> {
+        if uniform_amount >= 0 {
+            self.params.uniform_amount = u32::try_from(uniform_amount.max(1)).unwrap_or(u32::MAX);
+        }
+        if smart_amount >= 0 {
+            self.params.smart_amount = u32::try_from(smart_amount).unwrap_or(u32::MAX);
+        }
+        if smart_thresh >= 0.0 {
+            self.params.smart_thresh = smart_thresh;
+        }
+        self.build()
+    }
+
+    /// Builds the pieces with the current parameters; returns their number.
+    pub fn build(&mut self) -> Result<usize, BuildError> {
+        let dom = self.aof.domain();
+        let dim = dom.len();
+        if dim == 0 {
+            return Err(BuildError::Ivp(crate::ivp::IvpError::EmptyDomain));
+        }
+        if dim > 16 {
+            return Err(BuildError::Ivp(crate::ivp::IvpError::TooManyDimensions(
+                dim,
+            )));
+        }
+        self.pieces.clear();
+        self.kinds.clear();
+        self.warnings.clear();
+        let p = self.params.clone();
+        let universe = IndexBox {
+            lo: vec![0; dim],
+            hi: dom.dims().iter().map(|d| d.max_index()).collect(),
+        };
+        let edge = match &p.uniform_piece {
+            Some(e) if e.len() == dim => e.clone(),
+            _ => gen_unif_box(dom, p.uniform_amount),
+        };
+        let smart = p.smart_amount > 0 || p.smart_percent > 0;
+        let mut queue = if smart {
+            PQueue::new(p.queue_levels, self.seed)
+        } else {
+            None
+        };
+        let mut reg = Regressor::new(self.aof, p.strict_range);
+
+        // Stage 1: uniform pieces, then plateau and basin cut-outs.
+        let mut boxes = Vec::new();
+        tile_reversed(&universe, &edge, &mut boxes);
+        self.pieces.reserve(boxes.len());
+        for (lo, hi) in boxes {
+            self.pieces.push(Piece::new(lo, hi, vec![0.0; dim], 0.0));
+            self.kinds.push(Kind::Fitted);
+        }
+        let known = self.aof.min_max_known();
+        let cuts = p
+            .plateau_regions
+            .iter()
+            .map(|r| (r, Kind::Plateau))
+            .chain(p.basin_regions.iter().map(|r| (r, Kind::Basin)));
+        for (region, kind) in cuts {
+            if known.is_none() {
+                self.warnings.push(format!(
+                    "{kind:?} region ignored: the objective has no known min/max"
+                ));
+                continue;
+            }
+            self.cut_region(region, kind);
+        }
+        for i in 0..self.pieces.len() {
+            self.fit_piece(&mut reg, i, known, queue.as_mut());
+        }
+
+        // Stage 2: directed refinement.
+        for (region, piece) in p.refine_regions.iter().zip(&p.refine_pieces) {
+            self.refine(&mut reg, region, piece, known, queue.as_mut());
+        }
+
+        // Stage 3: smart refinement.
+        if let Some(q) = queue.as_mut() {
+            let pct = (self.pieces.len() as u64 * u64::from(p.smart_percent) / 100) as usize;
+            let amt = (p.smart_amount as usize).max(pct);
+            self.smart_refine(&mut reg, q, amt, p.smart_thresh);
+        }
+        Ok(self.pieces.len())
+    }
+
+    fn fit_piece(
+        &mut self,
+        reg: &mut Regressor<'_, A>,
+        i: usize,
+        known: Option<(f64, f64)>,
+        queue: Option<&mut PQueue>,
+    ) {
+        let piece = &mut self.pieces[i];
+        match (self.kinds[i], known) {
+            (Kind::Plateau, Some((_, max))) => {
+                piece.slopes.iter_mut().for_each(|s| *s = 0.0);
+                piece.intercept = max;
+            }
+            (Kind::Basin, Some((min, _))) => {
+                piece.slopes.iter_mut().for_each(|s| *s = 0.0);
+                piece.intercept = min;
+            }
+            _ => {
+                let (b, err) = reg.fit(&piece.lo, &piece.hi, &mut piece.slopes);
+                piece.intercept = b;
+                if let Some(q) = queue {
+                    q.insert(i, err);
+                }
+            }
+        }
+    }
+
+    /// Replaces the part of every piece inside `region` by one piece of `kind`.
+    fn cut_region(&mut self, region: &IndexBox, kind: Kind) {
+        let dim = region.lo.len();
+        let old_p = std::mem::take(&mut self.pieces);
+        let old_k = std::mem::take(&mut self.kinds);
+        let mut rest = Vec::new();
+        for (pc, k) in old_p.into_iter().zip(old_k) {
+            if region.intersects(&pc.lo, &pc.hi) {
+                let start = rest.len();
+                subtract(&pc.lo, &pc.hi, region, &mut rest);
+                rest[start..].reverse();
+                let _ = k;
+            } else {
+                self.pieces.push(pc);
+                self.kinds.push(k);
+            }
+        }
+        for (lo, hi) in rest {
+            self.pieces.push(Piece::new(lo, hi, vec![0.0; dim], 0.0));
+            self.kinds.push(Kind::Fitted);
+        }
+        self.pieces.push(Piece::new(
+            region.lo.clone(),
+            region.hi.clone(),
+            vec![0.0; dim],
+            0.0,
+        ));
+        self.kinds.push(kind);
+    }
+
+    fn refine(
+        &mut self,
+        reg: &mut Regressor<'_, A>,
+        region: &IndexBox,
+        piece: &[u32],
+        known: Option<(f64, f64)>,
+        mut queue: Option<&mut PQueue>,
+    ) {
+        let dim = region.lo.len();
+        let old_p = std::mem::take(&mut self.pieces);
+        let old_k = std::mem::take(&mut self.kinds);
+        let mut map = vec![usize::MAX; old_p.len()];
+        let mut fresh = Vec::new();
+        for (i, (pc, k)) in old_p.into_iter().zip(old_k).enumerate() {
+            if region.intersects(&pc.lo, &pc.hi) {
+                let start = fresh.len();
+                subtract(&pc.lo, &pc.hi, region, &mut fresh);
+                fresh[start..].reverse();
+            } else {
+                map[i] = self.pieces.len();
+                self.pieces.push(pc);
+                self.kinds.push(k);
+            }
+        }
+        if let Some(q) = queue.as_deref_mut() {
+            for (key, val) in q.drain() {
+                if let Some(&nk) = map.get(key) {
+                    if nk != usize::MAX {
+                        q.insert(nk, val);
+                    }
+                }
+            }
+        }
+        tile_reversed(region, piece, &mut fresh);
+        for (lo, hi) in fresh {
+            self.pieces.push(Piece::new(lo, hi, vec![0.0; dim], 0.0));
+            self.kinds.push(Kind::Fitted);
+            let i = self.pieces.len() - 1;
+            self.fit_piece(reg, i, known, queue.as_deref_mut());
+        }
+    }
+
+    fn smart_refine(
+        &mut self,
+        reg: &mut Regressor<'_, A>,
+        q: &mut PQueue,
+        mut amt: usize,
+        thresh: f64,
+    ) {
+        while amt > 0 {
+            let (worst, err) = match q.pop() {
+                Some(e) => e,
+                None => break,
+            };
+            if err <= thresh {
+                break;
+            }
+            let dim = self.pieces[worst].lo.len();
+            let (lo, hi) = (&self.pieces[worst].lo, &self.pieces[worst].hi);
+            let mut sd = 0;
+            let mut sz = hi[0] - lo[0] + 1;
+            for d in 1..dim {
+                let s = hi[d] - lo[d] + 1;
+                if s > sz {
+                    sz = s;
+                    sd = d;
+                }
+            }
+            if sz <= 1 {
+                continue;
+            }
+            let cut = lo[sd] + sz.div_ceil(2);
+            let mut new_lo = lo.clone();
+            new_lo[sd] = cut;
+            let new_hi = hi.clone();
+            self.pieces[worst].hi[sd] = cut - 1;
+            self.pieces
+                .push(Piece::new(new_lo, new_hi, vec![0.0; dim], 0.0));
+            self.kinds.push(Kind::Fitted);
+            let newix = self.pieces.len() - 1;
+            for ix in [worst, newix] {
+                let pc = &mut self.pieces[ix];
+                let (b, e) = reg.fit(&pc.lo, &pc.hi, &mut pc.slopes);
+                pc.intercept = b;
+                if pc.lo != pc.hi {
+                    q.insert(ix, e);
+                }
+            }
+            amt -= 1;
+        }
+    }
+
+    /// The pieces built so far (before normalisation).
+    pub fn pieces(&self) -> &[Piece] {
+        &self.pieces
+    }
+
+    /// The largest fit error over the current pieces (0 when there are none), using
+    /// the same error measure as smart refinement.
+    pub fn max_fit_error(&self) -> f64 {
+        let mut reg = Regressor::new(self.aof, self.params.strict_range);
+        let mut slopes = vec![0.0; self.aof.domain().len()];
+        self.pieces
+            .iter()
+            .zip(&self.kinds)
+            .filter(|(_, k)| **k == Kind::Fitted)
+            .map(|(p, _)| reg.fit(&p.lo, &p.hi, &mut slopes).1)
+            .fold(0.0, f64::max)
+    }
+
+    /// The IvP function, normalised to `[0, 100]` when `normalize` is set (the
+    /// reference's default). Fails if nothing was built.
+    pub fn extract(&self, normalize: bool) -> Result<IvpFunction, BuildError> {
+        if self.pieces.is_empty() {
+            return Err(BuildError::NoPieces);
+        }
+        let mut pieces = self.pieces.clone();
+        if normalize {
+            normalize_piece_list(&mut pieces, 0.0, 100.0);
+        }
+        Ok(IvpFunction::new(self.aof.domain().clone(), pieces)?)
+    }
+
+    /// Like [`extract`](Self::extract) but hands over the pieces without copying.
+    pub fn into_function(self, normalize: bool) -> Result<IvpFunction, BuildError> {
+        if self.pieces.is_empty() {
+            return Err(BuildError::NoPieces);
+        }
+        let mut pieces = self.pieces;
+        if normalize {
+            normalize_piece_list(&mut pieces, 0.0, 100.0);
+        }
+        Ok(IvpFunction::new(self.aof.domain().clone(), pieces)?)
+    }
+}
+
+/// Splits `text` into an optional `prefix @` and the remainder.
+fn split_prefix(text: &str) -> Result<(Option<String>, &str), BuildError> {
+    let parts: Vec<&str> = text.split('@').collect();
+    let bad = |why: &str| BuildError::BadBox {
+        text: text.to_string(),
+        why: why.to_string(),
+    };
+    match parts.len() {
+        1 => Ok((None, parts[0].trim())),
+        2 => Ok((Some(parts[0].trim().to_lowercase()), parts[1].trim())),
+        _ => Err(bad("more than one `@`")),
+    }
+}
+
+/// The `var:...` fields of a box string, keyed by lower-cased variable name; fails on a
+/// variable that is not in the domain or that is missing.
+fn box_fields<'t>(
+    text: &str,
+    body: &'t str,
+    domain: &Domain,
+) -> Result<Vec<Vec<&'t str>>, BuildError> {
+    let bad = |why: String| BuildError::BadBox {
+        text: text.to_string(),
+        why,
+    };
+    let mut out: Vec<Option<Vec<&str>>> = vec![None; domain.len()];
+    for field in body.split(',').map(str::trim).filter(|f| !f.is_empty()) {
+        let parts: Vec<&str> = field.split(':').map(str::trim).collect();
+        let name = parts[0].to_lowercase();
+        let ix = domain
+            .dims()
+            .iter()
+            .position(|d| d.name().to_lowercase() == name)
+            .ok_or_else(|| bad(format!("`{}` is not a domain variable", parts[0])))?;
+        // The first mention wins, as in the reference.
+        if out[ix].is_none() {
+            out[ix] = Some(parts[1..].to_vec());
+        }
+    }
+    out.into_iter()
+        .enumerate()
+        .map(|(i, f)| {
+            f.ok_or_else(|| bad(format!("variable `{}` is missing", domain.dim(i).name())))
+        })
+        .collect()
+}
+
+/// Parses a point-box string giving piece edge lengths (spec §3.6):
+/// `discrete @ course:3, speed:2` (points per edge, clipped to the domain) or
+/// `native @ course:9, speed:0.6` / no prefix (native lengths, `floor(v/δ + 0.5)`
+/// points; `all` = the domain's high value). Returns points per edge per dimension.
+pub fn parse_point_box(text: &str, domain: &Domain) -> Result<Vec<u32>, BuildError> {
+    let (prefix, body) = split_prefix(text)?;
+    let bad = |why: String| BuildError::BadBox {
+        text: text.to_string(),
+        why,
+    };
+    let native = match prefix.as_deref() {
+        None | Some("native") | Some("float") => true,
+        Some("discrete") => false,
+        Some(p) => return Err(bad(format!("unknown prefix `{p}`"))),
+    };
+    let fields = box_fields(text, body, domain)?;
+    let mut out = Vec::with_capacity(domain.len());
+    for (i, f) in fields.iter().enumerate() {
+        let dim = domain.dim(i);
+        if f.len() != 1 {
+            return Err(bad(format!("`{}` needs exactly one value", dim.name())));
+        }
+        let v = f[0];
+        let points = if native {
+            let val = if v == "all" {
+                dim.high()
+            } else {
+                v.parse::<f64>()
+                    .ok()
+                    .filter(|x| x.is_finite())
+                    .ok_or_else(|| bad(format!("`{v}` is not a number")))?
+            };
+            let val = val.clamp(dim.low(), dim.high());
+            let delta = dim.delta();
+            if delta > 0.0 {
+                ((val / delta + 0.5).floor().max(1.0) as u32).min(dim.points())
+            } else {
+                1
+            }
+        } else {
+            let n: i64 = v
+                .parse()
+                .map_err(|_| bad(format!("`{v}` is not an integer")))?;
+            if n <= 0 {
+                return Err(bad(format!("extent {n} must be positive")));
+            }
+            n.min(i64::from(dim.points())) as u32
+        };
+        out.push(points);
+    }
+    Ok(out)
+}
+
+/// Parses a region-box string (spec §3.6): `discrete @ x:4:32, y:5:95` (indices) or
+/// `native @ x:4.2:6, y:all` (values; low snapped down, high up); the prefix is
+/// mandatory and every domain variable must appear. Bounds are clipped to the domain.
+pub fn parse_region_box(text: &str, domain: &Domain) -> Result<IndexBox, BuildError> {
+    let (prefix, body) = split_prefix(text)?;
+    let bad = |why: String| BuildError::BadBox {
+        text: text.to_string(),
+        why,
+    };
+    let native = match prefix.as_deref() {
+        Some("native") | Some("float") => true,
+        Some("discrete") => false,
+        Some(p) => return Err(bad(format!("unknown prefix `{p}`"))),
+        None => {
+            return Err(bad(
+                "a region needs a `discrete @` or `native @` prefix".into()
+            ))
+        }
+    };
+    let fields = box_fields(text, body, domain)?;
+    let mut lo = Vec::with_capacity(domain.len());
+    let mut hi = Vec::with_capacity(domain.len());
+    for (i, f) in fields.iter().enumerate() {
+        let dim = domain.dim(i);
+        if f.len() == 1 && f[0] == "all" {
+            lo.push(0);
+            hi.push(dim.max_index());
+            continue;
+        }
+        if f.len() != 2 {
+            return Err(bad(format!("`{}` needs low:high or all", dim.name())));
+        }
+        let (l, h) = if native {
+            let num = |s: &str| {
+                s.parse::<f64>()
+                    .ok()
+                    .filter(|x| x.is_finite())
+                    .ok_or_else(|| bad(format!("`{s}` is not a number")))
+            };
+            let (a, b) = (num(f[0])?, num(f[1])?);
+            if a > b {
+                return Err(bad(format!("low {a} is above high {b}")));
+            }
+            (dim.index_of(a, Snap::Floor), dim.index_of(b, Snap::Ceil))
+        } else {
+            let num = |s: &str| {
+                s.parse::<i64>()
+                    .map_err(|_| bad(format!("`{s}` is not an integer")))
+            };
+            let (a, b) = (num(f[0])?, num(f[1])?);
+            if a > b {
+                return Err(bad(format!("low {a} is above high {b}")));
+            }
+            let clip = |x: i64| x.clamp(0, i64::from(dim.max_index())) as u32;
+            (clip(a), clip(b))
+        };
+        lo.push(l);
+        hi.push(h);
+    }
+    Ok(IndexBox { lo, hi })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    struct Bump {
+        dom: Domain,
+        known: bool,
+    }
+
+    impl Aof for Bump {
+        fn domain(&self) -> &Domain {
+            &self.dom
+        }
+        fn eval_point(&self, v: &[f64]) -> f64 {
+            let x = (v[0] - 20.0) / 8.0;
+            let y = (v[1] - 2.0) / 1.0;
+            100.0 * (-0.5 * (x * x + y * y)).exp()
+        }
+        fn min_max_known(&self) -> Option<(f64, f64)> {
+            self.known.then_some((0.0, 100.0))
+        }
+    }
+
+    fn bump() -> Bump {
+        Bump {
+            dom: "x:0:49:50 y:0:5:26".parse().unwrap(),
+            known: true,
+        }
+    }
+
+    #[test]
+    fn gen_unif_box_matches_the_documented_sizes() {
+        let d2: Domain = "course:0:359:360 speed:0:5:26".parse().unwrap();
+        let d3: Domain = "course:0:359:360 speed:0:5:26 depth:0:100:101"
+            .parse()
+            .unwrap();
+        assert_eq!(gen_unif_box(&d2, 100), vec![11, 9]);
+        assert_eq!(gen_unif_box(&d2, 1000), vec![4, 3]);
+        assert_eq!(gen_unif_box(&d3, 100), vec![18, 26, 21]);
+        assert_eq!(gen_unif_box(&d3, 1000), vec![11, 9, 11]);
+        assert_eq!(gen_unif_box(&d2, 1), vec![360, 26]);
+    }
+
+    #[test]
+    fn uniform_tiling_is_a_reversed_partition() {
+        let a = bump();
+        let mut r = Reflector::new(&a);
+        let n = r.create("uniform_piece = discrete @ x:7, y:4").unwrap();
+        assert_eq!(n, 8 * 7);
+        let f = r.extract(true).unwrap();
+        f.check_partition().unwrap();
+        let first = f.piece(0);
+        assert_eq!(
+            (first.lo[0], first.hi[0], first.lo[1], first.hi[1]),
+            (49, 49, 24, 25)
+        );
+        let last = f.piece(n - 1);
+        assert_eq!((last.lo[0], last.hi[0]), (0, 6));
+        assert!((f.max_wt() - 100.0).abs() < 1e-9 && f.min_wt().abs() < 1e-9);
+    }
+
+    #[test]
+    fn regressor_is_exact_on_a_plane_and_clamps() {
+        struct Plane(Domain);
+        impl Aof for Plane {
+            fn domain(&self) -> &Domain {
+                &self.0
+            }
+            fn eval_point(&self, v: &[f64]) -> f64 {
+                3.0 * v[0] - 2.0 * v[1] + 7.0
+            }
+        }
+        let p = Plane("x:0:9:10 y:0:9:10".parse().unwrap());
+        let mut reg = Regressor::new(&p, true);
+        let mut s = [0.0; 2];
+        let (b, e) = reg.fit(&[2, 3], &[8, 9], &mut s);
+        assert!((s[0] - 3.0).abs() < 1e-12 && (s[1] + 2.0).abs() < 1e-12);
+        assert!((b - 7.0).abs() < 1e-12 && e < 1e-12);
+        let (b, _) = reg.fit(&[4, 4], &[4, 4], &mut s);
+        assert_eq!((s, b), ([0.0, 0.0], 12.0 - 8.0 + 7.0));
+    }
+
+    #[test]
+    fn directed_refinement_keeps_a_partition() {
+        let a = bump();
+        let mut r = Reflector::new(&a);
+        let n0 = r.create("uniform_amount=20").unwrap();
+        let n = r
+            .create(
+                "refine_region = discrete @ x:10:30, y:5:15 # refine_piece = discrete @ x:2, y:2",
+            )
+            .unwrap();
+        assert!(n > n0);
+        let f = r.extract(true).unwrap();
+        f.check_partition().unwrap();
+        let inside = r
+            .pieces()
+            .iter()
+            .filter(|p| p.lo[0] >= 10 && p.hi[0] <= 30 && p.lo[1] >= 5 && p.hi[1] <= 15)
+            .count();
+        assert_eq!(inside, 11 * 6);
+    }
+
+    #[test]
+    fn plateau_and_basin_regions() {
+        let a = bump();
+        let mut r = Reflector::new(&a);
+        r.create("uniform_amount=30 # plateau_region = native @ x:18:22, y:1.8:2.2 # basin_region = discrete @ x:0:3, y:all")
+            .unwrap();
+        let f = r.extract(false).unwrap();
+        f.check_partition().unwrap();
+        assert_eq!(f.eval(&[20, 10]), Some(100.0));
+        assert_eq!(f.eval(&[2, 20]), Some(0.0));
+        let unknown = Bump {
+            known: false,
+            ..bump()
+        };
+        let mut r = Reflector::new(&unknown);
+        r.create("uniform_amount=30 # plateau_region = discrete @ x:1:2, y:1:2")
+            .unwrap();
+        assert_eq!(r.warnings().len(), 1);
+        r.extract(true).unwrap().check_partition().unwrap();
+    }
+
+    #[test]
+    fn smart_refinement_reduces_error_and_is_deterministic() {
+        let a = bump();
+        let mut r = Reflector::new(&a);
+        r.create("uniform_amount=12").unwrap();
+        let before = r.max_fit_error();
+        let n0 = r.pieces().len();
+        let mut r1 = Reflector::new(&a);
+        let n1 = r1.create("uniform_amount=12 # smart_amount=60").unwrap();
+        assert_eq!(n1, n0 + 60);
+        assert!(
+            r1.max_fit_error() < before,
+            "{} !< {before}",
+            r1.max_fit_error()
+        );
+        r1.extract(true).unwrap().check_partition().unwrap();
+        let mut r2 = Reflector::new(&a);
+        r2.create("uniform_amount=12 # smart_amount=60").unwrap();
+        assert_eq!(r1.pieces(), r2.pieces());
+        // A tiny queue forces seeded replacements; same seed, same pieces.
+        let run = |seed| {
+            let mut r = Reflector::new(&a);
+            r.set_seed(seed);
+            r.create("uniform_amount=200 # smart_percent=50 # queue_levels=4")
+                .unwrap();
+            r.pieces().to_vec()
+        };
+        assert_eq!(run(3), run(3));
+        let mut r3 = Reflector::new(&a);
+        r3.create("uniform_amount=12 # smart_amount=500 # smart_thresh=0.5")
+            .unwrap();
+        assert!(
+            r3.pieces().len() < n0 + 500,
+            "the threshold stops refinement"
+        );
+        r3.extract(true).unwrap().check_partition().unwrap();
+    }
+
+    #[test]
+    fn create_string_errors() {
+        let a = bump();
+        let mut r = Reflector::new(&a);
+        assert!(r.create("uniform_amount=0").is_err());
+        assert!(r.create("uniform_amount=x").is_err());
+        assert!(r.create("bogus=3").is_err());
+        assert!(r.create("smart_amount=-1").is_err());
+        assert!(r.create("strict_range=maybe").is_err());
+        assert!(r.create("uniform_piece = discrete @ x:0, y:2").is_err());
+        assert!(
+            r.create("uniform_piece = discrete @ x:3").is_err(),
+            "y missing"
+        );
+        assert!(r
+            .create("uniform_piece = discrete @ x:3, z:1, y:1")
+            .is_err());
+        assert!(r.create("uniform_piece = weird @ x:3, y:1").is_err());
+        assert!(
+            r.create("refine_region = x:1:2, y:1:2").is_err(),
+            "prefix needed"
+        );
+        assert!(r.create("refine_region = discrete @ x:5:2, y:1:2").is_err());
+        assert!(
+            r.create("refine_piece = discrete @ x:1, y:1").is_err(),
+            "unpaired"
+        );
+        // Entries that do not split in two are ignored, and case does not matter.
+        assert_eq!(r.create("UNIFORM_AMOUNT=4 # junk # a=b=c").unwrap(), 4);
+        assert_eq!(
+            parse_point_box("native @ x:9, y:0.6", a.domain()).unwrap(),
+            vec![9, 3]
+        );
+        assert_eq!(
+            parse_point_box("x:all, y:all", a.domain()).unwrap(),
+            vec![49, 25]
+        );
+        let b = parse_region_box("native @ x:4.2:6.5, y:all", a.domain()).unwrap();
+        assert_eq!((b.lo, b.hi), (vec![4, 0], vec![7, 25]));
+    }
+
+    proptest! {
+        #[test]
+        fn random_reflector_params_partition(
+            amount in 1u32..150, smart in 0u32..60, pct in 0u32..40,
+            rx in (0u32..49, 0u32..49), ry in (0u32..25, 0u32..25),
+            px in 1u32..10, py in 1u32..6, levels in 0u32..9, seed in any::<u64>(),
+            plateau in any::<bool>(),
+        ) {
+            let a = bump();
+            let mut r = Reflector::new(&a);
+            r.set_seed(seed);
+            let (x0, x1) = (rx.0.min(rx.1), rx.0.max(rx.1));
+            let (y0, y1) = (ry.0.min(ry.1), ry.0.max(ry.1));
+            let mut s = format!(
+                "uniform_amount={amount} # smart_amount={smart} # smart_percent={pct} \
+                 # queue_levels={levels} # refine_region = discrete @ x:{x0}:{x1}, y:{y0}:{y1} \
+                 # refine_piece = discrete @ x:{px}, y:{py}"
+            );
+            if plateau {
+                s.push_str(" # plateau_region = discrete @ x:30:40, y:3:9");
+            }
+            r.create(&s).unwrap();
+            let f = r.extract(true).unwrap();
+            prop_assert!(f.check_partition().is_ok());
+            prop_assert!(f.is_free_of_nan());
+        }
+
+        #[test]
+        fn box_parsers_never_panic(s in "[a-z@:, .0-9-]{0,40}") {
+            let a = bump();
+            let _ = parse_point_box(&s, a.domain());
+            let _ = parse_region_box(&s, a.domain());
+            let mut r = Reflector::new(&a);
+            let _ = r.set_params_str(&s);
+        }
+    }
+}
