@@ -3,12 +3,12 @@
 //! functions (§5), priority weights set (§5 "Priority weight").
 //!
 //! The benchmark rebuilds every problem's functions on each repetition, so building
-//! is kept lean: ZAIC functions are coupled as plain piece lists and turned into an
+//! is kept lean: ZAIC functions are coupled as flat piece lists and turned into an
 //! [`IvpFunction`] once, and Reflector functions hand their pieces over without a copy.
 
-use crate::build::Aof;
+use crate::build::{couple_flat, Aof, FlatPieces};
 use crate::build::{BuildError, Reflector, Segment, SplitMix64, ZaicPeak};
-use crate::ivp::{Domain, IvpFunction, Piece};
+use crate::ivp::{Domain, IvpFunction};
 
 /// The kind of functions in a configuration.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -238,14 +238,14 @@ pub fn build_problem(config: &Config, p: u32) -> Result<GeneratedProblem, BuildE
                 w_spd,
                 depth,
             } => {
-                let c = peak_pieces(&domain, "course", &course, true, &mut segs)?;
-                let s = peak_pieces(&domain, "speed", &speed, false, &mut segs)?;
-                let mut cs = couple_lists(c, w_crs, s, w_spd);
+                let mut c = peak_pieces(&domain, "course", &course, true, &mut segs)?;
+                let mut s = peak_pieces(&domain, "speed", &speed, false, &mut segs)?;
+                let mut cs = couple_flat(&mut c, w_crs, &mut s, w_spd, true);
                 if let Some((d, w_dep, w_cs)) = depth {
-                    let dp = peak_pieces(&domain, "depth", &d, false, &mut segs)?;
-                    cs = couple_lists(cs, w_cs, dp, w_dep);
+                    let mut dp = peak_pieces(&domain, "depth", &d, false, &mut segs)?;
+                    cs = couple_flat(&mut cs, w_cs, &mut dp, w_dep, true);
                 }
-                let mut f = IvpFunction::new(domain.clone(), cs)?;
+                let mut f = IvpFunction::new(domain.clone(), cs.to_pieces())?;
                 f.set_pwt(pwt);
                 f
             }
@@ -277,14 +277,14 @@ pub fn build_problem(config: &Config, p: u32) -> Result<GeneratedProblem, BuildE
     Ok(GeneratedProblem { domain, functions })
 }
 
-/// A ZAIC_PEAK (utility 0..100) over one variable, as 1-D pieces.
+/// A ZAIC_PEAK (utility 0..100) over one variable, as flat 1-D pieces.
 fn peak_pieces(
     domain: &Domain,
     var: &str,
     d: &PeakDraw,
     wrap: bool,
     segs: &mut Vec<Segment>,
-) -> Result<Vec<Piece>, BuildError> {
+) -> Result<FlatPieces, BuildError> {
     let mut z = ZaicPeak::new(domain, var)?;
     z.set_params(
         d.summit,
@@ -298,20 +298,11 @@ fn peak_pieces(
     z.set_value_wrap(wrap);
     segs.clear();
     z.extract_segments(true, segs)?;
-    Ok(segs
-        .iter()
-        .map(|s| Piece::new(vec![s.lo], vec![s.hi], vec![s.slope], s.intercept))
-        .collect())
-}
-
-/// The coupler on piece lists: normalise to `[0, wa]` / `[0, wb]`, cross product,
-/// normalise to `[0, 100]` (the same arithmetic as [`crate::build::couple`]).
-fn couple_lists(mut a: Vec<Piece>, wa: f64, mut b: Vec<Piece>, wb: f64) -> Vec<Piece> {
-    crate::build::normalize_piece_list(&mut a, 0.0, wa);
-    crate::build::normalize_piece_list(&mut b, 0.0, wb);
-    let mut out = crate::build::cross_product_pieces(&a, &b);
-    crate::build::normalize_piece_list(&mut out, 0.0, 100.0);
-    out
+    let mut out = FlatPieces::with_capacity(1, segs.len());
+    for s in segs.iter() {
+        out.push(&[s.lo], &[s.hi], &[s.slope], s.intercept);
+    }
+    Ok(out)
 }
 
 /// The smooth bump the refl configurations sample (PROBLEMS.md §5 "refl").

@@ -8,8 +8,9 @@
 //! is `u = 100·(w1·ĉ + w2·ŝ)/(w1 + w2)` with ĉ and ŝ the min-max normalised inputs.
 //! BHV_Waypoint couples its course and speed ZAICs this way.
 
+use super::flat::FlatPieces;
 use super::BuildError;
-use crate::ivp::{Domain, IvpFunction, Piece};
+use crate::ivp::{Domain, IvpFunction};
 
 /// Couples `f1` and `f2` with weights `w1`, `w2` (both > 0) and normalises the result
 /// to `[0, 100]`. The priority weight is left at the default; set it afterwards.
@@ -47,7 +48,7 @@ pub fn couple3(
     check_weights(w1 + w2, w3)?;
     let (dom12, p12) = couple_pieces(f1, f2, w1, w2, true)?;
     let (dom, pieces) = couple_piece_sets(&dom12, p12, f3, w1 + w2, w3, true)?;
-    Ok(IvpFunction::new(dom, pieces)?)
+    Ok(IvpFunction::new(dom, pieces.to_pieces())?)
 }
 
 fn check_weights(w1: f64, w2: f64) -> Result<(), BuildError> {
@@ -68,11 +69,11 @@ fn couple_impl(
 ) -> Result<IvpFunction, BuildError> {
     check_weights(w1, w2)?;
     let (dom, pieces) = couple_pieces(f1, f2, w1, w2, normalize)?;
-    Ok(IvpFunction::new(dom, pieces)?)
+    Ok(IvpFunction::new(dom, pieces.to_pieces())?)
 }
 
-fn to_pieces(f: &IvpFunction) -> Vec<Piece> {
-    f.pieces().map(|p| p.to_piece()).collect()
+fn flat(f: &IvpFunction) -> FlatPieces {
+    FlatPieces::from_refs(f.dim(), f.pieces())
 }
 
 fn couple_pieces(
@@ -81,29 +82,41 @@ fn couple_pieces(
     w1: f64,
     w2: f64,
     normalize: bool,
-) -> Result<(Domain, Vec<Piece>), BuildError> {
-    couple_piece_sets(f1.domain(), to_pieces(f1), f2, w1, w2, normalize)
+) -> Result<(Domain, FlatPieces), BuildError> {
+    couple_piece_sets(f1.domain(), flat(f1), f2, w1, w2, normalize)
 }
 
 fn couple_piece_sets(
     d1: &Domain,
-    p1: Vec<Piece>,
+    mut a: FlatPieces,
     f2: &IvpFunction,
     w1: f64,
     w2: f64,
     normalize: bool,
-) -> Result<(Domain, Vec<Piece>), BuildError> {
+) -> Result<(Domain, FlatPieces), BuildError> {
     check_weights(w1, w2)?;
-    let mut a = p1;
-    let mut b = to_pieces(f2);
+    let mut b = flat(f2);
     let dom = union_domain(d1, f2.domain())?;
-    normalize_piece_list(&mut a, 0.0, w1);
-    normalize_piece_list(&mut b, 0.0, w2);
-    let mut out = cross_product_pieces(&a, &b);
+    Ok((dom, couple_flat(&mut a, w1, &mut b, w2, normalize)))
+}
+
+/// The coupling arithmetic on flat piece lists: normalise `a` to `[0, wa]` and `b` to
+/// `[0, wb]`, take the cross product (`a` outer), and normalise that to `[0, 100]` if
+/// asked. Weights are not checked here.
+pub(crate) fn couple_flat(
+    a: &mut FlatPieces,
+    wa: f64,
+    b: &mut FlatPieces,
+    wb: f64,
+    normalize: bool,
+) -> FlatPieces {
+    a.normalize(0.0, wa);
+    b.normalize(0.0, wb);
+    let mut out = FlatPieces::cross(a, b);
     if normalize {
-        normalize_piece_list(&mut out, 0.0, 100.0);
+        out.normalize(0.0, 100.0);
     }
-    Ok((dom, out))
+    out
 }
 
 /// The union of two disjoint domains, first's variables first.
@@ -118,60 +131,6 @@ pub(crate) fn union_domain(d1: &Domain, d2: &Domain) -> Result<Domain, BuildErro
         dom.push(d.clone())?;
     }
     Ok(dom)
-}
-
-/// Every pairwise product (the coupler's raw couple on piece lists): of `a` (outer) and `b` (inner): bounds and slopes
-/// concatenated, intercepts summed.
-pub fn cross_product_pieces(a: &[Piece], b: &[Piece]) -> Vec<Piece> {
-    let mut out = Vec::with_capacity(a.len() * b.len());
-    for pa in a {
-        for pb in b {
-            let cat = |x: &[u32], y: &[u32]| {
-                let mut v = Vec::with_capacity(x.len() + y.len());
-                v.extend_from_slice(x);
-                v.extend_from_slice(y);
-                v
-            };
-            let mut slopes = Vec::with_capacity(pa.slopes.len() + pb.slopes.len());
-            slopes.extend_from_slice(&pa.slopes);
-            slopes.extend_from_slice(&pb.slopes);
-            out.push(Piece::new(
-                cat(&pa.lo, &pb.lo),
-                cat(&pa.hi, &pb.hi),
-                slopes,
-                pa.intercept + pb.intercept,
-            ));
-        }
-    }
-    out
-}
-
-/// The PDMap normalisation of spec §1.3 on a piece list: shift by `base − min`, then
-/// scale every coefficient by `range/(max − min)`; nothing for a flat list.
-pub fn normalize_piece_list(pieces: &mut [Piece], base: f64, range: f64) {
-    let mut it = pieces.iter().map(|p| {
-        let r = p.as_ref();
-        (r.min_val(), r.max_val())
-    });
-    let (mut lo, mut hi) = match it.next() {
-        Some(v) => v,
-        None => return,
-    };
-    for (mn, mx) in it {
-        lo = lo.min(mn);
-        hi = hi.max(mx);
-    }
-    if hi - lo <= 0.0 {
-        return;
-    }
-    let k = range / (hi - lo);
-    for p in pieces.iter_mut() {
-        p.intercept += base - lo;
-        p.intercept *= k;
-        for s in &mut p.slopes {
-            *s *= k;
-        }
-    }
 }
 
 #[cfg(test)]

@@ -17,6 +17,7 @@
 
 mod coupler;
 mod fit;
+mod flat;
 mod pdmap_builder;
 mod reflector;
 mod rng;
@@ -28,10 +29,10 @@ mod zaic_peak;
 mod zaic_spd;
 mod zaic_vector;
 
-pub use coupler::{
-    couple, couple3, couple_unnormalized, cross_product_pieces, normalize_piece_list,
-};
+pub(crate) use coupler::couple_flat;
+pub use coupler::{couple, couple3, couple_unnormalized};
 pub use fit::{fit_pieces, Segment, FIT_TOLERANCE};
+pub(crate) use flat::FlatPieces;
 pub use pdmap_builder::PdMapBuilder;
 pub use reflector::{
     gen_unif_box, parse_point_box, parse_region_box, Aof, IndexBox, Reflector, ReflectorParams,

@@ -20,10 +20,10 @@
 //!   but have no effect (auto-peak refinement is not implemented; our IvP functions
 //!   build their own grids).
 
+use super::flat::FlatPieces;
 use super::rng::SplitMix64;
 use super::BuildError;
-use crate::build::coupler::normalize_piece_list;
-use crate::ivp::{Domain, IvpFunction, Piece, Snap};
+use crate::ivp::{Domain, IvpFunction, Piece, PieceRef, Snap};
 
 /// The seed of the smart-refinement queue's replacement choices unless set.
 pub const DEFAULT_SEED: u64 = 0x5EED_1DEA_2005_0829;
@@ -140,6 +140,8 @@ pub(crate) struct Regressor<'a, A: Aof + ?Sized> {
     corner_pt: Vec<u32>,
     native: Vec<f64>,
     pt: Vec<u32>,
+    /// Per dimension: (low, delta).
+    grid: Vec<(f64, f64)>,
 }
 
 impl<'a, A: Aof + ?Sized> Regressor<'a, A> {
@@ -154,13 +156,19 @@ impl<'a, A: Aof + ?Sized> Regressor<'a, A> {
             corner_pt: vec![0; corners * dim],
             native: vec![0.0; dim],
             pt: vec![0; dim],
+            grid: aof
+                .domain()
+                .dims()
+                .iter()
+                .map(|d| (d.low(), d.delta()))
+                .collect(),
         }
     }
 
     fn eval_at(&mut self) -> f64 {
-        let dom = self.aof.domain();
-        for (d, v) in self.native.iter_mut().enumerate() {
-            *v = dom.dim(d).value(self.pt[d]);
+        for ((v, &(low, delta)), &i) in self.native.iter_mut().zip(&self.grid).zip(&self.pt) {
+            // The same arithmetic as `Dim::value`, with the spacing precomputed.
+            *v = low + delta * f64::from(i);
         }
         let v = self.aof.eval_point(&self.native);
         if v == 0.0 {
@@ -424,57 +432,63 @@ pub fn gen_unif_box(domain: &Domain, amount: u32) -> Vec<u32> {
 }
 
 /// Tiles `outer` with boxes of `edge` points per dimension (truncated at the high
-/// edge), dimension 0 fastest, and appends them to `out` in **reverse** order.
-fn tile_reversed(outer: &IndexBox, edge: &[u32], out: &mut Vec<(Vec<u32>, Vec<u32>)>) {
+/// edge), dimension 0 fastest, and appends them to `out` in **reverse** order (the
+/// reference's `BoxSet` order), with zero functions.
+fn tile_reversed(outer: &IndexBox, edge: &[u32], out: &mut FlatPieces) {
     let dim = outer.lo.len();
-    let start = out.len();
-    let mut low = outer.lo.clone();
-    loop {
-        let hi: Vec<u32> = (0..dim)
-            .map(|d| (low[d].saturating_add(edge[d].max(1) - 1)).min(outer.hi[d]))
-            .collect();
-        out.push((low.clone(), hi));
-        let mut advanced = false;
-        for d in 0..dim {
-            let next = low[d].saturating_add(edge[d].max(1));
-            if next <= outer.hi[d] && next > low[d] {
-                low[d] = next;
-                advanced = true;
-                break;
-            }
-            low[d] = outer.lo[d];
-        }
-        if !advanced {
-            break;
-        }
+    let mut tiles = Vec::with_capacity(dim);
+    let mut count = 1usize;
+    for d in 0..dim {
+        let e = edge.get(d).copied().unwrap_or(1).max(1);
+        let n = (outer.hi[d] - outer.lo[d]) / e + 1;
+        tiles.push((e, n));
+        count = count.saturating_mul(n as usize);
     }
-    out[start..].reverse();
+    let mut lo = vec![0u32; dim];
+    let mut hi = vec![0u32; dim];
+    // Tile number t (dimension 0 fastest) in reverse: from count-1 down to 0.
+    for t in (0..count).rev() {
+        let mut rest = t;
+        for d in 0..dim {
+            let (e, n) = tiles[d];
+            let k = (rest % n as usize) as u32;
+            rest /= n as usize;
+            lo[d] = outer.lo[d] + k * e;
+            hi[d] = (lo[d] + (e - 1)).min(outer.hi[d]);
+        }
+        out.push_box(&lo, &hi);
+    }
 }
 
-/// `orig` minus `sub` as disjoint boxes (appended to `out`); nothing if `sub` covers it.
-fn subtract(lo: &[u32], hi: &[u32], sub: &IndexBox, out: &mut Vec<(Vec<u32>, Vec<u32>)>) {
+/// `lo..=hi` minus `sub` as disjoint boxes, appended to `out` in reverse order of
+/// generation (as the reference's `BoxSet`); nothing if `sub` covers the box.
+fn subtract_into(lo: &[u32], hi: &[u32], sub: &IndexBox, out: &mut FlatPieces) {
     if sub.contains_box(lo, hi) {
         return;
     }
     if !sub.intersects(lo, hi) {
-        out.push((lo.to_vec(), hi.to_vec()));
+        out.push_box(lo, hi);
         return;
     }
+    let mut parts: Vec<(Vec<u32>, Vec<u32>)> = Vec::new();
     let mut wlo = lo.to_vec();
     let mut whi = hi.to_vec();
     for d in 0..lo.len() {
         if sub.hi[d] < whi[d] {
             let mut l = wlo.clone();
             l[d] = sub.hi[d] + 1;
-            out.push((l, whi.clone()));
+            parts.push((l, whi.clone()));
             whi[d] = sub.hi[d];
         }
         if sub.lo[d] > wlo[d] {
             let mut h = whi.clone();
             h[d] = sub.lo[d] - 1;
-            out.push((wlo.clone(), h));
+            parts.push((wlo.clone(), h));
             wlo[d] = sub.lo[d];
         }
+    }
+    for (l, h) in parts.iter().rev() {
+        out.push_box(l, h);
     }
 }
 
@@ -483,7 +497,7 @@ pub struct Reflector<'a, A: Aof + ?Sized> {
     aof: &'a A,
     params: ReflectorParams,
     seed: u64,
-    pieces: Vec<Piece>,
+    pieces: FlatPieces,
     kinds: Vec<Kind>,
     warnings: Vec<String>,
 }
@@ -495,7 +509,7 @@ impl<'a, A: Aof + ?Sized> Reflector<'a, A> {
             aof,
             params: ReflectorParams::default(),
             seed: DEFAULT_SEED,
-            pieces: Vec::new(),
+            pieces: FlatPieces::with_capacity(aof.domain().len(), 0),
             kinds: Vec::new(),
             warnings: Vec::new(),
         }
@@ -651,15 +665,15 @@ impl<'a, A: Aof + ?Sized> Reflector<'a, A> {
         if dim == 0 {
             return Err(BuildError::Ivp(crate::ivp::IvpError::EmptyDomain));
         }
-        if dim > 16 {
+        if dim > crate::ivp::MAX_DIMS {
             return Err(BuildError::Ivp(crate::ivp::IvpError::TooManyDimensions(
                 dim,
             )));
         }
-        self.pieces.clear();
+        self.pieces = FlatPieces::with_capacity(dim, 0);
         self.kinds.clear();
         self.warnings.clear();
-        let p = self.params.clone();
+        let p = &self.params;
         let universe = IndexBox {
             lo: vec![0; dim],
             hi: dom.dims().iter().map(|d| d.max_index()).collect(),
@@ -677,42 +691,50 @@ impl<'a, A: Aof + ?Sized> Reflector<'a, A> {
         let mut reg = Regressor::new(self.aof, p.strict_range);
 
         // Stage 1: uniform pieces, then plateau and basin cut-outs.
-        let mut boxes = Vec::new();
-        tile_reversed(&universe, &edge, &mut boxes);
-        self.pieces.reserve(boxes.len());
-        for (lo, hi) in boxes {
-            self.pieces.push(Piece::new(lo, hi, vec![0.0; dim], 0.0));
-            self.kinds.push(Kind::Fitted);
-        }
+        tile_reversed(&universe, &edge, &mut self.pieces);
+        self.kinds.resize(self.pieces.len(), Kind::Fitted);
         let known = self.aof.min_max_known();
-        let cuts = p
+        let cuts: Vec<(IndexBox, Kind)> = p
             .plateau_regions
             .iter()
-            .map(|r| (r, Kind::Plateau))
-            .chain(p.basin_regions.iter().map(|r| (r, Kind::Basin)));
-        for (region, kind) in cuts {
+            .map(|r| (r.clone(), Kind::Plateau))
+            .chain(p.basin_regions.iter().map(|r| (r.clone(), Kind::Basin)))
+            .collect();
+        for (region, kind) in &cuts {
             if known.is_none() {
                 self.warnings.push(format!(
                     "{kind:?} region ignored: the objective has no known min/max"
                 ));
                 continue;
             }
-            self.cut_region(region, kind);
+            self.cut_region(region, *kind);
         }
         for i in 0..self.pieces.len() {
             self.fit_piece(&mut reg, i, known, queue.as_mut());
         }
 
         // Stage 2: directed refinement.
-        for (region, piece) in p.refine_regions.iter().zip(&p.refine_pieces) {
+        let pairs: Vec<(IndexBox, Vec<u32>)> = self
+            .params
+            .refine_regions
+            .iter()
+            .cloned()
+            .zip(self.params.refine_pieces.iter().cloned())
+            .collect();
+        for (region, piece) in &pairs {
             self.refine(&mut reg, region, piece, known, queue.as_mut());
         }
 
         // Stage 3: smart refinement.
         if let Some(q) = queue.as_mut() {
-            let pct = (self.pieces.len() as u64 * u64::from(p.smart_percent) / 100) as usize;
-            let amt = (p.smart_amount as usize).max(pct);
-            self.smart_refine(&mut reg, q, amt, p.smart_thresh);
+            let (amount, percent, thresh) = (
+                self.params.smart_amount,
+                self.params.smart_percent,
+                self.params.smart_thresh,
+            );
+            let pct = (self.pieces.len() as u64 * u64::from(percent) / 100) as usize;
+            let amt = (amount as usize).max(pct);
+            self.smart_refine(&mut reg, q, amt, thresh);
         }
         Ok(self.pieces.len())
     }
@@ -724,19 +746,21 @@ impl<'a, A: Aof + ?Sized> Reflector<'a, A> {
         known: Option<(f64, f64)>,
         queue: Option<&mut PQueue>,
     ) {
-        let piece = &mut self.pieces[i];
-        match (self.kinds[i], known) {
-            (Kind::Plateau, Some((_, max))) => {
-                piece.slopes.iter_mut().for_each(|s| *s = 0.0);
-                piece.intercept = max;
+        let (lo, hi, coefs) = self.pieces.split_mut(i);
+        let (slopes, rest) = coefs.split_at_mut(lo.len());
+        let constant = match (self.kinds[i], known) {
+            (Kind::Plateau, Some((_, max))) => Some(max),
+            (Kind::Basin, Some((min, _))) => Some(min),
+            _ => None,
+        };
+        match constant {
+            Some(v) => {
+                slopes.iter_mut().for_each(|s| *s = 0.0);
+                rest[0] = v;
             }
-            (Kind::Basin, Some((min, _))) => {
-                piece.slopes.iter_mut().for_each(|s| *s = 0.0);
-                piece.intercept = min;
-            }
-            _ => {
-                let (b, err) = reg.fit(&piece.lo, &piece.hi, &mut piece.slopes);
-                piece.intercept = b;
+            None => {
+                let (b, err) = reg.fit(lo, hi, slopes);
+                rest[0] = b;
                 if let Some(q) = queue {
                     q.insert(i, err);
                 }
@@ -744,36 +768,31 @@ impl<'a, A: Aof + ?Sized> Reflector<'a, A> {
         }
     }
 
-    /// Replaces the part of every piece inside `region` by one piece of `kind`.
+    /// Replaces the part of every piece inside `region` by one piece of `kind`
+    /// (pieces outside first, in order, then the remnants, then the region).
     fn cut_region(&mut self, region: &IndexBox, kind: Kind) {
         let dim = region.lo.len();
-        let old_p = std::mem::take(&mut self.pieces);
+        let old = std::mem::replace(&mut self.pieces, FlatPieces::with_capacity(dim, 0));
         let old_k = std::mem::take(&mut self.kinds);
-        let mut rest = Vec::new();
-        for (pc, k) in old_p.into_iter().zip(old_k) {
-            if region.intersects(&pc.lo, &pc.hi) {
-                let start = rest.len();
-                subtract(&pc.lo, &pc.hi, region, &mut rest);
-                rest[start..].reverse();
-                let _ = k;
+        let mut rest = FlatPieces::with_capacity(dim, 0);
+        for (pc, k) in old.iter().zip(old_k) {
+            if region.intersects(pc.lo, pc.hi) {
+                subtract_into(pc.lo, pc.hi, region, &mut rest);
             } else {
-                self.pieces.push(pc);
+                self.pieces.push(pc.lo, pc.hi, pc.slopes, pc.intercept);
                 self.kinds.push(k);
             }
         }
-        for (lo, hi) in rest {
-            self.pieces.push(Piece::new(lo, hi, vec![0.0; dim], 0.0));
+        for pc in rest.iter() {
+            self.pieces.push_box(pc.lo, pc.hi);
             self.kinds.push(Kind::Fitted);
         }
-        self.pieces.push(Piece::new(
-            region.lo.clone(),
-            region.hi.clone(),
-            vec![0.0; dim],
-            0.0,
-        ));
+        self.pieces.push_box(&region.lo, &region.hi);
         self.kinds.push(kind);
     }
 
+    /// Directed refinement (the reference's `RT_Focus`): pieces outside the region
+    /// keep their place and fit; the rest are cut away and the region re-tiled.
     fn refine(
         &mut self,
         reg: &mut Regressor<'_, A>,
@@ -783,18 +802,16 @@ impl<'a, A: Aof + ?Sized> Reflector<'a, A> {
         mut queue: Option<&mut PQueue>,
     ) {
         let dim = region.lo.len();
-        let old_p = std::mem::take(&mut self.pieces);
+        let old = std::mem::replace(&mut self.pieces, FlatPieces::with_capacity(dim, 0));
         let old_k = std::mem::take(&mut self.kinds);
-        let mut map = vec![usize::MAX; old_p.len()];
-        let mut fresh = Vec::new();
-        for (i, (pc, k)) in old_p.into_iter().zip(old_k).enumerate() {
-            if region.intersects(&pc.lo, &pc.hi) {
-                let start = fresh.len();
-                subtract(&pc.lo, &pc.hi, region, &mut fresh);
-                fresh[start..].reverse();
+        let mut map = vec![usize::MAX; old.len()];
+        let mut fresh = FlatPieces::with_capacity(dim, 0);
+        for (i, (pc, k)) in old.iter().zip(old_k).enumerate() {
+            if region.intersects(pc.lo, pc.hi) {
+                subtract_into(pc.lo, pc.hi, region, &mut fresh);
             } else {
                 map[i] = self.pieces.len();
-                self.pieces.push(pc);
+                self.pieces.push(pc.lo, pc.hi, pc.slopes, pc.intercept);
                 self.kinds.push(k);
             }
         }
@@ -808,14 +825,17 @@ impl<'a, A: Aof + ?Sized> Reflector<'a, A> {
             }
         }
         tile_reversed(region, piece, &mut fresh);
-        for (lo, hi) in fresh {
-            self.pieces.push(Piece::new(lo, hi, vec![0.0; dim], 0.0));
+        for pc in fresh.iter() {
+            self.pieces.push_box(pc.lo, pc.hi);
             self.kinds.push(Kind::Fitted);
             let i = self.pieces.len() - 1;
             self.fit_piece(reg, i, known, queue.as_deref_mut());
         }
     }
 
+    /// Smart refinement (the reference's `RT_Priority`): halve the worst-fitting piece
+    /// along its longest edge, refit both halves, repeat `amt` times or until the worst
+    /// error is at most `thresh`.
     fn smart_refine(
         &mut self,
         reg: &mut Regressor<'_, A>,
@@ -823,6 +843,9 @@ impl<'a, A: Aof + ?Sized> Reflector<'a, A> {
         mut amt: usize,
         thresh: f64,
     ) {
+        let dim = self.pieces.dim();
+        let mut new_lo = vec![0u32; dim];
+        let mut new_hi = vec![0u32; dim];
         while amt > 0 {
             let (worst, err) = match q.pop() {
                 Some(e) => e,
@@ -831,8 +854,7 @@ impl<'a, A: Aof + ?Sized> Reflector<'a, A> {
             if err <= thresh {
                 break;
             }
-            let dim = self.pieces[worst].lo.len();
-            let (lo, hi) = (&self.pieces[worst].lo, &self.pieces[worst].hi);
+            let (lo, hi) = self.pieces.bounds_mut(worst);
             let mut sd = 0;
             let mut sz = hi[0] - lo[0] + 1;
             for d in 1..dim {
@@ -846,19 +868,19 @@ impl<'a, A: Aof + ?Sized> Reflector<'a, A> {
                 continue;
             }
             let cut = lo[sd] + sz.div_ceil(2);
-            let mut new_lo = lo.clone();
+            new_lo.copy_from_slice(lo);
+            new_hi.copy_from_slice(hi);
             new_lo[sd] = cut;
-            let new_hi = hi.clone();
-            self.pieces[worst].hi[sd] = cut - 1;
-            self.pieces
-                .push(Piece::new(new_lo, new_hi, vec![0.0; dim], 0.0));
+            hi[sd] = cut - 1;
+            self.pieces.push_box(&new_lo, &new_hi);
             self.kinds.push(Kind::Fitted);
             let newix = self.pieces.len() - 1;
             for ix in [worst, newix] {
-                let pc = &mut self.pieces[ix];
-                let (b, e) = reg.fit(&pc.lo, &pc.hi, &mut pc.slopes);
-                pc.intercept = b;
-                if pc.lo != pc.hi {
+                let (lo, hi, coefs) = self.pieces.split_mut(ix);
+                let (slopes, rest) = coefs.split_at_mut(dim);
+                let (b, e) = reg.fit(lo, hi, slopes);
+                rest[0] = b;
+                if lo != hi {
                     q.insert(ix, e);
                 }
             }
@@ -866,47 +888,65 @@ impl<'a, A: Aof + ?Sized> Reflector<'a, A> {
         }
     }
 
-    /// The pieces built so far (before normalisation).
-    pub fn pieces(&self) -> &[Piece] {
-        &self.pieces
+    /// The number of pieces built so far.
+    pub fn len(&self) -> usize {
+        self.pieces.len()
     }
 
-    /// The largest fit error over the current pieces (0 when there are none), using
+    /// `true` before a build (or if a build made nothing).
+    pub fn is_empty(&self) -> bool {
+        self.pieces.len() == 0
+    }
+
+    /// The pieces built so far (before normalisation), as views.
+    pub fn pieces(&self) -> impl Iterator<Item = PieceRef<'_>> + '_ {
+        self.pieces.iter()
+    }
+
+    /// The pieces built so far (before normalisation), owned.
+    pub fn to_pieces(&self) -> Vec<Piece> {
+        self.pieces.to_pieces()
+    }
+
+    /// The largest fit error over the fitted pieces (0 when there are none), using
     /// the same error measure as smart refinement.
     pub fn max_fit_error(&self) -> f64 {
         let mut reg = Regressor::new(self.aof, self.params.strict_range);
-        let mut slopes = vec![0.0; self.aof.domain().len()];
+        let mut slopes = vec![0.0; self.pieces.dim()];
         self.pieces
             .iter()
             .zip(&self.kinds)
             .filter(|(_, k)| **k == Kind::Fitted)
-            .map(|(p, _)| reg.fit(&p.lo, &p.hi, &mut slopes).1)
+            .map(|(p, _)| reg.fit(p.lo, p.hi, &mut slopes).1)
             .fold(0.0, f64::max)
     }
 
     /// The IvP function, normalised to `[0, 100]` when `normalize` is set (the
     /// reference's default). Fails if nothing was built.
     pub fn extract(&self, normalize: bool) -> Result<IvpFunction, BuildError> {
-        if self.pieces.is_empty() {
-            return Err(BuildError::NoPieces);
-        }
-        let mut pieces = self.pieces.clone();
-        if normalize {
-            normalize_piece_list(&mut pieces, 0.0, 100.0);
-        }
-        Ok(IvpFunction::new(self.aof.domain().clone(), pieces)?)
+        self.clone_flat().finish(self.aof.domain(), normalize)
     }
 
-    /// Like [`extract`](Self::extract) but hands over the pieces without copying.
+    /// Like [`extract`](Self::extract) but consumes the reflector, saving a copy.
     pub fn into_function(self, normalize: bool) -> Result<IvpFunction, BuildError> {
-        if self.pieces.is_empty() {
+        self.pieces.finish(self.aof.domain(), normalize)
+    }
+
+    fn clone_flat(&self) -> FlatPieces {
+        self.pieces.clone()
+    }
+}
+
+impl FlatPieces {
+    /// Normalises (if asked) and makes the function.
+    fn finish(mut self, domain: &Domain, normalize: bool) -> Result<IvpFunction, BuildError> {
+        if self.len() == 0 {
             return Err(BuildError::NoPieces);
         }
-        let mut pieces = self.pieces;
         if normalize {
-            normalize_piece_list(&mut pieces, 0.0, 100.0);
+            self.normalize(0.0, 100.0);
         }
-        Ok(IvpFunction::new(self.aof.domain().clone(), pieces)?)
+        Ok(IvpFunction::new(domain.clone(), self.to_pieces())?)
     }
 }
 
@@ -1170,7 +1210,6 @@ mod tests {
         f.check_partition().unwrap();
         let inside = r
             .pieces()
-            .iter()
             .filter(|p| p.lo[0] >= 10 && p.hi[0] <= 30 && p.lo[1] >= 5 && p.hi[1] <= 15)
             .count();
         assert_eq!(inside, 11 * 6);
@@ -1203,7 +1242,7 @@ mod tests {
         let mut r = Reflector::new(&a);
         r.create("uniform_amount=12").unwrap();
         let before = r.max_fit_error();
-        let n0 = r.pieces().len();
+        let n0 = r.len();
         let mut r1 = Reflector::new(&a);
         let n1 = r1.create("uniform_amount=12 # smart_amount=60").unwrap();
         assert_eq!(n1, n0 + 60);
@@ -1215,23 +1254,20 @@ mod tests {
         r1.extract(true).unwrap().check_partition().unwrap();
         let mut r2 = Reflector::new(&a);
         r2.create("uniform_amount=12 # smart_amount=60").unwrap();
-        assert_eq!(r1.pieces(), r2.pieces());
+        assert_eq!(r1.to_pieces(), r2.to_pieces());
         // A tiny queue forces seeded replacements; same seed, same pieces.
         let run = |seed| {
             let mut r = Reflector::new(&a);
             r.set_seed(seed);
             r.create("uniform_amount=200 # smart_percent=50 # queue_levels=4")
                 .unwrap();
-            r.pieces().to_vec()
+            r.to_pieces()
         };
         assert_eq!(run(3), run(3));
         let mut r3 = Reflector::new(&a);
         r3.create("uniform_amount=12 # smart_amount=500 # smart_thresh=0.5")
             .unwrap();
-        assert!(
-            r3.pieces().len() < n0 + 500,
-            "the threshold stops refinement"
-        );
+        assert!(r3.len() < n0 + 500, "the threshold stops refinement");
         r3.extract(true).unwrap().check_partition().unwrap();
     }
 
