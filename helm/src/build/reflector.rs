@@ -124,6 +124,47 @@ impl Default for ReflectorParams {
     }
 }
 
+impl ReflectorParams {
+    /// Checks that every box and piece size fits `domain` (they may have been set
+    /// directly rather than parsed).
+    pub fn validate(&self, domain: &Domain) -> Result<(), BuildError> {
+        let dim = domain.len();
+        let bad = |what: &str, why: &str| BuildError::ReflectorParam {
+            param: what.to_string(),
+            value: String::new(),
+            why: why.to_string(),
+        };
+        let sizes = self
+            .uniform_piece
+            .iter()
+            .map(|e| ("uniform_piece", e))
+            .chain(self.refine_pieces.iter().map(|e| ("refine_piece", e)));
+        for (what, e) in sizes {
+            if e.len() != dim || e.contains(&0) {
+                return Err(bad(what, "needs one positive edge length per dimension"));
+            }
+        }
+        let regions = self
+            .refine_regions
+            .iter()
+            .map(|r| ("refine_region", r))
+            .chain(self.plateau_regions.iter().map(|r| ("plateau_region", r)))
+            .chain(self.basin_regions.iter().map(|r| ("basin_region", r)));
+        for (what, r) in regions {
+            let ok = r.lo.len() == dim
+                && r.hi.len() == dim
+                && (0..dim).all(|d| r.lo[d] <= r.hi[d] && r.hi[d] <= domain.dim(d).max_index());
+            if !ok {
+                return Err(bad(what, "the box does not lie within the domain"));
+            }
+        }
+        if self.uniform_amount == 0 {
+            return Err(bad("uniform_amount", "the value must be >= 1"));
+        }
+        Ok(())
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Kind {
     Fitted,
@@ -454,7 +495,7 @@ fn tile_reversed(outer: &IndexBox, edge: &[u32], out: &mut FlatPieces) {
             let k = (rest % n as usize) as u32;
             rest /= n as usize;
             lo[d] = outer.lo[d] + k * e;
-            hi[d] = (lo[d] + (e - 1)).min(outer.hi[d]);
+            hi[d] = lo[d].saturating_add(e - 1).min(outer.hi[d]);
         }
         out.push_box(&lo, &hi);
     }
@@ -646,8 +687,15 @@ impl<'a, A: Aof + ?Sized> Reflector<'a, A> {
         smart_amount: i64,
         smart_thresh: f64,
     ) -> Result<usize, BuildError> {
-        if uniform_amount >= 0 {
-            self.params.uniform_amount = u32::try_from(uniform_amount.max(1)).unwrap_or(u32::MAX);
+        if uniform_amount == 0 {
+            return Err(BuildError::ReflectorParam {
+                param: "uniform_amount".into(),
+                value: "0".into(),
+                why: "the value must be >= 1".into(),
+            });
+        }
+        if uniform_amount > 0 {
+            self.params.uniform_amount = u32::try_from(uniform_amount).unwrap_or(u32::MAX);
         }
         if smart_amount >= 0 {
             self.params.smart_amount = u32::try_from(smart_amount).unwrap_or(u32::MAX);
@@ -678,9 +726,10 @@ impl<'a, A: Aof + ?Sized> Reflector<'a, A> {
             lo: vec![0; dim],
             hi: dom.dims().iter().map(|d| d.max_index()).collect(),
         };
+        p.validate(dom)?;
         let edge = match &p.uniform_piece {
-            Some(e) if e.len() == dim => e.clone(),
-            _ => gen_unif_box(dom, p.uniform_amount),
+            Some(e) => e.clone(),
+            None => gen_unif_box(dom, p.uniform_amount),
         };
         let smart = p.smart_amount > 0 || p.smart_percent > 0;
         let mut queue = if smart {
@@ -1298,6 +1347,17 @@ mod tests {
             r.create("refine_piece = discrete @ x:1, y:1").is_err(),
             "unpaired"
         );
+        assert!(r.create_with(0, 0, 0.0).is_err());
+        let mut direct = Reflector::new(&a);
+        direct.params_mut().uniform_piece = Some(vec![3]);
+        assert!(direct.build().is_err(), "wrong dimension count");
+        direct.params_mut().uniform_piece = None;
+        direct.params_mut().refine_regions.push(IndexBox {
+            lo: vec![0, 0],
+            hi: vec![50, 3],
+        });
+        direct.params_mut().refine_pieces.push(vec![1, 1]);
+        assert!(direct.build().is_err(), "region outside the domain");
         // Entries that do not split in two are ignored, and case does not matter.
         assert_eq!(r.create("UNIFORM_AMOUNT=4 # junk # a=b=c").unwrap(), 4);
         assert_eq!(
