@@ -16,9 +16,12 @@
 //!   [`Reflector::set_seed`], so a build is deterministic for a seed.
 //! * Box subtraction (directed refinement, plateau/basin regions) yields a true
 //!   partition of the remainder.
-//! * `auto_peak`, `refine_point`, `uniform_grid` and `pcheck_thresh` are parsed and kept
-//!   but have no effect (auto-peak refinement is not implemented; our IvP functions
-//!   build their own grids).
+//! * Auto-peak refinement splits the piece with the highest maximum about 3:1 (the
+//!   reference's `quarterBox`) as its comment table intends: the reference code keeps
+//!   the whole box and makes an empty one for edges of 3 or 4 points; ours always makes
+//!   two non-empty halves. It is off by default.
+//! * `refine_point`, `uniform_grid` and `pcheck_thresh` are parsed and kept but have no
+//!   effect (our IvP functions build their own grids).
 
 use super::flat::FlatPieces;
 use super::rng::SplitMix64;
@@ -91,10 +94,11 @@ pub struct ReflectorParams {
     pub smart_thresh: f64,
     /// Priority-queue levels: the queue holds `2^(levels-1) - 1` pieces (0 disables).
     pub queue_levels: u32,
-    /// Auto-peak refinement (accepted, not implemented).
+    /// Auto-peak refinement: after smart refinement, repeatedly split the piece with
+    /// the highest maximum until it is a single point (or the budget is spent).
     pub auto_peak: bool,
-    /// Auto-peak piece budget (accepted, not implemented).
-    pub auto_peak_max_pcs: u32,
+    /// Auto-peak piece budget (`None`, or `-1` in a create string: unlimited).
+    pub auto_peak_max_pcs: Option<u32>,
     /// Clamp each piece's intercept so it stays within its sampled range.
     pub strict_range: bool,
     /// Partition-check threshold (accepted, no effect).
@@ -117,7 +121,7 @@ impl Default for ReflectorParams {
             smart_thresh: 0.0,
             queue_levels: 8,
             auto_peak: false,
-            auto_peak_max_pcs: 0,
+            auto_peak_max_pcs: None,
             strict_range: true,
             pcheck_thresh: 0.0,
         }
@@ -662,7 +666,9 @@ impl<'a, A: Aof + ?Sized> Reflector<'a, A> {
             }
             "queue_levels" => p.queue_levels = int(0)?.min(21),
             "auto_peak" => p.auto_peak = boolean()?,
-            "auto_peak_max_pcs" => p.auto_peak_max_pcs = int(0)?,
+            "auto_peak_max_pcs" => {
+                p.auto_peak_max_pcs = if value == "-1" { None } else { Some(int(0)?) };
+            }
             "pcheck_thresh" => {
                 p.pcheck_thresh = value
                     .parse()
@@ -784,6 +790,12 @@ impl<'a, A: Aof + ?Sized> Reflector<'a, A> {
             let pct = (self.pieces.len() as u64 * u64::from(percent) / 100) as usize;
             let amt = (amount as usize).max(pct);
             self.smart_refine(&mut reg, q, amt, thresh);
+        }
+
+        // Stage 4: auto-peak refinement.
+        if self.params.auto_peak {
+            let budget = self.params.auto_peak_max_pcs;
+            self.auto_peak(&mut reg, budget);
         }
         Ok(self.pieces.len())
     }
@@ -934,6 +946,58 @@ impl<'a, A: Aof + ?Sized> Reflector<'a, A> {
                 }
             }
             amt -= 1;
+        }
+    }
+
+    /// Auto-peak refinement (the reference's `RT_AutoPeak`): split the fitted piece
+    /// with the highest maximum near its high (slope ≥ 1) or low end, refit both parts,
+    /// until the best piece is a single point or `budget` new pieces were made.
+    fn auto_peak(&mut self, reg: &mut Regressor<'_, A>, budget: Option<u32>) {
+        let Some(mut q) = PQueue::new(8, self.seed ^ 0xA5A5_A5A5) else {
+            return;
+        };
+        for i in 0..self.pieces.len() {
+            if self.kinds[i] == Kind::Fitted {
+                q.insert(i, self.pieces.get(i).max_val());
+            }
+        }
+        let dim = self.pieces.dim();
+        let mut new_lo = vec![0u32; dim];
+        let mut new_hi = vec![0u32; dim];
+        let mut made = 0u32;
+        while budget.is_none_or(|b| made < b) {
+            let Some((best, _)) = q.pop() else { break };
+            let p = self.pieces.get(best);
+            let mut sd = 0;
+            let mut sz = p.hi[0] - p.lo[0] + 1;
+            for d in 1..dim {
+                let s = p.hi[d] - p.lo[d] + 1;
+                if s > sz {
+                    sz = s;
+                    sd = d;
+                }
+            }
+            if sz <= 1 {
+                break;
+            }
+            let share = if p.slopes[sd] < 1.0 { 0.25 } else { 0.75 };
+            let delta = ((f64::from(sz) * share) as u32).clamp(1, sz - 1);
+            let (lo, hi) = self.pieces.bounds_mut(best);
+            new_lo.copy_from_slice(lo);
+            new_hi.copy_from_slice(hi);
+            new_lo[sd] = lo[sd] + delta;
+            hi[sd] = lo[sd] + delta - 1;
+            self.pieces.push_box(&new_lo, &new_hi);
+            self.kinds.push(Kind::Fitted);
+            let newix = self.pieces.len() - 1;
+            for ix in [best, newix] {
+                let (lo, hi, coefs) = self.pieces.split_mut(ix);
+                let (slopes, rest) = coefs.split_at_mut(dim);
+                let (b, _) = reg.fit(lo, hi, slopes);
+                rest[0] = b;
+                q.insert(ix, self.pieces.get(ix).max_val());
+            }
+            made += 1;
         }
     }
 
@@ -1321,6 +1385,32 @@ mod tests {
     }
 
     #[test]
+    fn auto_peak_isolates_the_maximum() {
+        let a = bump();
+        let mut r = Reflector::new(&a);
+        let n0 = r.create("uniform_amount=20").unwrap();
+        let mut p = Reflector::new(&a);
+        let n = p
+            .create("uniform_amount=20 # auto_peak=true # auto_peak_max_pcs=1")
+            .unwrap();
+        assert_eq!(n, n0 + 1, "the budget bounds the new pieces");
+        p.extract(true).unwrap().check_partition().unwrap();
+        let mut u = Reflector::new(&a);
+        u.create("uniform_amount=20 # auto_peak=true # auto_peak_max_pcs=-1")
+            .unwrap();
+        let f = u.extract(false).unwrap();
+        f.check_partition().unwrap();
+        // Unlimited: it stops once the best piece is a single point, the peak (20, 2.0).
+        let best = f
+            .pieces()
+            .max_by(|x, y| x.max_val().total_cmp(&y.max_val()))
+            .unwrap();
+        assert_eq!(best.lo, best.hi);
+        assert!((f.max_wt() - 100.0).abs() < 1.0, "{}", f.max_wt());
+        assert!(r.create("auto_peak=maybe").is_err());
+    }
+
+    #[test]
     fn create_string_errors() {
         let a = bump();
         let mut r = Reflector::new(&a);
@@ -1378,7 +1468,7 @@ mod tests {
             amount in 1u32..150, smart in 0u32..60, pct in 0u32..40,
             rx in (0u32..49, 0u32..49), ry in (0u32..25, 0u32..25),
             px in 1u32..10, py in 1u32..6, levels in 0u32..9, seed in any::<u64>(),
-            plateau in any::<bool>(),
+            plateau in any::<bool>(), peak in proptest::option::of(-1i32..40),
         ) {
             let a = bump();
             let mut r = Reflector::new(&a);
@@ -1392,6 +1482,9 @@ mod tests {
             );
             if plateau {
                 s.push_str(" # plateau_region = discrete @ x:30:40, y:3:9");
+            }
+            if let Some(m) = peak {
+                s.push_str(&format!(" # auto_peak=true # auto_peak_max_pcs={m}"));
             }
             r.create(&s).unwrap();
             let f = r.extract(true).unwrap();
