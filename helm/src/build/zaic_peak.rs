@@ -53,6 +53,7 @@ pub struct ZaicPeak {
     components: Vec<PeakComponent>,
     value_wrap: bool,
     summit_insist: bool,
+    warnings: Vec<String>,
 }
 
 impl ZaicPeak {
@@ -71,6 +72,7 @@ impl ZaicPeak {
             components: vec![PeakComponent::default()],
             value_wrap: false,
             summit_insist: true,
+            warnings: Vec::new(),
         })
     }
 
@@ -100,10 +102,24 @@ impl ZaicPeak {
         index: usize,
     ) -> Result<(), BuildError> {
         let count = self.components.len();
+        if index >= count {
+            return Err(BuildError::NoSuchComponent { index, count });
+        }
         let summit = finite("summit", summit)?;
-        let peakwidth = finite("peakwidth", peakwidth)?.max(0.0);
-        let basewidth = finite("basewidth", basewidth)?.max(0.0);
+        let peakwidth = finite("peakwidth", peakwidth)?;
+        let basewidth = finite("basewidth", basewidth)?;
         let summitdelta = finite("summitdelta", summitdelta)?;
+        for (name, v) in [
+            ("peakwidth", peakwidth),
+            ("basewidth", basewidth),
+            ("summitdelta", summitdelta),
+        ] {
+            if v < 0.0 {
+                self.warnings
+                    .push(format!("component {index}: {name} {v} < 0 taken as 0"));
+            }
+        }
+        let (peakwidth, basewidth) = (peakwidth.max(0.0), basewidth.max(0.0));
         let minutil = finite("minutil", minutil)?;
         let maxutil = finite("maxutil", maxutil)?;
         if minutil >= maxutil {
@@ -122,6 +138,11 @@ impl ZaicPeak {
             maxutil,
         };
         Ok(())
+    }
+
+    /// Notes about clamped parameters (negative widths or deltas).
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
     }
 
     /// Treats the domain as a circle (for course), off by default.
@@ -366,6 +387,7 @@ mod tests {
         z.set_params(1.0, -5.0, -5.0, 500.0, 0.0, 50.0, 0).unwrap();
         let c = z.components()[0];
         assert_eq!((c.peakwidth, c.basewidth, c.summitdelta), (0.0, 0.0, 50.0));
+        assert_eq!(z.warnings().len(), 2);
         let one: Domain = "x:3:3:1".parse().unwrap();
         assert!(ZaicPeak::new(&one, "x").unwrap().extract(true).is_err());
     }
