@@ -1,0 +1,1504 @@
+//! OF_Reflector: approximates an arbitrary objective function by linear pieces
+//! (spec §3.6, §14 item 23; `shared/bench/PROBLEMS.md` §5 "refl").
+//!
+//! An [`Aof`] (the reference's "abstract objective function") gives a utility at any
+//! grid point. The [`Reflector`] tiles the domain with equal boxes, cuts out plateau and
+//! basin regions, re-tiles `refine_region`s finer, fits each box with the corner +
+//! centre [`Regressor`] and, if asked, repeatedly halves the worst-fitting boxes (smart
+//! refinement). Behaviours such as AvoidCollision describe their objective this way.
+//!
+//! Compatibility notes:
+//! * Uniform boxes are generated with dimension 0 fastest and stored in **reverse**
+//!   order, as the reference's `BoxSet` does, so the pieces match its dumps one for one.
+//! * The reference's bounded priority queue replaces a `rand()`-chosen leaf when full
+//!   (and duplicates its first entry). Ours is a clean bounded max-heap whose full-queue
+//!   replacement leaf is drawn from a [`SplitMix64`] seeded with [`DEFAULT_SEED`] or
+//!   [`Reflector::set_seed`], so a build is deterministic for a seed.
+//! * Box subtraction (directed refinement, plateau/basin regions) yields a true
+//!   partition of the remainder.
+//! * Auto-peak refinement splits the piece with the highest maximum about 3:1 (the
+//!   reference's `quarterBox`) as its comment table intends: the reference code keeps
+//!   the whole box and makes an empty one for edges of 3 or 4 points; ours always makes
+//!   two non-empty halves. It is off by default.
+//! * `refine_point`, `uniform_grid` and `pcheck_thresh` are parsed and kept but have no
+//!   effect (our IvP functions build their own grids).
+
+use super::flat::FlatPieces;
+use super::rng::SplitMix64;
+use super::BuildError;
+use crate::ivp::{Domain, IvpFunction, Piece, PieceRef, Snap};
+
+/// The seed of the smart-refinement queue's replacement choices unless set.
+pub const DEFAULT_SEED: u64 = 0x5EED_1DEA_2005_0829;
+
+/// An objective function the Reflector can sample.
+pub trait Aof {
+    /// The domain the function is defined over.
+    fn domain(&self) -> &Domain;
+    /// The utility at a point given in native values (one per dimension, in order).
+    fn eval_point(&self, vals: &[f64]) -> f64;
+    /// The utility at a point given by indices; consulted only when
+    /// [`eval_point`](Self::eval_point) returns exactly 0 (as the reference does).
+    fn eval_box(&self, _index: &[u32]) -> f64 {
+        0.0
+    }
+    /// The function's known minimum and maximum, if any (for basins and plateaus).
+    fn min_max_known(&self) -> Option<(f64, f64)> {
+        None
+    }
+}
+
+/// An index-space box: `lo[d]..=hi[d]` per dimension.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct IndexBox {
+    /// Lowest index per dimension.
+    pub lo: Vec<u32>,
+    /// Highest index per dimension.
+    pub hi: Vec<u32>,
+}
+
+impl IndexBox {
+    fn intersects(&self, lo: &[u32], hi: &[u32]) -> bool {
+        (0..lo.len()).all(|d| self.lo[d] <= hi[d] && lo[d] <= self.hi[d])
+    }
+
+    fn contains_box(&self, lo: &[u32], hi: &[u32]) -> bool {
+        (0..lo.len()).all(|d| self.lo[d] <= lo[d] && hi[d] <= self.hi[d])
+    }
+}
+
+/// The Reflector's settings, as set by a create string or directly.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReflectorParams {
+    /// Requested number of uniform pieces (≥ 1; used when no uniform piece is given).
+    pub uniform_amount: u32,
+    /// Uniform piece edge lengths in points per dimension (overrides the amount).
+    pub uniform_piece: Option<Vec<u32>>,
+    /// Requested grid cell size (kept for compatibility, no effect).
+    pub uniform_grid: Option<Vec<u32>>,
+    /// Regions to re-tile finer, each paired with `refine_pieces[i]`.
+    pub refine_regions: Vec<IndexBox>,
+    /// Piece edge lengths for each refine region.
+    pub refine_pieces: Vec<Vec<u32>>,
+    /// Points of interest (kept for compatibility, no effect).
+    pub refine_points: Vec<Vec<u32>>,
+    /// Regions that become one constant piece at the known maximum.
+    pub plateau_regions: Vec<IndexBox>,
+    /// Regions that become one constant piece at the known minimum.
+    pub basin_regions: Vec<IndexBox>,
+    /// Pieces to add by smart refinement.
+    pub smart_amount: u32,
+    /// Pieces to add by smart refinement, as a percentage of the pieces so far.
+    pub smart_percent: u32,
+    /// Stop smart refinement when the worst fit error is at most this.
+    pub smart_thresh: f64,
+    /// Priority-queue levels: the queue holds `2^(levels-1) - 1` pieces (0 disables).
+    pub queue_levels: u32,
+    /// Auto-peak refinement: after smart refinement, repeatedly split the piece with
+    /// the highest maximum until it is a single point (or the budget is spent).
+    pub auto_peak: bool,
+    /// Auto-peak piece budget (`None`, or `-1` in a create string: unlimited).
+    pub auto_peak_max_pcs: Option<u32>,
+    /// Clamp each piece's intercept so it stays within its sampled range.
+    pub strict_range: bool,
+    /// Partition-check threshold (accepted, no effect).
+    pub pcheck_thresh: f64,
+}
+
+impl Default for ReflectorParams {
+    fn default() -> Self {
+        ReflectorParams {
+            uniform_amount: 1,
+            uniform_piece: None,
+            uniform_grid: None,
+            refine_regions: Vec::new(),
+            refine_pieces: Vec::new(),
+            refine_points: Vec::new(),
+            plateau_regions: Vec::new(),
+            basin_regions: Vec::new(),
+            smart_amount: 0,
+            smart_percent: 0,
+            smart_thresh: 0.0,
+            queue_levels: 8,
+            auto_peak: false,
+            auto_peak_max_pcs: None,
+            strict_range: true,
+            pcheck_thresh: 0.0,
+        }
+    }
+}
+
+impl ReflectorParams {
+    /// Checks that every box and piece size fits `domain` (they may have been set
+    /// directly rather than parsed).
+    pub fn validate(&self, domain: &Domain) -> Result<(), BuildError> {
+        let dim = domain.len();
+        let bad = |what: &str, why: &str| BuildError::ReflectorParam {
+            param: what.to_string(),
+            value: String::new(),
+            why: why.to_string(),
+        };
+        let sizes = self
+            .uniform_piece
+            .iter()
+            .map(|e| ("uniform_piece", e))
+            .chain(self.refine_pieces.iter().map(|e| ("refine_piece", e)));
+        for (what, e) in sizes {
+            if e.len() != dim || e.contains(&0) {
+                return Err(bad(what, "needs one positive edge length per dimension"));
+            }
+        }
+        let regions = self
+            .refine_regions
+            .iter()
+            .map(|r| ("refine_region", r))
+            .chain(self.plateau_regions.iter().map(|r| ("plateau_region", r)))
+            .chain(self.basin_regions.iter().map(|r| ("basin_region", r)));
+        for (what, r) in regions {
+            let ok = r.lo.len() == dim
+                && r.hi.len() == dim
+                && (0..dim).all(|d| r.lo[d] <= r.hi[d] && r.hi[d] <= domain.dim(d).max_index());
+            if !ok {
+                return Err(bad(what, "the box does not lie within the domain"));
+            }
+        }
+        if self.uniform_amount == 0 {
+            return Err(bad("uniform_amount", "the value must be >= 1"));
+        }
+        Ok(())
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    Fitted,
+    Plateau,
+    Basin,
+}
+
+/// The reference's degree-1 `Regressor`: fits a linear function to a box from its
+/// corners and centre (spec §3.6).
+pub(crate) struct Regressor<'a, A: Aof + ?Sized> {
+    aof: &'a A,
+    strict_range: bool,
+    corner_val: Vec<f64>,
+    corner_pt: Vec<u32>,
+    native: Vec<f64>,
+    pt: Vec<u32>,
+    /// Per dimension: (low, delta).
+    grid: Vec<(f64, f64)>,
+}
+
+impl<'a, A: Aof + ?Sized> Regressor<'a, A> {
+    /// A regressor over `aof`.
+    pub(crate) fn new(aof: &'a A, strict_range: bool) -> Self {
+        let dim = aof.domain().len();
+        let corners = 1usize << dim.min(20);
+        Regressor {
+            aof,
+            strict_range,
+            corner_val: vec![0.0; corners],
+            corner_pt: vec![0; corners * dim],
+            native: vec![0.0; dim],
+            pt: vec![0; dim],
+            grid: aof
+                .domain()
+                .dims()
+                .iter()
+                .map(|d| (d.low(), d.delta()))
+                .collect(),
+        }
+    }
+
+    fn eval_at(&mut self) -> f64 {
+        for ((v, &(low, delta)), &i) in self.native.iter_mut().zip(&self.grid).zip(&self.pt) {
+            // The same arithmetic as `Dim::value`, with the spacing precomputed.
+            *v = low + delta * f64::from(i);
+        }
+        let v = self.aof.eval_point(&self.native);
+        if v == 0.0 {
+            self.aof.eval_box(&self.pt)
+        } else {
+            v
+        }
+    }
+
+    /// Fits box `lo..=hi`: writes the slopes, returns `(intercept, fit error)` where
+    /// the error is `sqrt(Σ residual²)` over the samples divided by their count.
+    pub(crate) fn fit(&mut self, lo: &[u32], hi: &[u32], slopes: &mut [f64]) -> (f64, f64) {
+        let dim = lo.len();
+        let corners = 1usize << dim;
+        let mut emask = 0usize;
+        for d in 0..dim {
+            if lo[d] == hi[d] {
+                emask |= 1 << d;
+            }
+        }
+        for i in 0..corners {
+            for d in 0..dim {
+                self.corner_pt[i * dim + d] = if i & (1 << d) != 0 { hi[d] } else { lo[d] };
+            }
+            if i > 0 && i & emask != 0 {
+                self.corner_val[i] = self.corner_val[i & !emask];
+            } else {
+                self.pt
+                    .copy_from_slice(&self.corner_pt[i * dim..(i + 1) * dim]);
+                self.corner_val[i] = self.eval_at();
+            }
+        }
+        let mut center = false;
+        for d in 0..dim {
+            let diff = hi[d] - lo[d];
+            if diff > 1 {
+                center = true;
+            }
+            self.pt[d] = lo[d] + diff / 2;
+        }
+        let center_val = if center { self.eval_at() } else { 0.0 };
+
+        let cv = &self.corner_val[..corners];
+        let mut high = cv[0];
+        let mut low = cv[0];
+        for &v in &cv[1..] {
+            if v > high {
+                high = v;
+            }
+            if v < low {
+                low = v;
+            }
+        }
+        if center {
+            high = high.max(center_val);
+            low = low.min(center_val);
+        }
+        for d in 0..dim {
+            let run = f64::from(hi[d] - lo[d]);
+            slopes[d] = if run == 0.0 {
+                0.0
+            } else {
+                let mask = 1usize << d;
+                let mut rise = 0.0;
+                for i in (0..corners).filter(|i| i & mask != 0) {
+                    rise += cv[i] - cv[i - mask];
+                }
+                rise /= corners as f64 / 2.0;
+                rise / run
+            };
+        }
+        let plane = |p: &[u32]| -> f64 {
+            let mut s = 0.0;
+            for d in 0..dim {
+                s += slopes[d] * f64::from(p[d]);
+            }
+            s
+        };
+        let mut total = 0.0;
+        let mut max_i = f64::INFINITY;
+        let mut min_i = f64::NEG_INFINITY;
+        for (pt, &v) in self.corner_pt.chunks_exact(dim.max(1)).zip(cv) {
+            let pv = plane(pt);
+            total += v - pv;
+            max_i = max_i.min(high - pv);
+            min_i = min_i.max(low - pv);
+        }
+        if center {
+            let pv = plane(&self.pt);
+            total += center_val - pv;
+            max_i = max_i.min(high - pv);
+            min_i = min_i.max(low - pv);
+        }
+        let count = corners + usize::from(center);
+        let mut intercept = total / count as f64;
+        if self.strict_range {
+            if intercept > max_i {
+                intercept = max_i;
+            }
+            if intercept < min_i {
+                intercept = min_i;
+            }
+        }
+        let lin = |p: &[u32]| -> f64 {
+            let mut s = intercept;
+            for d in 0..dim {
+                s += slopes[d] * f64::from(p[d]);
+            }
+            s
+        };
+        let mut err = 0.0;
+        for (pt, &v) in self.corner_pt.chunks_exact(dim.max(1)).zip(cv) {
+            let r = lin(pt) - v;
+            err += r * r;
+        }
+        if center {
+            let r = lin(&self.pt) - center_val;
+            err += r * r;
+        }
+        (intercept, err.sqrt() / count as f64)
+    }
+}
+
+/// A bounded max-priority queue of piece indices keyed by fit error. When full, a new
+/// entry replaces a leaf chosen by the seeded generator if it is at least as bad.
+struct PQueue {
+    cap: usize,
+    keys: Vec<usize>,
+    vals: Vec<f64>,
+    rng: SplitMix64,
+}
+
+impl PQueue {
+    fn new(levels: u32, seed: u64) -> Option<Self> {
+        if levels == 0 {
+            return None;
+        }
+        let cap = (1usize << (levels.min(21) - 1)).saturating_sub(1).max(1);
+        Some(PQueue {
+            cap,
+            keys: Vec::with_capacity(cap),
+            vals: Vec::with_capacity(cap),
+            rng: SplitMix64::new(seed),
+        })
+    }
+
+    fn insert(&mut self, key: usize, val: f64) {
+        let mut ix = if self.keys.len() < self.cap {
+            self.keys.push(key);
+            self.vals.push(val);
+            self.keys.len() - 1
+        } else {
+            let n = self.keys.len();
+            let first_leaf = n / 2;
+            let leaf = first_leaf + self.rng.below(n - first_leaf);
+            if val < self.vals[leaf] {
+                return;
+            }
+            self.keys[leaf] = key;
+            self.vals[leaf] = val;
+            leaf
+        };
+        while ix > 0 {
+            let parent = (ix - 1) / 2;
+            if self.vals[parent] >= self.vals[ix] {
+                break;
+            }
+            self.keys.swap(ix, parent);
+            self.vals.swap(ix, parent);
+            ix = parent;
+        }
+    }
+
+    fn pop(&mut self) -> Option<(usize, f64)> {
+        if self.keys.is_empty() {
+            return None;
+        }
+        let top = (self.keys[0], self.vals[0]);
+        let last = self.keys.len() - 1;
+        self.keys.swap(0, last);
+        self.vals.swap(0, last);
+        self.keys.pop();
+        self.vals.pop();
+        let n = self.keys.len();
+        let mut ix = 0;
+        loop {
+            let (l, r) = (2 * ix + 1, 2 * ix + 2);
+            let mut big = ix;
+            if l < n && self.vals[l] > self.vals[big] {
+                big = l;
+            }
+            if r < n && self.vals[r] > self.vals[big] {
+                big = r;
+            }
+            if big == ix {
+                break;
+            }
+            self.keys.swap(ix, big);
+            self.vals.swap(ix, big);
+            ix = big;
+        }
+        Some(top)
+    }
+
+    fn drain(&mut self) -> Vec<(usize, f64)> {
+        let mut out = Vec::with_capacity(self.keys.len());
+        while let Some(e) = self.pop() {
+            out.push(e);
+        }
+        out
+    }
+}
+
+/// The uniform piece size for at most `amount` pieces (the reference's `genUnifBox`):
+/// edge lengths in points per dimension. Repeatedly adds a split to the not-yet-maxed
+/// dimension with the largest current edge (first on ties) while the piece count stays
+/// within `amount`.
+pub fn gen_unif_box(domain: &Domain, amount: u32) -> Vec<u32> {
+    let dim = domain.len();
+    let pts: Vec<f64> = domain
+        .dims()
+        .iter()
+        .map(|d| f64::from(d.points()))
+        .collect();
+    let max_split: Vec<f64> = pts.iter().map(|&p| ((p + 1.0) / 2.0).ceil()).collect();
+    let mut split = vec![1.0f64; dim];
+    let mut maxed = vec![false; dim];
+    let mut size = pts.clone();
+    let amount = f64::from(amount.max(1));
+    while maxed.iter().any(|m| !m) {
+        let mut bd = usize::MAX;
+        let mut best = 0.0;
+        for d in 0..dim {
+            if !maxed[d] && size[d] > best {
+                best = size[d];
+                bd = d;
+            }
+        }
+        if bd == usize::MAX {
+            break;
+        }
+        let mut amt = 1.0;
+        for d in 0..dim {
+            let s = if d == bd { split[d] + 1.0 } else { split[d] };
+            let edge = (pts[d] / s).ceil();
+            amt *= (pts[d] / edge).ceil();
+        }
+        if amt > amount {
+            maxed[bd] = true;
+        } else {
+            split[bd] += 1.0;
+            size[bd] = pts[bd] / split[bd];
+        }
+        if split[bd] >= max_split[bd] {
+            maxed[bd] = true;
+        }
+    }
+    (0..dim)
+        .map(|d| (pts[d] / split[d]).ceil() as u32)
+        .collect()
+}
+
+/// Tiles `outer` with boxes of `edge` points per dimension (truncated at the high
+/// edge), dimension 0 fastest, and appends them to `out` in **reverse** order (the
+/// reference's `BoxSet` order), with zero functions.
+fn tile_reversed(outer: &IndexBox, edge: &[u32], out: &mut FlatPieces) {
+    let dim = outer.lo.len();
+    let mut tiles = Vec::with_capacity(dim);
+    let mut count = 1usize;
+    for d in 0..dim {
+        let e = edge.get(d).copied().unwrap_or(1).max(1);
+        let n = (outer.hi[d] - outer.lo[d]) / e + 1;
+        tiles.push((e, n));
+        count = count.saturating_mul(n as usize);
+    }
+    let mut lo = vec![0u32; dim];
+    let mut hi = vec![0u32; dim];
+    // Tile number t (dimension 0 fastest) in reverse: from count-1 down to 0.
+    for t in (0..count).rev() {
+        let mut rest = t;
+        for d in 0..dim {
+            let (e, n) = tiles[d];
+            let k = (rest % n as usize) as u32;
+            rest /= n as usize;
+            lo[d] = outer.lo[d] + k * e;
+            hi[d] = lo[d].saturating_add(e - 1).min(outer.hi[d]);
+        }
+        out.push_box(&lo, &hi);
+    }
+}
+
+/// `lo..=hi` minus `sub` as disjoint boxes, appended to `out` in reverse order of
+/// generation (as the reference's `BoxSet`); nothing if `sub` covers the box.
+fn subtract_into(lo: &[u32], hi: &[u32], sub: &IndexBox, out: &mut FlatPieces) {
+    if sub.contains_box(lo, hi) {
+        return;
+    }
+    if !sub.intersects(lo, hi) {
+        out.push_box(lo, hi);
+        return;
+    }
+    let mut parts: Vec<(Vec<u32>, Vec<u32>)> = Vec::new();
+    let mut wlo = lo.to_vec();
+    let mut whi = hi.to_vec();
+    for d in 0..lo.len() {
+        if sub.hi[d] < whi[d] {
+            let mut l = wlo.clone();
+            l[d] = sub.hi[d] + 1;
+            parts.push((l, whi.clone()));
+            whi[d] = sub.hi[d];
+        }
+        if sub.lo[d] > wlo[d] {
+            let mut h = whi.clone();
+            h[d] = sub.lo[d] - 1;
+            parts.push((wlo.clone(), h));
+            wlo[d] = sub.lo[d];
+        }
+    }
+    for (l, h) in parts.iter().rev() {
+        out.push_box(l, h);
+    }
+}
+
+/// Builds a piecewise-linear approximation of an [`Aof`].
+pub struct Reflector<'a, A: Aof + ?Sized> {
+    aof: &'a A,
+    params: ReflectorParams,
+    seed: u64,
+    pieces: FlatPieces,
+    kinds: Vec<Kind>,
+    warnings: Vec<String>,
+}
+
+impl<'a, A: Aof + ?Sized> Reflector<'a, A> {
+    /// A reflector over `aof` with default parameters (one uniform piece).
+    pub fn new(aof: &'a A) -> Self {
+        Reflector {
+            aof,
+            params: ReflectorParams::default(),
+            seed: DEFAULT_SEED,
+            pieces: FlatPieces::with_capacity(aof.domain().len(), 0),
+            kinds: Vec::new(),
+            warnings: Vec::new(),
+        }
+    }
+
+    /// The current parameters.
+    pub fn params(&self) -> &ReflectorParams {
+        &self.params
+    }
+
+    /// The parameters, for direct editing.
+    pub fn params_mut(&mut self) -> &mut ReflectorParams {
+        &mut self.params
+    }
+
+    /// Seeds the smart-refinement queue's replacement choices.
+    pub fn set_seed(&mut self, seed: u64) {
+        self.seed = seed;
+    }
+
+    /// Notes about requests that were ignored during the last build.
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+
+    /// Applies a create string `param=value # param=value ...` (lower-cased; entries
+    /// that do not split into exactly two parts on `=` are ignored, as in the
+    /// reference). Stops at the first bad parameter.
+    pub fn set_params_str(&mut self, s: &str) -> Result<(), BuildError> {
+        let s = s.trim().to_lowercase();
+        for entry in s.split('#') {
+            let parts: Vec<&str> = entry.trim().split('=').collect();
+            if parts.len() == 2 {
+                self.set_param(parts[0], parts[1])?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Sets one parameter by name (see spec §3.6 for the list).
+    pub fn set_param(&mut self, param: &str, value: &str) -> Result<(), BuildError> {
+        let param = param.trim().to_lowercase();
+        let value = value.trim().to_lowercase();
+        let bad = |why: &str| BuildError::ReflectorParam {
+            param: param.clone(),
+            value: value.clone(),
+            why: why.to_string(),
+        };
+        let int = |min: i64| -> Result<u32, BuildError> {
+            let v: i64 = value
+                .parse()
+                .map_err(|_| bad("the value must be an integer"))?;
+            if v < min {
+                return Err(bad(&format!("the value must be >= {min}")));
+            }
+            u32::try_from(v).map_err(|_| bad("the value is too large"))
+        };
+        let boolean = || -> Result<bool, BuildError> {
+            match value.as_str() {
+                "true" => Ok(true),
+                "false" => Ok(false),
+                _ => Err(bad("the value must be true or false")),
+            }
+        };
+        let dom = self.aof.domain();
+        let p = &mut self.params;
+        match param.as_str() {
+            "strict_range" => p.strict_range = boolean()?,
+            "uniform_amount" | "uniform_amt" => p.uniform_amount = int(1)?,
+            "uniform_piece" | "uniform_box" => {
+                p.uniform_piece = Some(parse_point_box(&value, dom)?)
+            }
+            "uniform_grid" => p.uniform_grid = Some(parse_point_box(&value, dom)?),
+            "refine_region" | "focus_region" => {
+                if p.refine_regions.len() != p.refine_pieces.len() {
+                    return Err(bad("refine_region and refine_piece must come in pairs"));
+                }
+                p.refine_regions.push(parse_region_box(&value, dom)?);
+            }
+            "refine_piece" | "focus_box" => {
+                if p.refine_regions.len() != p.refine_pieces.len() + 1 {
+                    return Err(bad("a refine_piece must follow a refine_region"));
+                }
+                match parse_point_box(&value, dom) {
+                    Ok(b) => p.refine_pieces.push(b),
+                    Err(e) => {
+                        p.refine_regions.pop();
+                        return Err(e);
+                    }
+                }
+            }
+            "refine_clear" => {
+                p.refine_regions.clear();
+                p.refine_pieces.clear();
+            }
+            "refine_point" => p.refine_points.push(parse_point_box(&value, dom)?),
+            "plateau_region" => p.plateau_regions.push(parse_region_box(&value, dom)?),
+            "basin_region" => p.basin_regions.push(parse_region_box(&value, dom)?),
+            "smart_amount" | "priority_amt" => p.smart_amount = int(0)?,
+            "smart_percent" => p.smart_percent = int(0)?,
+            "smart_thresh" | "priority_thresh" => {
+                let v: f64 = value
+                    .parse()
+                    .map_err(|_| bad("the value must be a number"))?;
+                if !(v >= 0.0 && v.is_finite()) {
+                    return Err(bad("the value must be >= 0"));
+                }
+                p.smart_thresh = v;
+            }
+            "queue_levels" => p.queue_levels = int(0)?.min(21),
+            "auto_peak" => p.auto_peak = boolean()?,
+            "auto_peak_max_pcs" => {
+                p.auto_peak_max_pcs = if value == "-1" { None } else { Some(int(0)?) };
+            }
+            "pcheck_thresh" => {
+                p.pcheck_thresh = value
+                    .parse()
+                    .map_err(|_| bad("the value must be a number"))?;
+            }
+            _ => return Err(bad("unknown parameter")),
+        }
+        Ok(())
+    }
+
+    /// Parses a create string and builds; returns the number of pieces.
+    pub fn create(&mut self, s: &str) -> Result<usize, BuildError> {
+        self.set_params_str(s)?;
+        self.build()
+    }
+
+    /// Overrides the uniform amount, smart amount and smart threshold (negative values
+    /// keep the current setting) and builds; returns the number of pieces.
+    pub fn create_with(
+        &mut self,
+        uniform_amount: i64,
+        smart_amount: i64,
+        smart_thresh: f64,
+    ) -> Result<usize, BuildError> {
+        if uniform_amount == 0 {
+            return Err(BuildError::ReflectorParam {
+                param: "uniform_amount".into(),
+                value: "0".into(),
+                why: "the value must be >= 1".into(),
+            });
+        }
+        if uniform_amount > 0 {
+            self.params.uniform_amount = u32::try_from(uniform_amount).unwrap_or(u32::MAX);
+        }
+        if smart_amount >= 0 {
+            self.params.smart_amount = u32::try_from(smart_amount).unwrap_or(u32::MAX);
+        }
+        if smart_thresh >= 0.0 {
+            self.params.smart_thresh = smart_thresh;
+        }
+        self.build()
+    }
+
+    /// Builds the pieces with the current parameters; returns their number.
+    pub fn build(&mut self) -> Result<usize, BuildError> {
+        let dom = self.aof.domain();
+        let dim = dom.len();
+        if dim == 0 {
+            return Err(BuildError::Ivp(crate::ivp::IvpError::EmptyDomain));
+        }
+        if dim > crate::ivp::MAX_DIMS {
+            return Err(BuildError::Ivp(crate::ivp::IvpError::TooManyDimensions(
+                dim,
+            )));
+        }
+        self.pieces = FlatPieces::with_capacity(dim, 0);
+        self.kinds.clear();
+        self.warnings.clear();
+        let p = &self.params;
+        let universe = IndexBox {
+            lo: vec![0; dim],
+            hi: dom.dims().iter().map(|d| d.max_index()).collect(),
+        };
+        p.validate(dom)?;
+        let edge = match &p.uniform_piece {
+            Some(e) => e.clone(),
+            None => gen_unif_box(dom, p.uniform_amount),
+        };
+        let smart = p.smart_amount > 0 || p.smart_percent > 0;
+        let mut queue = if smart {
+            PQueue::new(p.queue_levels, self.seed)
+        } else {
+            None
+        };
+        let mut reg = Regressor::new(self.aof, p.strict_range);
+
+        // Stage 1: uniform pieces, then plateau and basin cut-outs.
+        tile_reversed(&universe, &edge, &mut self.pieces);
+        self.kinds.resize(self.pieces.len(), Kind::Fitted);
+        let known = self.aof.min_max_known();
+        let cuts: Vec<(IndexBox, Kind)> = p
+            .plateau_regions
+            .iter()
+            .map(|r| (r.clone(), Kind::Plateau))
+            .chain(p.basin_regions.iter().map(|r| (r.clone(), Kind::Basin)))
+            .collect();
+        for (region, kind) in &cuts {
+            if known.is_none() {
+                self.warnings.push(format!(
+                    "{kind:?} region ignored: the objective has no known min/max"
+                ));
+                continue;
+            }
+            self.cut_region(region, *kind);
+        }
+        for i in 0..self.pieces.len() {
+            self.fit_piece(&mut reg, i, known, queue.as_mut());
+        }
+
+        // Stage 2: directed refinement.
+        let pairs: Vec<(IndexBox, Vec<u32>)> = self
+            .params
+            .refine_regions
+            .iter()
+            .cloned()
+            .zip(self.params.refine_pieces.iter().cloned())
+            .collect();
+        for (region, piece) in &pairs {
+            self.refine(&mut reg, region, piece, known, queue.as_mut());
+        }
+
+        // Stage 3: smart refinement.
+        if let Some(q) = queue.as_mut() {
+            let (amount, percent, thresh) = (
+                self.params.smart_amount,
+                self.params.smart_percent,
+                self.params.smart_thresh,
+            );
+            let pct = (self.pieces.len() as u64 * u64::from(percent) / 100) as usize;
+            let amt = (amount as usize).max(pct);
+            self.smart_refine(&mut reg, q, amt, thresh);
+        }
+
+        // Stage 4: auto-peak refinement.
+        if self.params.auto_peak {
+            let budget = self.params.auto_peak_max_pcs;
+            self.auto_peak(&mut reg, budget);
+        }
+        Ok(self.pieces.len())
+    }
+
+    fn fit_piece(
+        &mut self,
+        reg: &mut Regressor<'_, A>,
+        i: usize,
+        known: Option<(f64, f64)>,
+        queue: Option<&mut PQueue>,
+    ) {
+        let (lo, hi, coefs) = self.pieces.split_mut(i);
+        let (slopes, rest) = coefs.split_at_mut(lo.len());
+        let constant = match (self.kinds[i], known) {
+            (Kind::Plateau, Some((_, max))) => Some(max),
+            (Kind::Basin, Some((min, _))) => Some(min),
+            _ => None,
+        };
+        match constant {
+            Some(v) => {
+                slopes.iter_mut().for_each(|s| *s = 0.0);
+                rest[0] = v;
+            }
+            None => {
+                let (b, err) = reg.fit(lo, hi, slopes);
+                rest[0] = b;
+                if let Some(q) = queue {
+                    q.insert(i, err);
+                }
+            }
+        }
+    }
+
+    /// Replaces the part of every piece inside `region` by one piece of `kind`
+    /// (pieces outside first, in order, then the remnants, then the region).
+    fn cut_region(&mut self, region: &IndexBox, kind: Kind) {
+        let dim = region.lo.len();
+        let old = std::mem::replace(&mut self.pieces, FlatPieces::with_capacity(dim, 0));
+        let old_k = std::mem::take(&mut self.kinds);
+        let mut rest = FlatPieces::with_capacity(dim, 0);
+        for (pc, k) in old.iter().zip(old_k) {
+            if region.intersects(pc.lo, pc.hi) {
+                subtract_into(pc.lo, pc.hi, region, &mut rest);
+            } else {
+                self.pieces.push(pc.lo, pc.hi, pc.slopes, pc.intercept);
+                self.kinds.push(k);
+            }
+        }
+        for pc in rest.iter() {
+            self.pieces.push_box(pc.lo, pc.hi);
+            self.kinds.push(Kind::Fitted);
+        }
+        self.pieces.push_box(&region.lo, &region.hi);
+        self.kinds.push(kind);
+    }
+
+    /// Directed refinement (the reference's `RT_Focus`): pieces outside the region
+    /// keep their place and fit; the rest are cut away and the region re-tiled.
+    fn refine(
+        &mut self,
+        reg: &mut Regressor<'_, A>,
+        region: &IndexBox,
+        piece: &[u32],
+        known: Option<(f64, f64)>,
+        mut queue: Option<&mut PQueue>,
+    ) {
+        let dim = region.lo.len();
+        let old = std::mem::replace(&mut self.pieces, FlatPieces::with_capacity(dim, 0));
+        let old_k = std::mem::take(&mut self.kinds);
+        let mut map = vec![usize::MAX; old.len()];
+        let mut fresh = FlatPieces::with_capacity(dim, 0);
+        for (i, (pc, k)) in old.iter().zip(old_k).enumerate() {
+            if region.intersects(pc.lo, pc.hi) {
+                subtract_into(pc.lo, pc.hi, region, &mut fresh);
+            } else {
+                map[i] = self.pieces.len();
+                self.pieces.push(pc.lo, pc.hi, pc.slopes, pc.intercept);
+                self.kinds.push(k);
+            }
+        }
+        if let Some(q) = queue.as_deref_mut() {
+            for (key, val) in q.drain() {
+                if let Some(&nk) = map.get(key) {
+                    if nk != usize::MAX {
+                        q.insert(nk, val);
+                    }
+                }
+            }
+        }
+        tile_reversed(region, piece, &mut fresh);
+        for pc in fresh.iter() {
+            self.pieces.push_box(pc.lo, pc.hi);
+            self.kinds.push(Kind::Fitted);
+            let i = self.pieces.len() - 1;
+            self.fit_piece(reg, i, known, queue.as_deref_mut());
+        }
+    }
+
+    /// Smart refinement (the reference's `RT_Priority`): halve the worst-fitting piece
+    /// along its longest edge, refit both halves, repeat `amt` times or until the worst
+    /// error is at most `thresh`.
+    fn smart_refine(
+        &mut self,
+        reg: &mut Regressor<'_, A>,
+        q: &mut PQueue,
+        mut amt: usize,
+        thresh: f64,
+    ) {
+        let dim = self.pieces.dim();
+        let mut new_lo = vec![0u32; dim];
+        let mut new_hi = vec![0u32; dim];
+        while amt > 0 {
+            let (worst, err) = match q.pop() {
+                Some(e) => e,
+                None => break,
+            };
+            if err <= thresh {
+                break;
+            }
+            let (lo, hi) = self.pieces.bounds_mut(worst);
+            let mut sd = 0;
+            let mut sz = hi[0] - lo[0] + 1;
+            for d in 1..dim {
+                let s = hi[d] - lo[d] + 1;
+                if s > sz {
+                    sz = s;
+                    sd = d;
+                }
+            }
+            if sz <= 1 {
+                continue;
+            }
+            let cut = lo[sd] + sz.div_ceil(2);
+            new_lo.copy_from_slice(lo);
+            new_hi.copy_from_slice(hi);
+            new_lo[sd] = cut;
+            hi[sd] = cut - 1;
+            self.pieces.push_box(&new_lo, &new_hi);
+            self.kinds.push(Kind::Fitted);
+            let newix = self.pieces.len() - 1;
+            for ix in [worst, newix] {
+                let (lo, hi, coefs) = self.pieces.split_mut(ix);
+                let (slopes, rest) = coefs.split_at_mut(dim);
+                let (b, e) = reg.fit(lo, hi, slopes);
+                rest[0] = b;
+                if lo != hi {
+                    q.insert(ix, e);
+                }
+            }
+            amt -= 1;
+        }
+    }
+
+    /// Auto-peak refinement (the reference's `RT_AutoPeak`): split the fitted piece
+    /// with the highest maximum near its high (slope ≥ 1) or low end, refit both parts,
+    /// until the best piece is a single point or `budget` new pieces were made.
+    fn auto_peak(&mut self, reg: &mut Regressor<'_, A>, budget: Option<u32>) {
+        let Some(mut q) = PQueue::new(8, self.seed ^ 0xA5A5_A5A5) else {
+            return;
+        };
+        for i in 0..self.pieces.len() {
+            if self.kinds[i] == Kind::Fitted {
+                q.insert(i, self.pieces.get(i).max_val());
+            }
+        }
+        let dim = self.pieces.dim();
+        let mut new_lo = vec![0u32; dim];
+        let mut new_hi = vec![0u32; dim];
+        let mut made = 0u32;
+        while budget.is_none_or(|b| made < b) {
+            let Some((best, _)) = q.pop() else { break };
+            let p = self.pieces.get(best);
+            let mut sd = 0;
+            let mut sz = p.hi[0] - p.lo[0] + 1;
+            for d in 1..dim {
+                let s = p.hi[d] - p.lo[d] + 1;
+                if s > sz {
+                    sz = s;
+                    sd = d;
+                }
+            }
+            if sz <= 1 {
+                break;
+            }
+            let share = if p.slopes[sd] < 1.0 { 0.25 } else { 0.75 };
+            let delta = ((f64::from(sz) * share) as u32).clamp(1, sz - 1);
+            let (lo, hi) = self.pieces.bounds_mut(best);
+            new_lo.copy_from_slice(lo);
+            new_hi.copy_from_slice(hi);
+            new_lo[sd] = lo[sd] + delta;
+            hi[sd] = lo[sd] + delta - 1;
+            self.pieces.push_box(&new_lo, &new_hi);
+            self.kinds.push(Kind::Fitted);
+            let newix = self.pieces.len() - 1;
+            for ix in [best, newix] {
+                let (lo, hi, coefs) = self.pieces.split_mut(ix);
+                let (slopes, rest) = coefs.split_at_mut(dim);
+                let (b, _) = reg.fit(lo, hi, slopes);
+                rest[0] = b;
+                q.insert(ix, self.pieces.get(ix).max_val());
+            }
+            made += 1;
+        }
+    }
+
+    /// The number of pieces built so far.
+    pub fn len(&self) -> usize {
+        self.pieces.len()
+    }
+
+    /// `true` before a build (or if a build made nothing).
+    pub fn is_empty(&self) -> bool {
+        self.pieces.len() == 0
+    }
+
+    /// The pieces built so far (before normalisation), as views.
+    pub fn pieces(&self) -> impl Iterator<Item = PieceRef<'_>> + '_ {
+        self.pieces.iter()
+    }
+
+    /// The pieces built so far (before normalisation), owned.
+    pub fn to_pieces(&self) -> Vec<Piece> {
+        self.pieces.to_pieces()
+    }
+
+    /// The largest fit error over the fitted pieces (0 when there are none), using
+    /// the same error measure as smart refinement.
+    pub fn max_fit_error(&self) -> f64 {
+        let mut reg = Regressor::new(self.aof, self.params.strict_range);
+        let mut slopes = vec![0.0; self.pieces.dim()];
+        self.pieces
+            .iter()
+            .zip(&self.kinds)
+            .filter(|(_, k)| **k == Kind::Fitted)
+            .map(|(p, _)| reg.fit(p.lo, p.hi, &mut slopes).1)
+            .fold(0.0, f64::max)
+    }
+
+    /// The IvP function, normalised to `[0, 100]` when `normalize` is set (the
+    /// reference's default). Fails if nothing was built.
+    pub fn extract(&self, normalize: bool) -> Result<IvpFunction, BuildError> {
+        self.clone_flat().finish(self.aof.domain(), normalize)
+    }
+
+    /// Like [`extract`](Self::extract) but consumes the reflector, saving a copy.
+    pub fn into_function(self, normalize: bool) -> Result<IvpFunction, BuildError> {
+        self.pieces.finish(self.aof.domain(), normalize)
+    }
+
+    fn clone_flat(&self) -> FlatPieces {
+        self.pieces.clone()
+    }
+}
+
+impl FlatPieces {
+    /// Normalises (if asked) and makes the function.
+    fn finish(mut self, domain: &Domain, normalize: bool) -> Result<IvpFunction, BuildError> {
+        if self.len() == 0 {
+            return Err(BuildError::NoPieces);
+        }
+        if normalize {
+            self.normalize(0.0, 100.0);
+        }
+        Ok(IvpFunction::new(domain.clone(), self.to_pieces())?)
+    }
+}
+
+/// Splits `text` into an optional `prefix @` and the remainder.
+fn split_prefix(text: &str) -> Result<(Option<String>, &str), BuildError> {
+    let parts: Vec<&str> = text.split('@').collect();
+    let bad = |why: &str| BuildError::BadBox {
+        text: text.to_string(),
+        why: why.to_string(),
+    };
+    match parts.len() {
+        1 => Ok((None, parts[0].trim())),
+        2 => Ok((Some(parts[0].trim().to_lowercase()), parts[1].trim())),
+        _ => Err(bad("more than one `@`")),
+    }
+}
+
+/// The `var:...` fields of a box string, keyed by lower-cased variable name; fails on a
+/// variable that is not in the domain or that is missing.
+fn box_fields<'t>(
+    text: &str,
+    body: &'t str,
+    domain: &Domain,
+) -> Result<Vec<Vec<&'t str>>, BuildError> {
+    let bad = |why: String| BuildError::BadBox {
+        text: text.to_string(),
+        why,
+    };
+    let mut out: Vec<Option<Vec<&str>>> = vec![None; domain.len()];
+    for field in body.split(',').map(str::trim).filter(|f| !f.is_empty()) {
+        let parts: Vec<&str> = field.split(':').map(str::trim).collect();
+        let name = parts[0].to_lowercase();
+        let ix = domain
+            .dims()
+            .iter()
+            .position(|d| d.name().to_lowercase() == name)
+            .ok_or_else(|| bad(format!("`{}` is not a domain variable", parts[0])))?;
+        // The first mention wins, as in the reference.
+        if out[ix].is_none() {
+            out[ix] = Some(parts[1..].to_vec());
+        }
+    }
+    out.into_iter()
+        .enumerate()
+        .map(|(i, f)| {
+            f.ok_or_else(|| bad(format!("variable `{}` is missing", domain.dim(i).name())))
+        })
+        .collect()
+}
+
+/// Parses a point-box string giving piece edge lengths (spec §3.6):
+/// `discrete @ course:3, speed:2` (points per edge, clipped to the domain) or
+/// `native @ course:9, speed:0.6` / no prefix (native lengths, `floor(v/δ + 0.5)`
+/// points; `all` = the domain's high value). Returns points per edge per dimension.
+pub fn parse_point_box(text: &str, domain: &Domain) -> Result<Vec<u32>, BuildError> {
+    let (prefix, body) = split_prefix(text)?;
+    let bad = |why: String| BuildError::BadBox {
+        text: text.to_string(),
+        why,
+    };
+    let native = match prefix.as_deref() {
+        None | Some("native") | Some("float") => true,
+        Some("discrete") => false,
+        Some(p) => return Err(bad(format!("unknown prefix `{p}`"))),
+    };
+    let fields = box_fields(text, body, domain)?;
+    let mut out = Vec::with_capacity(domain.len());
+    for (i, f) in fields.iter().enumerate() {
+        let dim = domain.dim(i);
+        if f.len() != 1 {
+            return Err(bad(format!("`{}` needs exactly one value", dim.name())));
+        }
+        let v = f[0];
+        let points = if native {
+            let val = if v == "all" {
+                dim.high()
+            } else {
+                v.parse::<f64>()
+                    .ok()
+                    .filter(|x| x.is_finite())
+                    .ok_or_else(|| bad(format!("`{v}` is not a number")))?
+            };
+            let val = val.clamp(dim.low(), dim.high());
+            let delta = dim.delta();
+            if delta > 0.0 {
+                ((val / delta + 0.5).floor().max(1.0) as u32).min(dim.points())
+            } else {
+                1
+            }
+        } else {
+            let n: i64 = v
+                .parse()
+                .map_err(|_| bad(format!("`{v}` is not an integer")))?;
+            if n <= 0 {
+                return Err(bad(format!("extent {n} must be positive")));
+            }
+            n.min(i64::from(dim.points())) as u32
+        };
+        out.push(points);
+    }
+    Ok(out)
+}
+
+/// Parses a region-box string (spec §3.6): `discrete @ x:4:32, y:5:95` (indices) or
+/// `native @ x:4.2:6, y:all` (values; low snapped down, high up); the prefix is
+/// mandatory and every domain variable must appear. Bounds are clipped to the domain.
+pub fn parse_region_box(text: &str, domain: &Domain) -> Result<IndexBox, BuildError> {
+    let (prefix, body) = split_prefix(text)?;
+    let bad = |why: String| BuildError::BadBox {
+        text: text.to_string(),
+        why,
+    };
+    let native = match prefix.as_deref() {
+        Some("native") | Some("float") => true,
+        Some("discrete") => false,
+        Some(p) => return Err(bad(format!("unknown prefix `{p}`"))),
+        None => {
+            return Err(bad(
+                "a region needs a `discrete @` or `native @` prefix".into()
+            ))
+        }
+    };
+    let fields = box_fields(text, body, domain)?;
+    let mut lo = Vec::with_capacity(domain.len());
+    let mut hi = Vec::with_capacity(domain.len());
+    for (i, f) in fields.iter().enumerate() {
+        let dim = domain.dim(i);
+        if f.len() == 1 && f[0] == "all" {
+            lo.push(0);
+            hi.push(dim.max_index());
+            continue;
+        }
+        if f.len() != 2 {
+            return Err(bad(format!("`{}` needs low:high or all", dim.name())));
+        }
+        let (l, h) = if native {
+            let num = |s: &str| {
+                s.parse::<f64>()
+                    .ok()
+                    .filter(|x| x.is_finite())
+                    .ok_or_else(|| bad(format!("`{s}` is not a number")))
+            };
+            let (a, b) = (num(f[0])?, num(f[1])?);
+            if a > b {
+                return Err(bad(format!("low {a} is above high {b}")));
+            }
+            (dim.index_of(a, Snap::Floor), dim.index_of(b, Snap::Ceil))
+        } else {
+            let num = |s: &str| {
+                s.parse::<i64>()
+                    .map_err(|_| bad(format!("`{s}` is not an integer")))
+            };
+            let (a, b) = (num(f[0])?, num(f[1])?);
+            if a > b {
+                return Err(bad(format!("low {a} is above high {b}")));
+            }
+            let clip = |x: i64| x.clamp(0, i64::from(dim.max_index())) as u32;
+            (clip(a), clip(b))
+        };
+        lo.push(l);
+        hi.push(h);
+    }
+    Ok(IndexBox { lo, hi })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    struct Bump {
+        dom: Domain,
+        known: bool,
+    }
+
+    impl Aof for Bump {
+        fn domain(&self) -> &Domain {
+            &self.dom
+        }
+        fn eval_point(&self, v: &[f64]) -> f64 {
+            let x = (v[0] - 20.0) / 8.0;
+            let y = (v[1] - 2.0) / 1.0;
+            100.0 * (-0.5 * (x * x + y * y)).exp()
+        }
+        fn min_max_known(&self) -> Option<(f64, f64)> {
+            self.known.then_some((0.0, 100.0))
+        }
+    }
+
+    fn bump() -> Bump {
+        Bump {
+            dom: "x:0:49:50 y:0:5:26".parse().unwrap(),
+            known: true,
+        }
+    }
+
+    #[test]
+    fn gen_unif_box_matches_the_documented_sizes() {
+        let d2: Domain = "course:0:359:360 speed:0:5:26".parse().unwrap();
+        let d3: Domain = "course:0:359:360 speed:0:5:26 depth:0:100:101"
+            .parse()
+            .unwrap();
+        assert_eq!(gen_unif_box(&d2, 100), vec![11, 9]);
+        assert_eq!(gen_unif_box(&d2, 1000), vec![4, 3]);
+        assert_eq!(gen_unif_box(&d3, 100), vec![18, 26, 21]);
+        assert_eq!(gen_unif_box(&d3, 1000), vec![11, 9, 11]);
+        assert_eq!(gen_unif_box(&d2, 1), vec![360, 26]);
+    }
+
+    #[test]
+    fn uniform_tiling_is_a_reversed_partition() {
+        let a = bump();
+        let mut r = Reflector::new(&a);
+        let n = r.create("uniform_piece = discrete @ x:7, y:4").unwrap();
+        assert_eq!(n, 8 * 7);
+        let f = r.extract(true).unwrap();
+        f.check_partition().unwrap();
+        let first = f.piece(0);
+        assert_eq!(
+            (first.lo[0], first.hi[0], first.lo[1], first.hi[1]),
+            (49, 49, 24, 25)
+        );
+        let last = f.piece(n - 1);
+        assert_eq!((last.lo[0], last.hi[0]), (0, 6));
+        assert!((f.max_wt() - 100.0).abs() < 1e-9 && f.min_wt().abs() < 1e-9);
+    }
+
+    #[test]
+    fn regressor_is_exact_on_a_plane_and_clamps() {
+        struct Plane(Domain);
+        impl Aof for Plane {
+            fn domain(&self) -> &Domain {
+                &self.0
+            }
+            fn eval_point(&self, v: &[f64]) -> f64 {
+                3.0 * v[0] - 2.0 * v[1] + 7.0
+            }
+        }
+        let p = Plane("x:0:9:10 y:0:9:10".parse().unwrap());
+        let mut reg = Regressor::new(&p, true);
+        let mut s = [0.0; 2];
+        let (b, e) = reg.fit(&[2, 3], &[8, 9], &mut s);
+        assert!((s[0] - 3.0).abs() < 1e-12 && (s[1] + 2.0).abs() < 1e-12);
+        assert!((b - 7.0).abs() < 1e-12 && e < 1e-12);
+        let (b, _) = reg.fit(&[4, 4], &[4, 4], &mut s);
+        assert_eq!((s, b), ([0.0, 0.0], 12.0 - 8.0 + 7.0));
+    }
+
+    #[test]
+    fn directed_refinement_keeps_a_partition() {
+        let a = bump();
+        let mut r = Reflector::new(&a);
+        let n0 = r.create("uniform_amount=20").unwrap();
+        let n = r
+            .create(
+                "refine_region = discrete @ x:10:30, y:5:15 # refine_piece = discrete @ x:2, y:2",
+            )
+            .unwrap();
+        assert!(n > n0);
+        let f = r.extract(true).unwrap();
+        f.check_partition().unwrap();
+        let inside = r
+            .pieces()
+            .filter(|p| p.lo[0] >= 10 && p.hi[0] <= 30 && p.lo[1] >= 5 && p.hi[1] <= 15)
+            .count();
+        assert_eq!(inside, 11 * 6);
+    }
+
+    #[test]
+    fn plateau_and_basin_regions() {
+        let a = bump();
+        let mut r = Reflector::new(&a);
+        r.create("uniform_amount=30 # plateau_region = native @ x:18:22, y:1.8:2.2 # basin_region = discrete @ x:0:3, y:all")
+            .unwrap();
+        let f = r.extract(false).unwrap();
+        f.check_partition().unwrap();
+        assert_eq!(f.eval(&[20, 10]), Some(100.0));
+        assert_eq!(f.eval(&[2, 20]), Some(0.0));
+        let unknown = Bump {
+            known: false,
+            ..bump()
+        };
+        let mut r = Reflector::new(&unknown);
+        r.create("uniform_amount=30 # plateau_region = discrete @ x:1:2, y:1:2")
+            .unwrap();
+        assert_eq!(r.warnings().len(), 1);
+        r.extract(true).unwrap().check_partition().unwrap();
+    }
+
+    #[test]
+    fn smart_refinement_reduces_error_and_is_deterministic() {
+        let a = bump();
+        let mut r = Reflector::new(&a);
+        r.create("uniform_amount=12").unwrap();
+        let before = r.max_fit_error();
+        let n0 = r.len();
+        let mut r1 = Reflector::new(&a);
+        let n1 = r1.create("uniform_amount=12 # smart_amount=60").unwrap();
+        assert_eq!(n1, n0 + 60);
+        assert!(
+            r1.max_fit_error() < before,
+            "{} !< {before}",
+            r1.max_fit_error()
+        );
+        r1.extract(true).unwrap().check_partition().unwrap();
+        let mut r2 = Reflector::new(&a);
+        r2.create("uniform_amount=12 # smart_amount=60").unwrap();
+        assert_eq!(r1.to_pieces(), r2.to_pieces());
+        // A tiny queue forces seeded replacements; same seed, same pieces.
+        let run = |seed| {
+            let mut r = Reflector::new(&a);
+            r.set_seed(seed);
+            r.create("uniform_amount=200 # smart_percent=50 # queue_levels=4")
+                .unwrap();
+            r.to_pieces()
+        };
+        assert_eq!(run(3), run(3));
+        let mut r3 = Reflector::new(&a);
+        r3.create("uniform_amount=12 # smart_amount=500 # smart_thresh=0.5")
+            .unwrap();
+        assert!(r3.len() < n0 + 500, "the threshold stops refinement");
+        r3.extract(true).unwrap().check_partition().unwrap();
+    }
+
+    #[test]
+    fn auto_peak_isolates_the_maximum() {
+        let a = bump();
+        let mut r = Reflector::new(&a);
+        let n0 = r.create("uniform_amount=20").unwrap();
+        let mut p = Reflector::new(&a);
+        let n = p
+            .create("uniform_amount=20 # auto_peak=true # auto_peak_max_pcs=1")
+            .unwrap();
+        assert_eq!(n, n0 + 1, "the budget bounds the new pieces");
+        p.extract(true).unwrap().check_partition().unwrap();
+        let mut u = Reflector::new(&a);
+        u.create("uniform_amount=20 # auto_peak=true # auto_peak_max_pcs=-1")
+            .unwrap();
+        let f = u.extract(false).unwrap();
+        f.check_partition().unwrap();
+        // Unlimited: it stops once the best piece is a single point, the peak (20, 2.0).
+        let best = f
+            .pieces()
+            .max_by(|x, y| x.max_val().total_cmp(&y.max_val()))
+            .unwrap();
+        assert_eq!(best.lo, best.hi);
+        assert!((f.max_wt() - 100.0).abs() < 1.0, "{}", f.max_wt());
+        assert!(r.create("auto_peak=maybe").is_err());
+    }
+
+    #[test]
+    fn create_string_errors() {
+        let a = bump();
+        let mut r = Reflector::new(&a);
+        assert!(r.create("uniform_amount=0").is_err());
+        assert!(r.create("uniform_amount=x").is_err());
+        assert!(r.create("bogus=3").is_err());
+        assert!(r.create("smart_amount=-1").is_err());
+        assert!(r.create("strict_range=maybe").is_err());
+        assert!(r.create("uniform_piece = discrete @ x:0, y:2").is_err());
+        assert!(
+            r.create("uniform_piece = discrete @ x:3").is_err(),
+            "y missing"
+        );
+        assert!(r
+            .create("uniform_piece = discrete @ x:3, z:1, y:1")
+            .is_err());
+        assert!(r.create("uniform_piece = weird @ x:3, y:1").is_err());
+        assert!(
+            r.create("refine_region = x:1:2, y:1:2").is_err(),
+            "prefix needed"
+        );
+        assert!(r.create("refine_region = discrete @ x:5:2, y:1:2").is_err());
+        assert!(
+            r.create("refine_piece = discrete @ x:1, y:1").is_err(),
+            "unpaired"
+        );
+        assert!(r.create_with(0, 0, 0.0).is_err());
+        let mut direct = Reflector::new(&a);
+        direct.params_mut().uniform_piece = Some(vec![3]);
+        assert!(direct.build().is_err(), "wrong dimension count");
+        direct.params_mut().uniform_piece = None;
+        direct.params_mut().refine_regions.push(IndexBox {
+            lo: vec![0, 0],
+            hi: vec![50, 3],
+        });
+        direct.params_mut().refine_pieces.push(vec![1, 1]);
+        assert!(direct.build().is_err(), "region outside the domain");
+        // Entries that do not split in two are ignored, and case does not matter.
+        assert_eq!(r.create("UNIFORM_AMOUNT=4 # junk # a=b=c").unwrap(), 4);
+        assert_eq!(
+            parse_point_box("native @ x:9, y:0.6", a.domain()).unwrap(),
+            vec![9, 3]
+        );
+        assert_eq!(
+            parse_point_box("x:all, y:all", a.domain()).unwrap(),
+            vec![49, 25]
+        );
+        let b = parse_region_box("native @ x:4.2:6.5, y:all", a.domain()).unwrap();
+        assert_eq!((b.lo, b.hi), (vec![4, 0], vec![7, 25]));
+    }
+
+    proptest! {
+        #[test]
+        fn random_reflector_params_partition(
+            amount in 1u32..150, smart in 0u32..60, pct in 0u32..40,
+            rx in (0u32..49, 0u32..49), ry in (0u32..25, 0u32..25),
+            px in 1u32..10, py in 1u32..6, levels in 0u32..9, seed in any::<u64>(),
+            plateau in any::<bool>(), peak in proptest::option::of(-1i32..40),
+        ) {
+            let a = bump();
+            let mut r = Reflector::new(&a);
+            r.set_seed(seed);
+            let (x0, x1) = (rx.0.min(rx.1), rx.0.max(rx.1));
+            let (y0, y1) = (ry.0.min(ry.1), ry.0.max(ry.1));
+            let mut s = format!(
+                "uniform_amount={amount} # smart_amount={smart} # smart_percent={pct} \
+                 # queue_levels={levels} # refine_region = discrete @ x:{x0}:{x1}, y:{y0}:{y1} \
+                 # refine_piece = discrete @ x:{px}, y:{py}"
+            );
+            if plateau {
+                s.push_str(" # plateau_region = discrete @ x:30:40, y:3:9");
+            }
+            if let Some(m) = peak {
+                s.push_str(&format!(" # auto_peak=true # auto_peak_max_pcs={m}"));
+            }
+            r.create(&s).unwrap();
+            let f = r.extract(true).unwrap();
+            prop_assert!(f.check_partition().is_ok());
+            prop_assert!(f.is_free_of_nan());
+        }
+
+        #[test]
+        fn box_parsers_never_panic(s in "[a-z@:, .0-9-]{0,40}") {
+            let a = bump();
+            let _ = parse_point_box(&s, a.domain());
+            let _ = parse_region_box(&s, a.domain());
+            let mut r = Reflector::new(&a);
+            let _ = r.set_params_str(&s);
+        }
+    }
+}
