@@ -48,7 +48,7 @@ pub fn couple3(
     check_weights(w1 + w2, w3)?;
     let (dom12, p12) = couple_pieces(f1, f2, w1, w2, true)?;
     let (dom, pieces) = couple_piece_sets(&dom12, p12, f3, w1 + w2, w3, true)?;
-    Ok(IvpFunction::new(dom, pieces.to_pieces())?)
+    Ok(pieces.into_function(dom)?)
 }
 
 fn check_weights(w1: f64, w2: f64) -> Result<(), BuildError> {
@@ -69,7 +69,7 @@ fn couple_impl(
 ) -> Result<IvpFunction, BuildError> {
     check_weights(w1, w2)?;
     let (dom, pieces) = couple_pieces(f1, f2, w1, w2, normalize)?;
-    Ok(IvpFunction::new(dom, pieces.to_pieces())?)
+    Ok(pieces.into_function(dom)?)
 }
 
 fn flat(f: &IvpFunction) -> FlatPieces {

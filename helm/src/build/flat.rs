@@ -128,6 +128,14 @@ impl FlatPieces {
         out
     }
 
+    /// The function over `domain` with these pieces, handing over the storage.
+    pub(crate) fn into_function(
+        self,
+        domain: crate::ivp::Domain,
+    ) -> Result<crate::ivp::IvpFunction, crate::ivp::IvpError> {
+        crate::ivp::IvpFunction::from_flat(domain, self.bounds, self.coefs)
+    }
+
     /// Owned pieces, in order.
     pub(crate) fn to_pieces(&self) -> Vec<Piece> {
         self.iter().map(|p| p.to_piece()).collect()

@@ -1059,7 +1059,7 @@ impl FlatPieces {
         if normalize {
             self.normalize(0.0, 100.0);
         }
-        Ok(IvpFunction::new(domain.clone(), self.to_pieces())?)
+        Ok(self.into_function(domain.clone())?)
     }
 }
 

@@ -37,12 +37,6 @@ impl IvpFunction {
     /// priority weight starts at 10, the reference's default.
     pub fn new(domain: Domain, pieces: impl IntoIterator<Item = Piece>) -> Result<Self, IvpError> {
         let dim = domain.len();
-        if dim == 0 {
-            return Err(IvpError::EmptyDomain);
-        }
-        if dim > MAX_DIMS {
-            return Err(IvpError::TooManyDimensions(dim));
-        }
         let mut bounds = Vec::new();
         let mut coefs = Vec::new();
         for (i, p) in pieces.into_iter().enumerate() {
@@ -52,23 +46,47 @@ impl IvpFunction {
                     expected: dim,
                 });
             }
-            for d in 0..dim {
-                if p.lo[d] > p.hi[d] || p.hi[d] > domain.dim(d).max_index() {
-                    return Err(IvpError::PieceOutOfDomain {
-                        piece: i,
-                        dim: domain.dim(d).name().to_string(),
-                        lo: p.lo[d],
-                        hi: p.hi[d],
-                    });
-                }
-            }
             bounds.extend_from_slice(&p.lo);
             bounds.extend_from_slice(&p.hi);
             coefs.extend_from_slice(&p.slopes);
             coefs.push(p.intercept);
         }
-        let points: Vec<u32> = domain.dims().iter().map(|d| d.points()).collect();
+        IvpFunction::from_flat(domain, bounds, coefs)
+    }
+
+    /// A function from flat storage, the layout builders work in: per piece
+    /// `lo[0..dim]` then `hi[0..dim]` in `bounds`, and `slope[0..dim]` then the
+    /// intercept in `coefs`. Checked like [`new`](Self::new).
+    pub fn from_flat(domain: Domain, bounds: Vec<u32>, coefs: Vec<f64>) -> Result<Self, IvpError> {
+        let dim = domain.len();
+        if dim == 0 {
+            return Err(IvpError::EmptyDomain);
+        }
+        if dim > MAX_DIMS {
+            return Err(IvpError::TooManyDimensions(dim));
+        }
         let n = coefs.len() / (dim + 1);
+        if coefs.len() != n * (dim + 1) || bounds.len() != n * 2 * dim {
+            return Err(IvpError::PieceShape {
+                piece: n,
+                expected: dim,
+            });
+        }
+        for i in 0..n {
+            let b = &bounds[i * 2 * dim..(i + 1) * 2 * dim];
+            for d in 0..dim {
+                let (lo, hi) = (b[d], b[dim + d]);
+                if lo > hi || hi > domain.dim(d).max_index() {
+                    return Err(IvpError::PieceOutOfDomain {
+                        piece: i,
+                        dim: domain.dim(d).name().to_string(),
+                        lo,
+                        hi,
+                    });
+                }
+            }
+        }
+        let points: Vec<u32> = domain.dims().iter().map(|d| d.points()).collect();
         let grid = Grid::build(&points, n, |i| piece_at(&bounds, &coefs, dim, i));
         let mut f = IvpFunction {
             domain,

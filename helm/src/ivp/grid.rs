@@ -54,25 +54,23 @@ impl Grid {
                 if n == 0 {
                     return points[d].max(1);
                 }
-                let mut extents: Vec<u32> = (0..n)
-                    .map(|i| {
-                        let p = piece(i);
-                        p.hi[d] - p.lo[d] + 1
-                    })
-                    .collect();
-                let mean = extents.iter().map(|&e| u64::from(e)).sum::<u64>() as f64 / n as f64;
-                extents.sort_unstable();
-                let (mut mode, mut best, mut run) = (extents[0], 0usize, 0usize);
-                for (k, &e) in extents.iter().enumerate() {
-                    run = if k > 0 && extents[k - 1] == e {
-                        run + 1
-                    } else {
-                        1
-                    };
-                    if run > best {
-                        (mode, best) = (e, run);
-                    }
+                // Extents are at most `points[d]`: count them in a table.
+                let mut count = vec![0u32; points[d].max(1) as usize + 1];
+                let mut total = 0u64;
+                for i in 0..n {
+                    let p = piece(i);
+                    let e = (p.hi[d] - p.lo[d] + 1).min(points[d].max(1));
+                    count[e as usize] += 1;
+                    total += u64::from(e);
                 }
+                let mean = total as f64 / n as f64;
+                // The most common extent; the smaller one on a tie.
+                let (mode, best) = count
+                    .iter()
+                    .enumerate()
+                    .max_by_key(|&(e, &c)| (c, std::cmp::Reverse(e)))
+                    .map(|(e, &c)| (e as u32, c as usize))
+                    .unwrap_or((1, 0));
                 let size = if 2 * best >= n {
                     mode
                 } else {
