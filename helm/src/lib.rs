@@ -6,9 +6,11 @@
 //! * [`ivp`]: decision domains and piecewise-linear IvP functions (`lib_ivpcore`).
 //! * [`solver`]: the exact branch-and-bound IvP solver (`lib_ivpsolve`).
 //! * [`build`]: builders that turn preferences into IvP functions (`lib_ivpbuild`).
+//! * [`geometry`]: angles, shapes, their string formats and NODE_REPORT (`lib_geometry`).
 #![warn(missing_docs)]
 #![deny(unsafe_code)]
 
 pub mod build;
+pub mod geometry;
 pub mod ivp;
 pub mod solver;

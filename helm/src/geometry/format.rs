@@ -1,0 +1,1043 @@
+//! String parsers for the MOOS-IvP geometry formats of spec §9.1–§9.5, as used in `.bhv`
+//! parameters (`points = ...`, `polygon = ...`) and `VIEW_*` posts. The serialisers are the
+//! `spec()` methods of the shapes; every parser accepts what they print.
+//!
+//! Supported (reference `XYFormatUtilsPoly.cpp`, `XYFormatUtilsSegl.cpp`,
+//! `XYFormatUtilsPoint.cpp`):
+//! * polygon: standard `pts={x,y:...},<params>` (must be convex), `format=radial|ellipse`
+//!   with key=value params, `radial::`/`ellipse::`/`ellipse:` prefixes, short positional
+//!   `radial: x,y,radius,pts[,snap[,label]]`, and abbreviated `x,y:x,y:label,foo` (no
+//!   convexity check).
+//! * seglist: standard `pts={x,y:...}` (also `pts={x=1,y=2:...}`), `zigzag:` positional,
+//!   `format=lawnmower` / `lawnmower:` and abbreviated `[pts:|points:]x,y:x,y:label,foo`.
+//! * point: `x,y`, `x:y`, `x=..,y=..[,z=..][,shiftx=..][,shifty=..],<params>`, abbreviated
+//!   `x,y:label,foo`.
+//! * circle: `x=..,y=..,radius=..[,vertices=..],<params>`.
+//!
+//! Not built: polygon `wedge`/`piewedge`/`rangewedge`/`pylon`/`oval` and seglist `bowtie`
+//! ([`GeomError::Unsupported`]). The lawnmower vertex order is this crate's own
+//! boustrophedon (see [`lawnmower`]), not a port of `XYPatternBlock`.
+
+use super::angle::project_point;
+use super::{
+    key_value, parse_num, split_top, GeomError, ObjectParams, Vertex, XYCircle, XYPoint, XYPolygon,
+    XYSegList,
+};
+
+fn field_err(what: &'static str, field: &str, pos: usize, reason: impl Into<String>) -> GeomError {
+    GeomError::Field {
+        what,
+        field: field.to_string(),
+        pos,
+        reason: reason.into(),
+    }
+}
+
+/// Byte offset of `sub` (a slice of `whole`) within `whole`.
+fn offset_in(whole: &str, sub: &str) -> usize {
+    (sub.as_ptr() as usize).saturating_sub(whole.as_ptr() as usize)
+}
+
+fn strip_prefix_ci<'a>(s: &'a str, prefix: &str) -> Option<&'a str> {
+    if s.len() >= prefix.len()
+        && s.is_char_boundary(prefix.len())
+        && s[..prefix.len()].eq_ignore_ascii_case(prefix)
+    {
+        Some(&s[prefix.len()..])
+    } else {
+        None
+    }
+}
+
+/// Parse the vertex list inside `pts={...}` (without the braces). `base` is the byte
+/// offset of `body` in the original input, for error positions.
+fn parse_pts_body(what: &'static str, body: &str, base: usize) -> Result<Vec<Vertex>, GeomError> {
+    let mut out = Vec::new();
+    let mut off = 0;
+    for chunk in body.split(':') {
+        let pos = base + off;
+        off += chunk.len() + 1;
+        let c = chunk.trim();
+        if c.is_empty() {
+            continue;
+        }
+        if c.contains('=') {
+            // pts={x=1,y=2:...}
+            let mut x = None;
+            let mut y = None;
+            let mut z = 0.0;
+            for part in c.split(',') {
+                let (k, v) = key_value(part);
+                let v = v.unwrap_or("");
+                let n = parse_num(v)
+                    .ok_or_else(|| field_err(what, part.trim(), pos, "not a number"))?;
+                match k.to_ascii_lowercase().as_str() {
+                    "x" => x = Some(n),
+                    "y" => y = Some(n),
+                    "z" => z = n,
+                    _ => return Err(field_err(what, k, pos, "unknown vertex field")),
+                }
+            }
+            match (x, y) {
+                (Some(x), Some(y)) => out.push(Vertex {
+                    x,
+                    y,
+                    z,
+                    prop: String::new(),
+                }),
+                _ => return Err(field_err(what, c, pos, "vertex needs x and y")),
+            }
+            continue;
+        }
+        let parts: Vec<&str> = c.splitn(4, ',').map(str::trim).collect();
+        if parts.len() < 2 {
+            return Err(field_err(what, c, pos, "vertex needs x,y"));
+        }
+        let x = parse_num(parts[0])
+            .ok_or_else(|| field_err(what, parts[0], pos, "x is not a number"))?;
+        let y = parse_num(parts[1])
+            .ok_or_else(|| field_err(what, parts[1], pos, "y is not a number"))?;
+        let mut z = 0.0;
+        let mut prop = String::new();
+        if let Some(zs) = parts.get(2) {
+            match parse_num(zs) {
+                Some(v) => z = v,
+                None => prop = zs.to_string(),
+            }
+        }
+        if let Some(ps) = parts.get(3) {
+            if !prop.is_empty() {
+                prop.push(',');
+            }
+            prop.push_str(ps);
+        }
+        out.push(Vertex { x, y, z, prop });
+    }
+    Ok(out)
+}
+
+/// Standard form shared by polygons and seglists: `pts={...}` plus object params (and
+/// `snap=` for polygons). Returns the vertices, params and snap.
+fn parse_standard(
+    what: &'static str,
+    s: &str,
+) -> Result<(Vec<Vertex>, ObjectParams, Option<f64>), GeomError> {
+    let mut verts = None;
+    let mut obj = ObjectParams::default();
+    let mut snap = None;
+    for (pos, field) in split_top(s, ',') {
+        if field.trim().is_empty() {
+            continue;
+        }
+        let (k, v) = key_value(field);
+        let key = k.to_ascii_lowercase();
+        let Some(v) = v else {
+            return Err(field_err(what, k, pos, "expected key=value"));
+        };
+        match key.as_str() {
+            "pts" | "points" => {
+                let body = v
+                    .strip_prefix('{')
+                    .and_then(|b| b.strip_suffix('}'))
+                    .ok_or_else(|| field_err(what, "pts", pos, "points must be inside {...}"))?;
+                let base = offset_in(s, body);
+                if verts.is_some() {
+                    return Err(field_err(what, "pts", pos, "given twice"));
+                }
+                verts = Some(parse_pts_body(what, body, base)?);
+            }
+            "snap" => {
+                let n = parse_num(v).ok_or_else(|| field_err(what, "snap", pos, "not a number"))?;
+                if n < 0.0 {
+                    return Err(field_err(what, "snap", pos, "must be >= 0"));
+                }
+                snap = Some(n);
+            }
+            "format" if v.eq_ignore_ascii_case("default") => {}
+            // Edge tags of seglists and transparency hints are accepted but not kept.
+            "tags" | "transparency" => {}
+            _ => match obj.set_param(&key, v) {
+                Ok(true) => {}
+                Ok(false) => return Err(field_err(what, k, pos, "unknown parameter")),
+                Err(e) => return Err(field_err(what, k, pos, e)),
+            },
+        }
+    }
+    let verts = verts.ok_or(GeomError::Missing { what, field: "pts" })?;
+    if verts.is_empty() {
+        return Err(GeomError::Missing { what, field: "pts" });
+    }
+    Ok((verts, obj, snap))
+}
+
+/// Abbreviated form: `x,y[,z]:x,y:label,foo:active,false` (chunks separated by `:`).
+fn parse_abbreviated(
+    what: &'static str,
+    s: &str,
+) -> Result<(Vec<Vertex>, ObjectParams), GeomError> {
+    let mut verts = Vec::new();
+    let mut obj = ObjectParams::default();
+    let mut off = 0;
+    for chunk in s.split(':') {
+        let pos = off;
+        off += chunk.len() + 1;
+        let c = chunk.trim();
+        if c.is_empty() {
+            continue;
+        }
+        let (left, rest) = match c.find(',') {
+            Some(i) => (c[..i].trim(), c[i + 1..].trim()),
+            None => return Err(field_err(what, c, pos, "expected x,y or param,value")),
+        };
+        if parse_num(left).is_none() {
+            let key = left.to_ascii_lowercase();
+            match obj.set_param(&key, rest) {
+                Ok(true) => continue,
+                Ok(false) => return Err(field_err(what, left, pos, "x is not a number")),
+                Err(e) => return Err(field_err(what, left, pos, e)),
+            }
+        }
+        let mut it = rest.splitn(2, ',');
+        let ys = it.next().unwrap_or("").trim();
+        let zs = it.next().map(str::trim);
+        let x = parse_num(left).unwrap_or(0.0);
+        let y = parse_num(ys).ok_or_else(|| field_err(what, ys, pos, "y is not a number"))?;
+        let z = match zs {
+            Some(z) => parse_num(z).ok_or_else(|| field_err(what, z, pos, "z is not a number"))?,
+            None => 0.0,
+        };
+        verts.push(Vertex {
+            x,
+            y,
+            z,
+            prop: String::new(),
+        });
+    }
+    if verts.is_empty() {
+        return Err(GeomError::Missing { what, field: "pts" });
+    }
+    Ok((verts, obj))
+}
+
+/// Key=value shape parameters collected for the radial/ellipse/lawnmower builders.
+struct Params<'a> {
+    what: &'static str,
+    fields: Vec<(usize, String, &'a str)>,
+}
+
+impl<'a> Params<'a> {
+    fn new(what: &'static str, s: &'a str) -> Result<Self, GeomError> {
+        let mut fields = Vec::new();
+        for (pos, f) in split_top(s, ',') {
+            if f.trim().is_empty() {
+                continue;
+            }
+            let (k, v) = key_value(f);
+            let v = v.ok_or_else(|| field_err(what, k, pos, "expected key=value"))?;
+            fields.push((pos, k.to_ascii_lowercase(), v));
+        }
+        Ok(Params { what, fields })
+    }
+
+    fn num(&self, key: &str) -> Result<Option<f64>, GeomError> {
+        match self.fields.iter().rev().find(|(_, k, _)| k == key) {
+            Some((pos, _, v)) => parse_num(v)
+                .map(Some)
+                .ok_or_else(|| field_err(self.what, key, *pos, format!("`{v}` is not a number"))),
+            None => Ok(None),
+        }
+    }
+
+    fn req(&self, key: &'static str) -> Result<f64, GeomError> {
+        self.num(key)?.ok_or(GeomError::Missing {
+            what: self.what,
+            field: key,
+        })
+    }
+
+    fn pos(&self, key: &str) -> usize {
+        self.fields
+            .iter()
+            .find(|(_, k, _)| k == key)
+            .map(|f| f.0)
+            .unwrap_or(0)
+    }
+
+    fn str(&self, key: &str) -> Option<&'a str> {
+        self.fields
+            .iter()
+            .rev()
+            .find(|(_, k, _)| k == key)
+            .map(|f| f.2)
+    }
+
+    /// Apply every field not in `known` as an object parameter.
+    fn object(&self, known: &[&str]) -> Result<ObjectParams, GeomError> {
+        let mut obj = ObjectParams::default();
+        for (pos, k, v) in &self.fields {
+            if known.contains(&k.as_str()) {
+                continue;
+            }
+            match obj.set_param(k, v) {
+                Ok(true) => {}
+                Ok(false) => return Err(field_err(self.what, k, *pos, "unknown parameter")),
+                Err(e) => return Err(field_err(self.what, k, *pos, e)),
+            }
+        }
+        Ok(obj)
+    }
+}
+
+fn finish_poly(mut p: XYPolygon, snap: Option<f64>) -> Result<XYPolygon, GeomError> {
+    if let Some(s) = snap {
+        p.apply_snap(s);
+    }
+    if p.is_convex() {
+        Ok(p)
+    } else {
+        Err(GeomError::NotConvex {
+            label: p.obj.label.clone(),
+        })
+    }
+}
+
+/// Vertices of a radial polygon: `pts` points at bearings δ/2, 3δ/2, ... (δ = 360/pts)
+/// at `radius` from `(x, y)`.
+pub fn radial_vertices(x: f64, y: f64, radius: f64, pts: u32) -> Vec<Vertex> {
+    let delta = 360.0 / f64::from(pts.max(1));
+    (0..pts)
+        .map(|k| {
+            let (vx, vy) = project_point(delta / 2.0 + f64::from(k) * delta, radius, x, y);
+            Vertex::new(vx, vy)
+        })
+        .collect()
+}
+
+fn pts_count(p: &Params, min: u32) -> Result<u32, GeomError> {
+    let n = p.req("pts")?;
+    if n.fract() != 0.0 || n < f64::from(min) || n > 10_000.0 {
+        return Err(field_err(
+            p.what,
+            "pts",
+            p.pos("pts"),
+            format!("must be an integer in {min}..=10000"),
+        ));
+    }
+    Ok(n as u32)
+}
+
+fn radial(s: &str) -> Result<XYPolygon, GeomError> {
+    let p = Params::new("polygon", s)?;
+    let x = p.req("x")?;
+    let y = p.req("y")?;
+    let z = p.num("z")?.unwrap_or(0.0);
+    let radius = p.req("radius")?;
+    if radius <= 0.0 {
+        return Err(field_err(
+            "polygon",
+            "radius",
+            p.pos("radius"),
+            "must be > 0",
+        ));
+    }
+    let n = pts_count(&p, 3)?;
+    let sx = p.num("shiftx")?.unwrap_or(0.0);
+    let sy = p.num("shifty")?.unwrap_or(0.0);
+    let snap = p.num("snap")?.filter(|v| *v > 0.0);
+    let obj = p.object(&[
+        "format", "x", "y", "z", "radius", "pts", "snap", "shiftx", "shifty",
+    ])?;
+    let mut verts = radial_vertices(x + sx, y + sy, radius, n);
+    for v in &mut verts {
+        v.z = z;
+    }
+    finish_poly(XYPolygon::new(verts, obj), snap)
+}
+
+fn ellipse(s: &str) -> Result<XYPolygon, GeomError> {
+    let p = Params::new("polygon", s)?;
+    let x = p.req("x")?;
+    let y = p.req("y")?;
+    let z = p.num("z")?.unwrap_or(0.0);
+    let major = p.req("major")?;
+    let minor = p.req("minor")?;
+    if major <= 0.0 {
+        return Err(field_err("polygon", "major", p.pos("major"), "must be > 0"));
+    }
+    if minor <= 0.0 {
+        return Err(field_err("polygon", "minor", p.pos("minor"), "must be > 0"));
+    }
+    let n = pts_count(&p, 4)?;
+    let rads = match (p.num("rads")?, p.num("degs")?) {
+        (Some(r), _) => r,
+        (None, Some(d)) => d.to_radians(),
+        (None, None) => {
+            return Err(GeomError::Missing {
+                what: "polygon",
+                field: "degs",
+            })
+        }
+    };
+    let snap = p.num("snap")?.filter(|v| *v > 0.0);
+    let obj = p.object(&[
+        "format", "x", "y", "z", "major", "minor", "pts", "rads", "degs", "snap",
+    ])?;
+    let delta = 2.0 * std::f64::consts::PI / f64::from(n);
+    let verts = (0..n)
+        .map(|k| {
+            let a = -std::f64::consts::PI + f64::from(k) * delta;
+            Vertex {
+                x: x + major / 2.0 * a.cos() * rads.cos() - minor / 2.0 * a.sin() * rads.sin(),
+                y: y + minor / 2.0 * a.sin() * rads.cos() + major / 2.0 * a.cos() * rads.sin(),
+                z,
+                prop: String::new(),
+            }
+        })
+        .collect();
+    finish_poly(XYPolygon::new(verts, obj), snap)
+}
+
+/// `radial: x, y, radius, pts[, snap[, label]]`.
+fn short_radial(s: &str) -> Result<XYPolygon, GeomError> {
+    let parts: Vec<(usize, &str)> = split_top(s, ',');
+    if parts.len() < 4 || parts.len() > 6 {
+        return Err(field_err(
+            "polygon",
+            "radial",
+            0,
+            "expected x,y,radius,pts[,snap[,label]]",
+        ));
+    }
+    let names = ["x", "y", "radius", "pts", "snap"];
+    let mut vals = [0.0; 5];
+    for (i, (pos, f)) in parts.iter().enumerate().take(5) {
+        vals[i] =
+            parse_num(f).ok_or_else(|| field_err("polygon", names[i], *pos, "not a number"))?;
+    }
+    let [x, y, radius, pts, snap] = vals;
+    if radius <= 0.0 {
+        return Err(field_err("polygon", "radius", parts[2].0, "must be > 0"));
+    }
+    if pts.fract() != 0.0 || !(3.0..=10_000.0).contains(&pts) {
+        return Err(field_err(
+            "polygon",
+            "pts",
+            parts[3].0,
+            "must be an integer in 3..=10000",
+        ));
+    }
+    let mut obj = ObjectParams::default();
+    if let Some((_, l)) = parts.get(5) {
+        obj.label = l.trim().to_string();
+    }
+    let snap = (snap > 0.0).then_some(snap);
+    finish_poly(
+        XYPolygon::new(radial_vertices(x, y, radius, pts as u32), obj),
+        snap,
+    )
+}
+
+fn format_of(s: &str) -> Option<String> {
+    split_top(s, ',').into_iter().find_map(|(_, f)| {
+        let (k, v) = key_value(f);
+        (k.eq_ignore_ascii_case("format") && v.is_some_and(|v| !v.is_empty()))
+            .then(|| v.unwrap_or_default().to_ascii_lowercase())
+    })
+}
+
+/// Parse a polygon in any supported §9.1 form. The standard `pts={...}` and the radial and
+/// ellipse forms must be convex ([`GeomError::NotConvex`] otherwise); the abbreviated
+/// form is not checked, as in the reference.
+pub fn parse_polygon(input: &str) -> Result<XYPolygon, GeomError> {
+    let s = input.trim();
+    if s.is_empty() {
+        return Err(GeomError::Empty { what: "polygon" });
+    }
+    let s = s
+        .replacen("radial::", "format=radial,", 1)
+        .replacen("ellipse::", "format=ellipse,", 1);
+    if let Some(rest) = strip_prefix_ci(&s, "radial:") {
+        return short_radial(rest);
+    }
+    if let Some(rest) = strip_prefix_ci(&s, "ellipse:") {
+        return ellipse(&format!("format=ellipse,{rest}"));
+    }
+    for pre in ["wedge:", "piewedge:", "rangewedge:", "pylon:", "oval:"] {
+        if strip_prefix_ci(&s, pre).is_some() {
+            return Err(GeomError::Unsupported {
+                what: "polygon",
+                format: pre.trim_end_matches(':').to_string(),
+            });
+        }
+    }
+    match format_of(&s).as_deref() {
+        Some("radial") => return radial(&s),
+        Some("ellipse") => return ellipse(&s),
+        Some("default") | None => {}
+        Some(other) => {
+            return Err(GeomError::Unsupported {
+                what: "polygon",
+                format: other.to_string(),
+            })
+        }
+    }
+    let lower = s.to_ascii_lowercase();
+    if lower.contains("pts=") || lower.contains("points=") {
+        let (verts, obj, snap) = parse_standard("polygon", &s)?;
+        return finish_poly(XYPolygon::new(verts, obj), snap);
+    }
+    let (verts, obj) = parse_abbreviated("polygon", &s)?;
+    Ok(XYPolygon::new(verts, obj))
+}
+
+/// `zigzag: startx, starty, angle, length, period, amplitude[, snap]`.
+fn zigzag(s: &str) -> Result<XYSegList, GeomError> {
+    let parts = split_top(s, ',');
+    if parts.len() < 6 || parts.len() > 7 {
+        return Err(field_err(
+            "seglist",
+            "zigzag",
+            0,
+            "expected startx,starty,angle,length,period,amplitude[,snap]",
+        ));
+    }
+    let names = [
+        "startx",
+        "starty",
+        "angle",
+        "length",
+        "period",
+        "amplitude",
+        "snap",
+    ];
+    let mut v = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0001];
+    for (i, (pos, f)) in parts.iter().enumerate() {
+        v[i] = parse_num(f).ok_or_else(|| field_err("seglist", names[i], *pos, "not a number"))?;
+    }
+    let [sx, sy, angle, length, period, amp, snap] = v;
+    for (i, val) in [(3, length), (4, period), (5, amp)] {
+        if val <= 0.0 {
+            return Err(field_err("seglist", names[i], parts[i].0, "must be > 0"));
+        }
+    }
+    if snap < 0.0 {
+        return Err(field_err("seglist", "snap", parts[6].0, "must be >= 0"));
+    }
+    if length / period > 100_000.0 {
+        return Err(field_err(
+            "seglist",
+            "period",
+            parts[4].0,
+            "too many vertices",
+        ));
+    }
+    let mut out = XYSegList::default();
+    out.add_vertex(sx, sy);
+    let mut side = -90.0;
+    let mut d = period / 4.0;
+    while d < length {
+        let (ax, ay) = project_point(angle, d, sx, sy);
+        let (px, py) = project_point(angle + side, amp, ax, ay);
+        out.add_vertex(px, py);
+        side = -side;
+        d += period / 2.0;
+    }
+    if snap > 0.0 {
+        out.apply_snap(snap);
+    }
+    Ok(out)
+}
+
+/// A boustrophedon ("lawnmower") path over a `width` × `height` block centred at `(x, y)`
+/// and rotated by `degs` (clockwise): lanes `lane_width` apart run along the block's
+/// height axis (`rows=ns`, north-south before rotation) or width axis (`rows=ew`, the
+/// default), starting at the block corner nearest `(startx, starty)`.
+#[allow(clippy::too_many_arguments)]
+pub fn lawnmower(
+    x: f64,
+    y: f64,
+    width: f64,
+    height: f64,
+    lane_width: f64,
+    degs: f64,
+    rows_ew: bool,
+    start: (f64, f64),
+) -> Vec<(f64, f64)> {
+    // Work in block coordinates (u across lanes, v along lanes), then rotate.
+    let (across, along) = if rows_ew {
+        (height, width)
+    } else {
+        (width, height)
+    };
+    let lanes = ((across / lane_width).ceil().max(1.0) as usize).min(100_000);
+    let step = across / lanes as f64;
+    let rot = |u: f64, v: f64| -> (f64, f64) {
+        // Unrotated: rows_ew lanes are east-west lines (v along x), else north-south.
+        let (ex, ny) = if rows_ew { (v, u) } else { (u, v) };
+        let r = degs.to_radians();
+        (
+            x + ex * r.cos() + ny * r.sin(),
+            y - ex * r.sin() + ny * r.cos(),
+        )
+    };
+    let mut best: Option<(bool, bool, f64)> = None;
+    for flip_u in [false, true] {
+        for flip_v in [false, true] {
+            let u = if flip_u {
+                across / 2.0 - step / 2.0
+            } else {
+                -across / 2.0 + step / 2.0
+            };
+            let v = if flip_v { along / 2.0 } else { -along / 2.0 };
+            let (cx, cy) = rot(u, v);
+            let d = (cx - start.0).hypot(cy - start.1);
+            if best.is_none_or(|b| d < b.2) {
+                best = Some((flip_u, flip_v, d));
+            }
+        }
+    }
+    let (flip_u, flip_v, _) = best.unwrap_or((false, false, 0.0));
+    let mut pts = Vec::with_capacity(lanes * 2);
+    for i in 0..lanes {
+        let k = if flip_u { lanes - 1 - i } else { i };
+        let u = -across / 2.0 + step / 2.0 + k as f64 * step;
+        let forward = (i % 2 == 0) != flip_v;
+        let (v0, v1) = if forward {
+            (-along / 2.0, along / 2.0)
+        } else {
+            (along / 2.0, -along / 2.0)
+        };
+        pts.push(rot(u, v0));
+        pts.push(rot(u, v1));
+    }
+    pts
+}
+
+fn lawnmower_spec(s: &str) -> Result<XYSegList, GeomError> {
+    let p = Params::new("seglist", s)?;
+    let x = p.req("x")?;
+    let y = p.req("y")?;
+    let width = p.req("width")?;
+    let height = p.req("height")?;
+    let lane = match (p.num("lane_width")?, p.num("swath")?) {
+        (Some(l), _) | (None, Some(l)) => l,
+        (None, None) => {
+            return Err(GeomError::Missing {
+                what: "seglist",
+                field: "lane_width",
+            })
+        }
+    };
+    for (k, v) in [("width", width), ("height", height)] {
+        if v <= 0.0 {
+            return Err(field_err("seglist", k, p.pos(k), "must be > 0"));
+        }
+    }
+    if lane <= 0.0 {
+        return Err(field_err(
+            "seglist",
+            "lane_width",
+            p.pos("lane_width").max(p.pos("swath")),
+            "must be > 0",
+        ));
+    }
+    let degs = p.num("degs")?.unwrap_or(0.0);
+    let rows_ew = match p.str("rows").map(str::to_ascii_lowercase).as_deref() {
+        None | Some("ew") | Some("east-west") => true,
+        Some("ns") | Some("north-south") => false,
+        Some(other) => {
+            return Err(field_err(
+                "seglist",
+                "rows",
+                p.pos("rows"),
+                format!("`{other}` is not ew/ns"),
+            ))
+        }
+    };
+    let start = (
+        p.num("startx")?.unwrap_or(0.0),
+        p.num("starty")?.unwrap_or(0.0),
+    );
+    let snap = p.num("snap")?.unwrap_or(0.00001);
+    let obj = p.object(&[
+        "format",
+        "x",
+        "y",
+        "width",
+        "height",
+        "lane_width",
+        "swath",
+        "degs",
+        "rows",
+        "startx",
+        "starty",
+        "snap",
+        "start",
+    ])?;
+    let mut out =
+        XYSegList::from_points(&lawnmower(x, y, width, height, lane, degs, rows_ew, start));
+    out.obj = obj;
+    if snap > 0.0 {
+        out.apply_snap(snap);
+    }
+    Ok(out)
+}
+
+/// Parse a seglist in any supported §9.2 form.
+pub fn parse_seglist(input: &str) -> Result<XYSegList, GeomError> {
+    let s = input.trim();
+    if s.is_empty() {
+        return Err(GeomError::Empty { what: "seglist" });
+    }
+    if let Some(rest) = strip_prefix_ci(s, "zigzag:") {
+        return zigzag(rest);
+    }
+    if let Some(rest) = strip_prefix_ci(s, "lawnmower:") {
+        return lawnmower_spec(rest);
+    }
+    match format_of(s).as_deref() {
+        Some("lawnmower") => return lawnmower_spec(s),
+        Some("default") | None => {}
+        Some(other) => {
+            return Err(GeomError::Unsupported {
+                what: "seglist",
+                format: other.to_string(),
+            })
+        }
+    }
+    let lower = s.to_ascii_lowercase();
+    if lower.contains("pts=") || lower.contains("points=") {
+        let (verts, obj, snap) = parse_standard("seglist", s)?;
+        let mut out = XYSegList { verts, obj };
+        if let Some(sn) = snap {
+            out.apply_snap(sn);
+        }
+        return Ok(out);
+    }
+    let body = strip_prefix_ci(s, "pts:")
+        .or_else(|| strip_prefix_ci(s, "points:"))
+        .unwrap_or(s);
+    let (verts, obj) = parse_abbreviated("seglist", body)?;
+    Ok(XYSegList { verts, obj })
+}
+
+/// Parse a point in any supported §9.3 form.
+pub fn parse_point(input: &str) -> Result<XYPoint, GeomError> {
+    let s = input.trim();
+    if s.is_empty() {
+        return Err(GeomError::Empty { what: "point" });
+    }
+    if s.contains('=') {
+        let p = Params::new("point", s)?;
+        let x = p.req("x")?;
+        let y = p.req("y")?;
+        let z = p.num("z")?.unwrap_or(0.0);
+        let sx = p.num("shiftx")?.unwrap_or(0.0);
+        let sy = p.num("shifty")?.unwrap_or(0.0);
+        let _heading = p.num("heading")?;
+        let obj = p.object(&[
+            "x", "y", "z", "shiftx", "shifty", "heading", "trans", "format",
+        ])?;
+        return Ok(XYPoint {
+            x: x + sx,
+            y: y + sy,
+            z,
+            obj,
+        });
+    }
+    // `x:y` with bare numbers on each side.
+    if let Some((a, b)) = s.split_once(':') {
+        if let (Some(x), Some(y)) = (parse_num(a), parse_num(b)) {
+            if !a.contains(',') && !b.contains(',') {
+                return Ok(XYPoint::new(x, y));
+            }
+        }
+    }
+    let (verts, obj) = parse_abbreviated("point", s)?;
+    if verts.len() != 1 {
+        return Err(field_err("point", s, 0, "expected exactly one x,y pair"));
+    }
+    let v = &verts[0];
+    Ok(XYPoint {
+        x: v.x,
+        y: v.y,
+        z: v.z,
+        obj,
+    })
+}
+
+/// Parse a circle: `x=..,y=..,radius=..[,vertices=..],<object params>`.
+pub fn parse_circle(input: &str) -> Result<XYCircle, GeomError> {
+    let s = input.trim();
+    if s.is_empty() {
+        return Err(GeomError::Empty { what: "circle" });
+    }
+    let p = Params::new("circle", s)?;
+    let x = p.req("x")?;
+    let y = p.req("y")?;
+    let radius = match (p.num("radius")?, p.num("rad")?) {
+        (Some(r), _) | (None, Some(r)) => r,
+        (None, None) => {
+            return Err(GeomError::Missing {
+                what: "circle",
+                field: "radius",
+            })
+        }
+    };
+    if radius < 0.0 {
+        return Err(field_err(
+            "circle",
+            "radius",
+            p.pos("radius"),
+            "must be >= 0",
+        ));
+    }
+    let vertices = match p.num("vertices")? {
+        Some(n) if n.fract() == 0.0 && (0.0..=1e6).contains(&n) => Some(n as u32),
+        Some(_) => {
+            return Err(field_err(
+                "circle",
+                "vertices",
+                p.pos("vertices"),
+                "must be a non-negative integer",
+            ))
+        }
+        None => None,
+    };
+    let obj = p.object(&["x", "y", "radius", "rad", "vertices", "format"])?;
+    Ok(XYCircle {
+        x,
+        y,
+        radius,
+        vertices,
+        obj,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    #[test]
+    fn standard_polygon() {
+        let p = parse_polygon(
+            "pts={-20,-40:-40,-75:-20,-110:20,-110:40,-75:20,-40},label=LOITER_POLYGON",
+        )
+        .unwrap();
+        assert_eq!(p.len(), 6);
+        assert_eq!(p.obj.label, "LOITER_POLYGON");
+        assert!(p.is_convex());
+        let e = parse_polygon("pts={0,0:5,2:10,0:5,10},label=dart").unwrap_err();
+        assert_eq!(
+            e,
+            GeomError::NotConvex {
+                label: "dart".into()
+            }
+        );
+    }
+
+    #[test]
+    fn radial_polygon_all_forms() {
+        let a =
+            parse_polygon("format=radial, x=0, y=-75, radius=20, pts=8, snap=1, label=abe_loiter")
+                .unwrap();
+        let b = parse_polygon("radial:: x=0, y=-75, radius=20, pts=8, snap=1, label=abe_loiter")
+            .unwrap();
+        let c = parse_polygon("radial: 0, -75, 20, 8, 1, abe_loiter").unwrap();
+        assert_eq!(a, b);
+        assert_eq!(a.vertices(), c.vertices());
+        assert_eq!(a.len(), 8);
+        // First vertex at bearing 22.5 deg: (20 sin 22.5, -75 + 20 cos 22.5) = (7.65, -56.52) snapped.
+        assert_eq!((a.vertices()[0].x, a.vertices()[0].y), (8.0, -57.0));
+        let e = parse_polygon("format=radial, x=0, y=0, radius=-1, pts=8").unwrap_err();
+        assert!(
+            matches!(e, GeomError::Field { ref field, .. } if field == "radius"),
+            "{e}"
+        );
+        let e = parse_polygon("format=radial, y=0, radius=5, pts=8").unwrap_err();
+        assert_eq!(
+            e,
+            GeomError::Missing {
+                what: "polygon",
+                field: "x"
+            }
+        );
+    }
+
+    #[test]
+    fn ellipse_polygon() {
+        let p =
+            parse_polygon("format=ellipse, x=0, y=0, major=100, minor=50, degs=0, pts=8").unwrap();
+        assert_eq!(p.len(), 8);
+        // k = 0: angle -pi -> (-50, 0).
+        assert!((p.vertices()[0].x + 50.0).abs() < 1e-9 && p.vertices()[0].y.abs() < 1e-9);
+        assert!(p.is_convex());
+        assert!(parse_polygon("ellipse:: x=0, y=0, major=100, minor=50, degs=30, pts=12").is_ok());
+        assert!(parse_polygon("format=ellipse, x=0, y=0, major=100, minor=50, pts=8").is_err());
+    }
+
+    #[test]
+    fn abbreviated_polygon_and_errors() {
+        let p = parse_polygon("0,0 : 10,0 : 10,10 : label,box").unwrap();
+        assert_eq!(p.len(), 3);
+        assert_eq!(p.obj.label, "box");
+        let e = parse_polygon("pts={0,0:1,b:2,2}").unwrap_err();
+        match e {
+            GeomError::Field { field, pos, .. } => {
+                assert_eq!(field, "b");
+                assert_eq!(pos, 9);
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(matches!(
+            parse_polygon("format=wedge, x=0"),
+            Err(GeomError::Unsupported { .. })
+        ));
+    }
+
+    #[test]
+    fn seglists() {
+        let s =
+            parse_seglist("pts={60,-40:60,-160:150,-160:180,-100:150,-40},label=survey").unwrap();
+        assert_eq!(s.len(), 5);
+        let s2 = parse_seglist("pts={x=1,y=2:x=3,y=4}").unwrap();
+        assert_eq!(s2.verts[1], Vertex::new(3.0, 4.0));
+        let s3 = parse_seglist("60,-40 : 60,-160 : label,foo").unwrap();
+        assert_eq!(s3.len(), 2);
+        assert_eq!(s3.obj.label, "foo");
+        let s4 = parse_seglist("points: 1,2:3,4").unwrap();
+        assert_eq!(s4.len(), 2);
+        let z = parse_seglist("zigzag: 0,0,90,100,20,10").unwrap();
+        // Start plus vertices at 5, 15, ..., 95 m along the axis.
+        assert_eq!(z.len(), 11);
+        assert_eq!((z.verts[1].x, z.verts[1].y), (5.0, 10.0));
+        assert_eq!((z.verts[2].x, z.verts[2].y), (15.0, -10.0));
+    }
+
+    #[test]
+    fn lawnmower_covers_block() {
+        let s = parse_seglist(
+            "format=lawnmower, x=0, y=0, width=100, height=60, lane_width=20, rows=ns, startx=-100, starty=-100",
+        )
+        .unwrap();
+        // 5 north-south lanes, 2 vertices each, starting at the south-west corner lane.
+        assert_eq!(s.len(), 10);
+        assert_eq!((s.verts[0].x, s.verts[0].y), (-40.0, -30.0));
+        assert_eq!((s.verts[1].x, s.verts[1].y), (-40.0, 30.0));
+        assert_eq!((s.verts[2].x, s.verts[2].y), (-20.0, 30.0));
+        for v in &s.verts {
+            assert!(v.x.abs() <= 50.0 && v.y.abs() <= 30.0);
+        }
+        let ew = parse_seglist(
+            "lawnmower: x=0, y=0, width=100, height=60, swath=20, startx=100, starty=100",
+        )
+        .unwrap();
+        assert_eq!(ew.len(), 6);
+        assert_eq!((ew.verts[0].x, ew.verts[0].y), (50.0, 20.0));
+    }
+
+    #[test]
+    fn points_and_circles() {
+        assert_eq!(parse_point("3,4").unwrap(), XYPoint::new(3.0, 4.0));
+        assert_eq!(parse_point("3:4").unwrap(), XYPoint::new(3.0, 4.0));
+        let p = parse_point("x=1,y=2,shiftx=10,label=foo,vertex_size=5").unwrap();
+        assert_eq!((p.x, p.y, p.obj.label.as_str()), (11.0, 2.0, "foo"));
+        let p = parse_point("5,6:label,bar").unwrap();
+        assert_eq!((p.x, p.y, p.obj.label.as_str()), (5.0, 6.0, "bar"));
+        let e = parse_point("x=1,y=zz").unwrap_err();
+        assert!(
+            matches!(e, GeomError::Field { ref field, pos: 4, .. } if field == "y"),
+            "{e:?}"
+        );
+        let c = parse_circle("x=1,y=2,radius=30,label=c,edge_color=red").unwrap();
+        assert_eq!((c.x, c.y, c.radius), (1.0, 2.0, 30.0));
+        assert!(parse_circle("x=1,y=2").is_err());
+    }
+
+    #[test]
+    fn trace_posts_parse_back() {
+        for s in [
+            "pts={0,-20},active=false,label=alpha_waypt_return",
+            "pts={103.3,-88.3:35.9,-48.8},label=abe_avdcol_ben,label_color=white,edge_color=white,time=17971269545.64,duration=100",
+            "pts={0,0:9,0:0,9},active=false,label=abe_avdcol_ben",
+        ] {
+            let sl = parse_seglist(s).unwrap();
+            assert_eq!(sl.spec(), s);
+        }
+        let s = "pts={-5.8,-53.5:-15.8,-63.5:-15.8,-79.5:-5.8,-89.5:10.2,-89.5:20.2,-79.5:20.2,-63.5:10.2,-53.5},label=abe_loiter,edge_color=orange,vertex_color=white,vertex_size=2,edge_size=1";
+        assert_eq!(parse_polygon(s).unwrap().spec(), s);
+        let s = "x=-15.89,y=-66.78,label=abe_waypoint,label_color=khaki,vertex_color=white,vertex_size=5";
+        assert_eq!(parse_point(s).unwrap().spec(), s);
+    }
+
+    fn arb_obj() -> impl Strategy<Value = ObjectParams> {
+        (
+            "[a-z][a-z0-9_]{0,8}",
+            proptest::option::of("[a-z]{1,8}"),
+            proptest::option::of(0u32..20),
+            any::<bool>(),
+        )
+            .prop_map(|(label, color, vsize, inactive)| ObjectParams {
+                label,
+                edge_color: color,
+                vertex_size: vsize.map(f64::from),
+                inactive,
+                ..Default::default()
+            })
+    }
+
+    proptest! {
+        #[test]
+        fn parsers_never_panic(s in "\\PC{0,80}") {
+            let _ = parse_polygon(&s);
+            let _ = parse_seglist(&s);
+            let _ = parse_point(&s);
+            let _ = parse_circle(&s);
+        }
+
+        #[test]
+        fn parsers_never_panic_on_shaped_input(s in "(pts=\\{|radial:|zigzag:|format=(radial|ellipse|lawnmower),|[-0-9.,:=xy{}a-z ]){0,12}") {
+            let _ = parse_polygon(&s);
+            let _ = parse_seglist(&s);
+            let _ = parse_point(&s);
+            let _ = parse_circle(&s);
+        }
+
+        #[test]
+        fn seglist_round_trip(pts in proptest::collection::vec((-1e4f64..1e4, -1e4f64..1e4), 1..20), obj in arb_obj()) {
+            let mut s = XYSegList::from_points(&pts);
+            s.apply_snap(0.1);
+            s.obj = obj;
+            let spec = s.spec();
+            let back = parse_seglist(&spec).unwrap();
+            prop_assert_eq!(back.spec(), spec);
+            prop_assert_eq!(back.len(), s.len());
+        }
+
+        #[test]
+        fn radial_round_trip(x in -1e3f64..1e3, y in -1e3f64..1e3, r in 1.0f64..500.0, n in 3u32..40, obj in arb_obj()) {
+            let p = XYPolygon::new(radial_vertices(x, y, r, n), obj);
+            prop_assert!(p.is_convex());
+            let spec = p.spec_prec(6);
+            let back = parse_polygon(&spec).unwrap();
+            prop_assert_eq!(back.spec_prec(6), spec);
+        }
+
+        #[test]
+        fn point_round_trip(x in -1e5f64..1e5, y in -1e5f64..1e5, obj in arb_obj()) {
+            let mut p = XYPoint::new((x * 100.0).round() / 100.0, (y * 100.0).round() / 100.0);
+            p.obj = obj;
+            let back = parse_point(&p.spec()).unwrap();
+            prop_assert_eq!(back, p);
+        }
+
+        #[test]
+        fn circle_round_trip(x in -1e5f64..1e5, r in 0.0f64..1e3, obj in arb_obj()) {
+            let mut c = XYCircle::new((x * 100.0).round() / 100.0, 1.5, (r * 100.0).round() / 100.0);
+            c.obj = obj;
+            let back = parse_circle(&c.spec()).unwrap();
+            prop_assert_eq!(back, c);
+        }
+    }
+}
