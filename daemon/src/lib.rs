@@ -3,3 +3,6 @@
 //! The binary in `main.rs` is a thin wrapper around this crate.
 #![warn(missing_docs)]
 #![deny(unsafe_code)]
+
+/// Low-level control: the pMarinePIDV22 marine PID (spec §11.1).
+pub mod control;
