@@ -407,17 +407,17 @@ pub(crate) mod tests {
             .collect()
     }
 
-    /// The s1_alpha mission's pMarinePIDV22 block.
-    pub(crate) fn alpha_block() -> Vec<(String, String)> {
+    /// A surface-craft pMarinePIDV22 block (this crate's own test gains).
+    pub(crate) fn kayak_block() -> Vec<(String, String)> {
         pairs(&[
-            ("AppTick", "20"),
-            ("CommsTick", "20"),
+            ("AppTick", "10"),
+            ("CommsTick", "10"),
             ("verbose", "true"),
             ("depth_control", "false"),
-            ("yaw_pid_kp", "0.9"),
-            ("yaw_pid_kd", "0.3"),
-            ("yaw_pid_ki", "0.3"),
-            ("yaw_pid_integral_limit", "0.07"),
+            ("yaw_pid_kp", "0.8"),
+            ("yaw_pid_kd", "0.2"),
+            ("yaw_pid_ki", "0.25"),
+            ("yaw_pid_integral_limit", "0.05"),
             ("speed_pid_kp", "1.0"),
             ("speed_pid_kd", "0.0"),
             ("speed_pid_ki", "0.0"),
@@ -430,9 +430,9 @@ pub(crate) mod tests {
 
     #[test]
     fn mission_block_parses() {
-        let c = MarinePidConfig::from_pairs(&alpha_block()).unwrap();
-        assert_eq!(c.yaw.kp, 0.9);
-        assert_eq!(c.yaw.integral_limit, 0.07);
+        let c = MarinePidConfig::from_pairs(&kayak_block()).unwrap();
+        assert_eq!(c.yaw.kp, 0.8);
+        assert_eq!(c.yaw.integral_limit, 0.05);
         assert_eq!(c.speed_factor, 20.0);
         assert!(!c.depth_control);
         assert_eq!(c.max_rudder, 100.0);
@@ -440,7 +440,7 @@ pub(crate) mod tests {
 
     #[test]
     fn errors_name_the_key() {
-        let mut b = alpha_block();
+        let mut b = kayak_block();
         b.push(("YAW_PID_KX".into(), "1".into()));
         assert_eq!(
             MarinePidConfig::from_pairs(&b),
@@ -449,13 +449,13 @@ pub(crate) mod tests {
                 key: "YAW_PID_KX".into()
             })
         );
-        let mut b = alpha_block();
+        let mut b = kayak_block();
         b[4].1 = "fast".into();
         assert!(matches!(
             MarinePidConfig::from_pairs(&b),
             Err(ConfigError::InvalidValue { ref key, .. }) if key == "yaw_pid_kp"
         ));
-        let b: Vec<_> = alpha_block()
+        let b: Vec<_> = kayak_block()
             .into_iter()
             .filter(|(k, _)| k != "maxthrust")
             .collect();
@@ -467,7 +467,7 @@ pub(crate) mod tests {
             })
         );
         // Depth control (the default) makes the depth gains mandatory.
-        let b: Vec<_> = alpha_block()
+        let b: Vec<_> = kayak_block()
             .into_iter()
             .filter(|(k, _)| k != "depth_control")
             .collect();
@@ -482,7 +482,7 @@ pub(crate) mod tests {
 
     #[test]
     fn maxpitch_in_degrees() {
-        let mut b = alpha_block();
+        let mut b = kayak_block();
         b.retain(|(k, _)| k != "depth_control");
         for k in [
             "z_to_pitch_pid_kp",

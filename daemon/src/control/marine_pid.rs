@@ -516,10 +516,10 @@ impl MarinePid {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::control::config::tests::alpha_block;
+    use crate::control::config::tests::kayak_block;
 
-    fn alpha() -> MarinePid {
-        MarinePid::new(MarinePidConfig::from_pairs(&alpha_block()).unwrap())
+    fn kayak() -> MarinePid {
+        MarinePid::new(MarinePidConfig::from_pairs(&kayak_block()).unwrap())
     }
 
     fn feed(p: &mut MarinePid, now: f64, dh: f64, ds: f64, nh: f64, ns: f64) {
@@ -541,7 +541,7 @@ mod tests {
 
     #[test]
     fn overridden_until_released_and_zeros_posted_once() {
-        let mut p = alpha();
+        let mut p = kayak();
         feed(&mut p, 1.0, 90.0, 2.0, 0.0, 0.0);
         let o = p.iterate(1.0);
         assert!(!o.has_control);
@@ -565,14 +565,14 @@ mod tests {
         assert_eq!(num(&o, "DESIRED_THRUST"), Some(40.0)); // 2 m/s * speed_factor 20
         let r = num(&o, "DESIRED_RUDDER").unwrap();
         // error = angle180(0 - 90) = -90. The loops also ran at t=1.0 while overridden (as
-        // in the reference), so this is the second call: P = -81, D = 0, I saturates at
-        // -0.07: rudder = 81.07.
-        assert!((r - 81.07).abs() < 1e-9, "{r}");
+        // in the reference), so this is the second call: P = -72, D = 0, I saturates at
+        // -0.05: rudder = 72.05.
+        assert!((r - 72.05).abs() < 1e-9, "{r}");
     }
 
     #[test]
     fn stale_nav_zeros_outputs() {
-        let mut p = alpha();
+        let mut p = kayak();
         p.on_mail(0.0, 0.0, PidInput::ManualOverride("FALSE".into()));
         feed(&mut p, 0.0, 10.0, 1.0, 0.0, 1.0);
         assert!(p.iterate(0.5).has_control);
@@ -593,7 +593,7 @@ mod tests {
 
     #[test]
     fn no_reverse_thrust_and_rudder_needs_thrust() {
-        let mut cfg = MarinePidConfig::from_pairs(&alpha_block()).unwrap();
+        let mut cfg = MarinePidConfig::from_pairs(&kayak_block()).unwrap();
         cfg.speed_factor = 0.0;
         let mut p = MarinePid::new(cfg);
         p.on_mail(0.0, 0.0, PidInput::ManualOverride("false".into()));
@@ -612,7 +612,7 @@ mod tests {
 
     #[test]
     fn thrust_cap_is_not_applied_quirk_24() {
-        let mut b = alpha_block();
+        let mut b = kayak_block();
         b.push(("enable_thrust_cap".into(), "true".into()));
         let mut p = MarinePid::new(MarinePidConfig::from_pairs(&b).unwrap());
         assert!(p.subscriptions().contains(&"PID_THRUST_CAP"));
@@ -626,7 +626,7 @@ mod tests {
 
     #[test]
     fn nav_yaw_and_skew() {
-        let mut p = alpha();
+        let mut p = kayak();
         assert!(p.on_mail(0.0, 0.0, PidInput::NavYaw(-std::f64::consts::FRAC_PI_2)));
         assert_eq!(p.nav_hdg.value, 90.0);
         assert!(!p.on_mail(1000.0, 0.0, PidInput::NavHeading(5.0)));
@@ -643,7 +643,7 @@ mod tests {
 
     #[test]
     fn depth_loop_outputs_elevator() {
-        let mut b = alpha_block();
+        let mut b = kayak_block();
         b.retain(|(k, _)| k != "depth_control");
         for (k, v) in [
             ("z_to_pitch_pid_kp", "0.12"),

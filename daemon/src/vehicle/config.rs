@@ -334,35 +334,35 @@ pub(crate) mod tests {
     use super::*;
     use crate::control::config::tests::pairs;
 
-    /// The s1_alpha mission's uSimMarineV22 block.
-    pub(crate) fn alpha_sim() -> Vec<(String, String)> {
+    /// A kayak uSimMarineV22 block (this crate's own test values).
+    pub(crate) fn kayak_sim() -> Vec<(String, String)> {
         pairs(&[
             ("AppTick", "4"),
             ("CommsTick", "4"),
-            ("start_pos", "x=0, y=-20, heading=180, speed=0"),
+            ("start_pos", "x=0, y=-10, heading=180, speed=0"),
             ("prefix", "NAV"),
-            ("turn_rate", "95"),
+            ("turn_rate", "90"),
             ("thrust_map", "0:0, 20:1, 40:2, 60:3, 80:4, 100:5"),
-            ("turn_spd_loss", "0.4"),
+            ("turn_spd_loss", "0.5"),
         ])
     }
 
     #[test]
-    fn alpha_block() {
-        let c = SimConfig::from_pairs(&alpha_sim()).unwrap();
+    fn kayak_config() {
+        let c = SimConfig::from_pairs(&kayak_sim()).unwrap();
         assert_eq!(
             c.start,
             StartPose {
                 x: 0.0,
-                y: -20.0,
+                y: -10.0,
                 heading: 180.0,
                 speed: 0.0,
                 depth: 0.0
             }
         );
         assert_eq!(c.prefix, "NAV");
-        assert_eq!(c.turn_rate, 95.0);
-        assert_eq!(c.turn_spd_loss, 0.4);
+        assert_eq!(c.turn_rate, 90.0);
+        assert_eq!(c.turn_spd_loss, 0.5);
         assert_eq!(c.thrust_map.speed(60.0), 3.0);
         assert!(c.pid.is_none());
         assert!(c.posts_depth_extras);
@@ -436,9 +436,9 @@ pub(crate) mod tests {
 
     #[test]
     fn embedded_pid() {
-        let mut b = alpha_sim();
+        let mut b = kayak_sim();
         b.extend(
-            crate::control::config::tests::alpha_block()
+            crate::control::config::tests::kayak_block()
                 .into_iter()
                 .filter(|(k, _)| !matches!(k.as_str(), "AppTick" | "CommsTick" | "verbose")),
         );

@@ -841,18 +841,18 @@ impl VehicleModel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::control::config::tests::{alpha_block, pairs};
+    use crate::control::config::tests::{kayak_block, pairs};
     use crate::control::{MarinePidConfig, PostValue};
-    use crate::vehicle::config::tests::alpha_sim;
+    use crate::vehicle::config::tests::kayak_sim;
 
-    fn alpha_model() -> VehicleModel {
-        let cfg = SimConfig::from_pairs(&alpha_sim()).unwrap();
+    fn kayak_model() -> VehicleModel {
+        let cfg = SimConfig::from_pairs(&kayak_sim()).unwrap();
         VehicleModel::new(&cfg, Geodesy::new(43.8253, -70.3304).ok(), 0.0)
     }
 
     #[test]
     fn straight_line_reaches_thrust_map_speed() {
-        let mut m = alpha_model();
+        let mut m = kayak_model();
         for _ in 0..400 {
             m.step(0.25, 0.0, 60.0, 0.0);
         }
@@ -861,27 +861,27 @@ mod tests {
         assert_eq!(s.heading, 180.0);
         assert!(s.x.abs() < 1e-9);
         // 100 s south at (almost all the time) 3 m/s.
-        assert!(s.y < -20.0 - 290.0 && s.y > -20.0 - 300.0, "{}", s.y);
+        assert!(s.y < -10.0 - 290.0 && s.y > -10.0 - 300.0, "{}", s.y);
         assert_eq!(m.nav().speed, 3.0);
         assert!(m.nav().lat.unwrap() < 43.8253);
     }
 
     #[test]
     fn full_rudder_turn_rate() {
-        let mut m = alpha_model();
+        let mut m = kayak_model();
         for _ in 0..400 {
             m.step(0.25, 0.0, 100.0, 0.0);
         }
-        // At full thrust, full rudder: speed 5 * (1 - 0.4) = 3 m/s, below the 5 m/s full
-        // speed: rate = 95 * 3/5 = 57; deg/s = 100 * 0.57 * (100/50) = 114.
+        // At full thrust, full rudder: speed 5 * (1 - 0.5) = 2.5 m/s, below the 5 m/s full
+        // speed: rate = 90 * 2.5/5 = 45; deg/s = 100 * 0.45 * (100/50) = 90.
         for _ in 0..200 {
             m.step(0.25, 100.0, 100.0, 0.0);
         }
-        assert!((m.state().speed - 3.0).abs() < 1e-6);
+        assert!((m.state().speed - 2.5).abs() < 1e-6);
         let h0 = m.state().heading;
         m.step(0.1, 100.0, 100.0, 0.0);
         let dh = angle180(m.state().heading - h0);
-        assert!((dh - 11.4).abs() < 1e-9, "{dh}");
+        assert!((dh - 9.0).abs() < 1e-9, "{dh}");
         // Without max_rudder_degs_per_sec a rudder message may still move the rudder by
         // at most 100 (reference): +100 -> -100 first lands on 0, then on -100.
         m.step(0.1, -100.0, 100.0, 0.0);
@@ -895,7 +895,7 @@ mod tests {
 
     #[test]
     fn deceleration_is_limited_and_zero_speed_does_not_turn() {
-        let mut m = alpha_model();
+        let mut m = kayak_model();
         for _ in 0..400 {
             m.step(0.25, 0.0, 100.0, 0.0);
         }
@@ -903,14 +903,14 @@ mod tests {
         m.step(1.0, 0.0, 0.0, 0.0);
         // Target 0, limited to v0 - 0.5; the stored speed is the mean of the two.
         assert!((m.state().speed - (v0 + (v0 - 0.5)) / 2.0).abs() < 1e-9);
-        let mut still = alpha_model();
+        let mut still = kayak_model();
         still.step(1.0, 100.0, 0.0, 0.0);
         assert_eq!(still.state().heading, 180.0);
     }
 
     #[test]
     fn nav_every_second_iteration_quirk_25() {
-        let mut m = alpha_model();
+        let mut m = kayak_model();
         let posts: Vec<bool> = (1..=6)
             .map(|k| m.iterate(f64::from(k) * 0.25).is_some())
             .collect();
@@ -973,21 +973,21 @@ mod tests {
 
     #[test]
     fn pause_excludes_time() {
-        let mut m = alpha_model();
+        let mut m = kayak_model();
         m.set_thrust(100.0);
         m.set_paused(true, 1.0);
         m.propagate(5.0);
-        assert_eq!(m.state().y, -20.0);
+        assert_eq!(m.state().y, -10.0);
         m.set_paused(false, 5.0);
         m.propagate(6.0);
         // Unpaused time since the last propagation (t=0): 0..1 and 5..6, 2 s at the mean of
         // 0 and 5 m/s (no acceleration limit).
-        assert!((m.state().y - (-25.0)).abs() < 1e-9, "{}", m.state().y);
+        assert!((m.state().y - (-15.0)).abs() < 1e-9, "{}", m.state().y);
     }
 
     #[test]
     fn mail_handling() {
-        let mut m = alpha_model();
+        let mut m = kayak_model();
         assert!(m.handle_mail(0.0, "DESIRED_THRUST", MailValue::Num(40.0)));
         assert!(m.handle_mail(0.0, "DESIRED_RUDDER", MailValue::Num(20.0)));
         assert!(m.handle_mail(0.0, "DRIFT_VECTOR", MailValue::Str("180,1")));
@@ -1003,13 +1003,13 @@ mod tests {
         );
     }
 
-    /// The closed loop of the s1_alpha mission: uSimMarineV22 (4 Hz) and pMarinePIDV22
-    /// (20 Hz) with the mission's gains, NAV fed to the PID only when the simulator posts
-    /// it (every 2nd simulator iteration).
+    /// A closed loop as missions run it: uSimMarineV22 (4 Hz) and pMarinePIDV22 (20 Hz),
+    /// NAV fed to the PID only when the simulator posts it (every 2nd simulator
+    /// iteration).
     fn run_closed_loop(schedule: &[(f64, f64, f64)], end: f64) -> Vec<(f64, f64, f64, f64, f64)> {
-        let sim_cfg = SimConfig::from_pairs(&alpha_sim()).unwrap();
+        let sim_cfg = SimConfig::from_pairs(&kayak_sim()).unwrap();
         let mut sim = VehicleModel::new(&sim_cfg, Geodesy::new(43.8253, -70.3304).ok(), 0.0);
-        let mut pid = MarinePid::new(MarinePidConfig::from_pairs(&alpha_block()).unwrap());
+        let mut pid = MarinePid::new(MarinePidConfig::from_pairs(&kayak_block()).unwrap());
         pid.on_mail(0.0, 0.0, PidInput::ManualOverride("false".into()));
         let mut trace = Vec::new();
         let dt_pid = 0.05;
@@ -1059,7 +1059,7 @@ mod tests {
         ]))
         .unwrap();
         let mut sim = VehicleModel::new(&cfg, None, 0.0);
-        let mut pid = MarinePid::new(MarinePidConfig::from_pairs(&alpha_block()).unwrap());
+        let mut pid = MarinePid::new(MarinePidConfig::from_pairs(&kayak_block()).unwrap());
         pid.on_mail(0.0, 0.0, PidInput::ManualOverride("false".into()));
         let mut max_over: f64 = 0.0;
         for k in 1..=1200 {
@@ -1089,11 +1089,11 @@ mod tests {
     #[test]
     fn closed_loop_schedule_is_followed_and_deterministic() {
         let schedule = [(0.0, 180.0, 2.0), (30.0, 270.0, 3.0), (60.0, 45.0, 1.5)];
-        let a = run_closed_loop(&schedule, 90.0);
-        let b = run_closed_loop(&schedule, 90.0);
+        let a = run_closed_loop(&schedule, 110.0);
+        let b = run_closed_loop(&schedule, 110.0);
         assert_eq!(a, b, "closed loop must be deterministic");
         // Nav posted at 2 Hz: every 2nd of the simulator's 4 Hz iterations.
-        assert!((a.len() as i64 - 180).abs() <= 1, "{}", a.len());
+        assert!((a.len() as i64 - 220).abs() <= 1, "{}", a.len());
         let at = |t: f64| a.iter().find(|r| r.0 >= t).copied().unwrap();
         let (_, _, _, h, s) = at(29.0);
         assert!(
@@ -1105,7 +1105,7 @@ mod tests {
             angle_diff(h, 270.0) < 2.0 && (s - 3.0).abs() < 0.1,
             "{h} {s}"
         );
-        let (_, _, _, h, s) = at(89.0);
+        let (_, _, _, h, s) = at(109.0);
         assert!(
             angle_diff(h, 45.0) < 2.0 && (s - 1.5).abs() < 0.1,
             "{h} {s}"

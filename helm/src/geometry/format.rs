@@ -821,12 +821,10 @@ mod tests {
 
     #[test]
     fn standard_polygon() {
-        let p = parse_polygon(
-            "pts={-20,-40:-40,-75:-20,-110:20,-110:40,-75:20,-40},label=LOITER_POLYGON",
-        )
-        .unwrap();
+        let p = parse_polygon("pts={-10,-30:-30,-65:-10,-100:30,-100:50,-65:30,-30},label=area_a")
+            .unwrap();
         assert_eq!(p.len(), 6);
-        assert_eq!(p.obj.label, "LOITER_POLYGON");
+        assert_eq!(p.obj.label, "area_a");
         assert!(p.is_convex());
         let e = parse_polygon("pts={0,0:5,2:10,0:5,10},label=dart").unwrap_err();
         assert_eq!(
@@ -840,16 +838,17 @@ mod tests {
     #[test]
     fn radial_polygon_all_forms() {
         let a =
-            parse_polygon("format=radial, x=0, y=-75, radius=20, pts=8, snap=1, label=abe_loiter")
+            parse_polygon("format=radial, x=10, y=-50, radius=20, pts=8, snap=1, label=v1_loiter")
                 .unwrap();
-        let b = parse_polygon("radial:: x=0, y=-75, radius=20, pts=8, snap=1, label=abe_loiter")
+        let b = parse_polygon("radial:: x=10, y=-50, radius=20, pts=8, snap=1, label=v1_loiter")
             .unwrap();
-        let c = parse_polygon("radial: 0, -75, 20, 8, 1, abe_loiter").unwrap();
+        let c = parse_polygon("radial: 10, -50, 20, 8, 1, v1_loiter").unwrap();
         assert_eq!(a, b);
         assert_eq!(a.vertices(), c.vertices());
         assert_eq!(a.len(), 8);
-        // First vertex at bearing 22.5 deg: (20 sin 22.5, -75 + 20 cos 22.5) = (7.65, -56.52) snapped.
-        assert_eq!((a.vertices()[0].x, a.vertices()[0].y), (8.0, -57.0));
+        // First vertex at bearing 22.5 deg: (10 + 20 sin 22.5, -50 + 20 cos 22.5) =
+        // (17.65, -31.52), snapped to 1.
+        assert_eq!((a.vertices()[0].x, a.vertices()[0].y), (18.0, -32.0));
         let e = parse_polygon("format=radial, x=0, y=0, radius=-1, pts=8").unwrap_err();
         assert!(
             matches!(e, GeomError::Field { ref field, .. } if field == "radius"),
@@ -903,7 +902,7 @@ mod tests {
         assert_eq!(s.len(), 5);
         let s2 = parse_seglist("pts={x=1,y=2:x=3,y=4}").unwrap();
         assert_eq!(s2.verts[1], Vertex::new(3.0, 4.0));
-        let s3 = parse_seglist("60,-40 : 60,-160 : label,foo").unwrap();
+        let s3 = parse_seglist("10,-20 : 10,-120 : label,foo").unwrap();
         assert_eq!(s3.len(), 2);
         assert_eq!(s3.obj.label, "foo");
         let s4 = parse_seglist("points: 1,2:3,4").unwrap();
@@ -956,18 +955,18 @@ mod tests {
     }
 
     #[test]
-    fn trace_posts_parse_back() {
+    fn printed_forms_parse_back() {
         for s in [
-            "pts={0,-20},active=false,label=alpha_waypt_return",
-            "pts={103.3,-88.3:35.9,-48.8},label=abe_avdcol_ben,label_color=white,edge_color=white,time=17971269545.64,duration=100",
-            "pts={0,0:9,0:0,9},active=false,label=abe_avdcol_ben",
+            "pts={5,-10},active=false,label=v1_return",
+            "pts={12.3,-8.3:-5.9,48.9},label=v1_v2,label_color=white,edge_color=white,time=1234567.89,duration=100",
+            "pts={0,0:9,0:0,9},active=false,label=v1_v2",
         ] {
             let sl = parse_seglist(s).unwrap();
             assert_eq!(sl.spec(), s);
         }
-        let s = "pts={-5.8,-53.5:-15.8,-63.5:-15.8,-79.5:-5.8,-89.5:10.2,-89.5:20.2,-79.5:20.2,-63.5:10.2,-53.5},label=abe_loiter,edge_color=orange,vertex_color=white,vertex_size=2,edge_size=1";
+        let s = "pts={-3.8,-43.5:-13.8,-53.5:-13.8,-69.5:-3.8,-79.5:12.2,-79.5:22.2,-69.5:22.2,-53.5:12.2,-43.5},label=v1_loiter,edge_color=orange,vertex_color=white,vertex_size=2,edge_size=1";
         assert_eq!(parse_polygon(s).unwrap().spec(), s);
-        let s = "x=-15.89,y=-66.78,label=abe_waypoint,label_color=khaki,vertex_color=white,vertex_size=5";
+        let s = "x=-12.34,y=40.13,active=true,label=v1_wpt,label_color=khaki,vertex_color=white,vertex_size=5";
         assert_eq!(parse_point(s).unwrap().spec(), s);
     }
 
@@ -978,11 +977,11 @@ mod tests {
             proptest::option::of(0u32..20),
             any::<bool>(),
         )
-            .prop_map(|(label, color, vsize, inactive)| ObjectParams {
+            .prop_map(|(label, color, vsize, active)| ObjectParams {
                 label,
                 edge_color: color,
                 vertex_size: vsize.map(f64::from),
-                inactive,
+                active: active.then_some(false),
                 ..Default::default()
             })
     }

@@ -174,8 +174,10 @@ pub struct ObjectParams {
     pub id: String,
     /// `type=` (deprecated; kept, never printed).
     pub kind: String,
-    /// `active=false` erases a drawing. `None` means unspecified (active).
-    pub inactive: bool,
+    /// `active=`: `Some(false)` erases a drawing; `Some(true)` is an explicit
+    /// `active=true` (printed, as the reference prints it when a caller asks for it);
+    /// `None` means unspecified (active, not printed).
+    pub active: Option<bool>,
     /// `time=` (seconds).
     pub time: Option<f64>,
     /// `duration=`/`dur=` (seconds, -1 = forever).
@@ -199,7 +201,7 @@ pub struct ObjectParams {
 impl ObjectParams {
     /// Whether the object is active (drawn).
     pub fn active(&self) -> bool {
-        !self.inactive
+        self.active != Some(false)
     }
 
     /// Apply one `param=value` pair as the reference's `XYObject::set_param` does.
@@ -226,7 +228,7 @@ impl ObjectParams {
                 if !is_boolean(value) {
                     return Err(format!("`{value}` is not true/false"));
                 }
-                self.inactive = value.eq_ignore_ascii_case("false");
+                self.active = Some(value.eq_ignore_ascii_case("true"));
             }
             "time" => self.time = Some(num(value)?),
             "duration" | "dur" => {
@@ -255,16 +257,19 @@ impl ObjectParams {
         Ok(true)
     }
 
-    /// The object part of a spec string in the reference's order: `active=false` (or the
-    /// forced state), `label`, `msg`, `source`, `vsource`, `id`, colours (label, edge,
+    /// The object part of a spec string in the reference's order: `active=` (the forced
+    /// state, else the stored one), `label`, `msg`, `source`, `vsource`, `id`, colours (label, edge,
     /// vertex, fill), `time`, `duration`, `vertex_size`, `edge_size`, `fill_transparency`.
     pub fn spec(&self, force_active: Option<bool>) -> String {
         let mut parts: Vec<String> = Vec::new();
         match force_active {
             Some(true) => parts.push("active=true".into()),
             Some(false) => parts.push("active=false".into()),
-            None if self.inactive => parts.push("active=false".into()),
-            None => {}
+            None => match self.active {
+                Some(true) => parts.push("active=true".into()),
+                Some(false) => parts.push("active=false".into()),
+                None => {}
+            },
         }
         let mut push_str = |k: &str, v: &str| {
             if !v.is_empty() {
@@ -357,13 +362,13 @@ mod tests {
             ("edge_size", "1"),
             ("edge_color", "white"),
             ("label_color", "white"),
-            ("label", "alpha_waypt_return"),
+            ("label", "v1_path"),
         ] {
             assert_eq!(o.set_param(k, v), Ok(true));
         }
         assert_eq!(
             o.spec(None),
-            "label=alpha_waypt_return,label_color=white,edge_color=white,\
+            "label=v1_path,label_color=white,edge_color=white,\
              vertex_color=dodger_blue,vertex_size=3,edge_size=1"
         );
         assert_eq!(o.set_param("bogus", "1"), Ok(false));

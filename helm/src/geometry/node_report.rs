@@ -227,17 +227,17 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
-    const BEN: &str = "NAME=ben,X=-0.07,Y=-92.76,SPD=1.87,HDG=98.48,COG=99.12,DEP=0,LAT=43.82446498,LON=-70.33038228,TYPE=kayak,COLOR=red,MODE=MODE@ACTIVE:LOITERING,ALLSTOP=clear,INDEX=533,YAW=-0.1480039,TIME=17971269224.07,LENGTH=4";
+    const V2: &str = "NAME=v2,X=-1.25,Y=-80.5,SPD=1.5,HDG=95.25,COG=96.5,DEP=0,LAT=42.35729712,LON=-71.08756188,TYPE=kayak,COLOR=red,MODE=MODE@ACTIVE:LOITERING,ALLSTOP=clear,INDEX=42,YAW=-0.0916298,TIME=1234567.5,LENGTH=4";
 
     #[test]
     fn reference_report_round_trips() {
-        let r = NodeReport::parse(BEN).unwrap();
-        assert_eq!(r.name, "ben");
-        assert_eq!(r.x, Some(-0.07));
-        assert_eq!(r.index, Some(533));
-        assert_eq!(r.spec(false), BEN);
+        let r = NodeReport::parse(V2).unwrap();
+        assert_eq!(r.name, "v2");
+        assert_eq!(r.x, Some(-1.25));
+        assert_eq!(r.index, Some(42));
+        assert_eq!(r.spec(false), V2);
         let global = r.spec(true);
-        assert!(global.starts_with("NAME=ben,SPD=1.87,"));
+        assert!(global.starts_with("NAME=v2,SPD=1.5,"));
     }
 
     #[test]

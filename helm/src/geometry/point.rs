@@ -140,16 +140,16 @@ mod tests {
 
     #[test]
     fn point_spec_matches_trace_format() {
-        let mut p = XYPoint::new(-15.894, -66.781);
-        p.obj.label = "abe_waypoint".into();
+        let mut p = XYPoint::new(-12.344, 40.126);
+        p.obj.label = "v1_wpt".into();
         p.obj.label_color = Some("khaki".into());
         p.obj.vertex_color = Some("white".into());
         p.obj.vertex_size = Some(5.0);
         assert_eq!(
             p.spec(),
-            "x=-15.89,y=-66.78,label=abe_waypoint,label_color=khaki,vertex_color=white,vertex_size=5"
+            "x=-12.34,y=40.13,label=v1_wpt,label_color=khaki,vertex_color=white,vertex_size=5"
         );
-        assert_eq!(p.spec_inactive(), "x=0,y=0,active=false,label=abe_waypoint");
+        assert_eq!(p.spec_inactive(), "x=0,y=0,active=false,label=v1_wpt");
     }
 
     #[test]

@@ -230,12 +230,12 @@ mod tests {
 
     fn hexagon() -> XYPolygon {
         XYPolygon::from_points(&[
-            (-20.0, -40.0),
-            (-40.0, -75.0),
-            (-20.0, -110.0),
-            (20.0, -110.0),
-            (40.0, -75.0),
-            (20.0, -40.0),
+            (-10.0, -30.0),
+            (-30.0, -65.0),
+            (-10.0, -100.0),
+            (30.0, -100.0),
+            (50.0, -65.0),
+            (30.0, -30.0),
         ])
     }
 
@@ -258,12 +258,12 @@ mod tests {
     #[test]
     fn containment_and_distance() {
         let h = hexagon();
-        assert!(h.contains(0.0, -75.0));
-        assert!(h.contains(-20.0, -40.0));
-        assert!(!h.contains(0.0, 0.0));
-        assert_eq!(h.dist_to_poly(0.0, -30.0), Some(10.0));
-        assert_eq!(h.closest_point(0.0, -30.0), Some((0.0, -40.0)));
-        assert_eq!(h.dist_to_poly(0.0, -45.0), Some(5.0));
+        assert!(h.contains(10.0, -65.0));
+        assert!(h.contains(-10.0, -30.0));
+        assert!(!h.contains(10.0, 10.0));
+        assert_eq!(h.dist_to_poly(10.0, -20.0), Some(10.0));
+        assert_eq!(h.closest_point(10.0, -20.0), Some((10.0, -30.0)));
+        assert_eq!(h.dist_to_poly(10.0, -35.0), Some(5.0));
         let dart = XYPolygon::from_points(&[(0.0, 0.0), (5.0, 2.0), (10.0, 0.0), (5.0, 10.0)]);
         assert!(!dart.contains(5.0, 5.0));
         assert_eq!(XYPolygon::default().dist_to_poly(0.0, 0.0), None);
@@ -272,18 +272,18 @@ mod tests {
     #[test]
     fn spec_matches_trace_format() {
         let mut h = hexagon();
-        h.obj.label = "LOITER_POLYGON".into();
+        h.obj.label = "area_a".into();
         h.obj.edge_color = Some("white".into());
         h.obj.vertex_color = Some("invisible".into());
         h.obj.vertex_size = Some(0.0);
         h.obj.edge_size = Some(1.0);
         assert_eq!(
             h.spec(),
-            "pts={-20,-40:-40,-75:-20,-110:20,-110:40,-75:20,-40},label=LOITER_POLYGON,\
+            "pts={-10,-30:-30,-65:-10,-100:30,-100:50,-65:30,-30},label=area_a,\
              edge_color=white,vertex_color=invisible,vertex_size=0,edge_size=1"
         );
-        let e = h.export_seglist(30.0, -110.0);
-        assert_eq!((e.verts[0].x, e.verts[0].y), (20.0, -110.0));
+        let e = h.export_seglist(40.0, -100.0);
+        assert_eq!((e.verts[0].x, e.verts[0].y), (30.0, -100.0));
         assert_eq!(e.len(), 6);
     }
 

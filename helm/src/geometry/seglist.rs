@@ -170,20 +170,20 @@ mod tests {
 
     #[test]
     fn spec_matches_trace_format() {
-        let mut s = XYSegList::from_points(&[(103.27, -88.33), (35.9, -48.81)]);
-        s.obj.label = "abe_avdcol_ben".into();
+        let mut s = XYSegList::from_points(&[(12.27, -8.33), (-5.9, 48.86)]);
+        s.obj.label = "v1_v2".into();
         s.obj.label_color = Some("white".into());
         s.obj.edge_color = Some("white".into());
-        s.obj.time = Some(17971269545.644);
+        s.obj.time = Some(1234567.891);
         s.obj.duration = Some(100.0);
         assert_eq!(
             s.spec(),
-            "pts={103.3,-88.3:35.9,-48.8},label=abe_avdcol_ben,label_color=white,\
-             edge_color=white,time=17971269545.64,duration=100"
+            "pts={12.3,-8.3:-5.9,48.9},label=v1_v2,label_color=white,\
+             edge_color=white,time=1234567.89,duration=100"
         );
         assert_eq!(
             s.spec_inactive(),
-            "pts={0,0:9,0:0,9},active=false,label=abe_avdcol_ben"
+            "pts={0,0:9,0:0,9},active=false,label=v1_v2"
         );
     }
 

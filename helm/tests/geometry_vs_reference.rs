@@ -1,0 +1,102 @@
+//! Golden check of the geometry formats (spec §9) against the reference helm's own posts:
+//! every `VIEW_POINT`, `VIEW_SEGLIST` and `VIEW_POLYGON` the real pHelmIvP posted, and every
+//! `NODE_REPORT`/`NODE_REPORT_LOCAL` pNodeReporter produced, in the shared reference traces
+//! (`shared/fixtures/traces/*.trace`, plus the m2 `.moved.gz` files when `zcat` exists),
+//! must parse, and those in the printed forms (`pts={..}`, `x=..`, reports) must
+//! re-serialise to exactly the same string. Skips when absent.
+
+use std::path::{Path, PathBuf};
+
+use backseat_helm::geometry::format::{parse_point, parse_polygon, parse_seglist};
+use backseat_helm::geometry::NodeReport;
+
+fn shared() -> PathBuf {
+    match std::env::var_os("BACKSEAT_SHARED") {
+        Some(p) => PathBuf::from(p),
+        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared"),
+    }
+}
+
+fn trace_texts() -> Vec<(String, String)> {
+    let dir = shared().join("fixtures/traces");
+    let mut out = Vec::new();
+    let Ok(rd) = std::fs::read_dir(&dir) else {
+        return out;
+    };
+    let mut paths: Vec<PathBuf> = rd.filter_map(|e| e.ok().map(|e| e.path())).collect();
+    paths.sort();
+    for p in paths {
+        let name = p
+            .file_name()
+            .map(|n| n.to_string_lossy().to_string())
+            .unwrap_or_default();
+        if name.ends_with(".trace") {
+            if let Ok(t) = std::fs::read_to_string(&p) {
+                out.push((name, t));
+            }
+        } else if name.ends_with(".moved.gz") {
+            if let Ok(o) = std::process::Command::new("zcat").arg(&p).output() {
+                if o.status.success() {
+                    out.push((name, String::from_utf8_lossy(&o.stdout).to_string()));
+                }
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn reference_posts_round_trip_exactly() {
+    let texts = trace_texts();
+    if texts.is_empty() {
+        println!(
+            "skipping: reference traces not found under {}",
+            shared().display()
+        );
+        return;
+    }
+    let mut counts = [0usize; 4];
+    let mut failures = Vec::new();
+    for (file, text) in &texts {
+        for line in text.lines().filter(|l| !l.starts_with('#')) {
+            let mut it = line.splitn(4, ' ');
+            let (Some(_t), Some(_kind), Some(var), Some(val)) =
+                (it.next(), it.next(), it.next(), it.next())
+            else {
+                continue;
+            };
+            let (idx, back) = match var {
+                "VIEW_POINT" => (0, parse_point(val).map(|p| p.spec())),
+                "VIEW_SEGLIST" => (1, parse_seglist(val).map(|s| s.spec())),
+                "VIEW_POLYGON" => (2, parse_polygon(val).map(|p| p.spec())),
+                "NODE_REPORT" | "NODE_REPORT_LOCAL" => {
+                    (3, NodeReport::parse(val).map(|r| r.spec(false)))
+                }
+                _ => continue,
+            };
+            counts[idx] += 1;
+            // Posts in a builder form (e.g. StationKeep's `radial:: x=..` polygons) only
+            // have to parse; the printed `pts={..}`/`x=..`/report forms must round-trip.
+            let canonical = val.starts_with("pts=") || val.starts_with("x=") || idx == 3;
+            // The reference also rejects builder-form erase posts with placeholder geometry
+            // (StationKeep posts `radius=-1.0,active=false`).
+            let erase = val.contains("active=false");
+            match back {
+                Ok(s) if s == val || !canonical => {}
+                Err(_) if !canonical && erase => {}
+                other => failures.push(format!("{file}: {var} {val}\n  -> {other:?}")),
+            }
+        }
+    }
+    println!(
+        "round-tripped {} VIEW_POINT, {} VIEW_SEGLIST, {} VIEW_POLYGON, {} NODE_REPORT*",
+        counts[0], counts[1], counts[2], counts[3]
+    );
+    assert!(counts.iter().all(|&c| c > 0), "{counts:?}");
+    assert!(
+        failures.is_empty(),
+        "{} failures, first: {}",
+        failures.len(),
+        failures[..failures.len().min(40)].join("\n")
+    );
+}
