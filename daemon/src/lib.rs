@@ -4,7 +4,5 @@
 #![warn(missing_docs)]
 #![deny(unsafe_code)]
 
-/// Low-level control: the pMarinePIDV22 marine PID (spec §11.1).
 pub mod control;
-/// The uSimMarineV22 vehicle simulator model (spec §11.2).
 pub mod vehicle;

@@ -104,8 +104,9 @@ pub struct NavOutput {
 
 impl NavOutput {
     /// The numeric variables in the reference's posting order, with `prefix` (`NAV`):
-    /// X, Y, [LAT, LONG], HEADING, SPEED, DEPTH, [Z, PITCH, YAW, TRUE_X, TRUE_Y],
-    /// HEADING_OVER_GROUND, SPEED_OVER_GROUND, [ALTITUDE]. With `depth_extras` the app
+    /// `X, Y, (LAT, LONG), HEADING, SPEED, DEPTH, (Z, PITCH, YAW, TRUE_X, TRUE_Y),
+    /// HEADING_OVER_GROUND, SPEED_OVER_GROUND, (ALTITUDE)`, parenthesised ones when
+    /// available or enabled. With `depth_extras` the app
     /// also posts the string `SIMULATION_MODE=TRUE` (before `<P>_Z`).
     pub fn variables(&self, prefix: &str, depth_extras: bool) -> Vec<(String, f64)> {
         let mut v = vec![

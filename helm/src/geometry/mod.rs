@@ -194,7 +194,7 @@ pub struct ObjectParams {
     pub vertex_color: Option<String>,
     /// `fill_color=`.
     pub fill_color: Option<String>,
-    /// `fill_transparency=` (clipped to [0,1]).
+    /// `fill_transparency=` (clipped to `[0, 1]`).
     pub fill_transparency: Option<f64>,
 }
 
