@@ -78,12 +78,8 @@ fn reference_posts_round_trip_exactly() {
             // Posts in a builder form (e.g. StationKeep's `radial:: x=..` polygons) only
             // have to parse; the printed `pts={..}`/`x=..`/report forms must round-trip.
             let canonical = val.starts_with("pts=") || val.starts_with("x=") || idx == 3;
-            // The reference also rejects builder-form erase posts with placeholder geometry
-            // (StationKeep posts `radius=-1.0,active=false`).
-            let erase = val.contains("active=false");
             match back {
                 Ok(s) if s == val || !canonical => {}
-                Err(_) if !canonical && erase => {}
                 other => failures.push(format!("{file}: {var} {val}\n  -> {other:?}")),
             }
         }
@@ -99,4 +95,51 @@ fn reference_posts_round_trip_exactly() {
         failures.len(),
         failures[..failures.len().min(40)].join("\n")
     );
+}
+
+/// Every `polygon =` and `points =` parameter of the shared example missions' `.bhv` files
+/// parses (m2_berta's nsplug macros expanded with abe's values from the fixture README).
+#[test]
+fn mission_shapes_parse() {
+    let dir = shared().join("fixtures/missions");
+    let Ok(missions) = std::fs::read_dir(&dir) else {
+        println!("skipping: missions not found under {}", dir.display());
+        return;
+    };
+    let mut n = 0;
+    for m in missions.filter_map(|e| e.ok()) {
+        let Ok(files) = std::fs::read_dir(m.path()) else {
+            continue;
+        };
+        for f in files.filter_map(|e| e.ok()) {
+            let p = f.path();
+            if p.extension().and_then(|e| e.to_str()) != Some("bhv") {
+                continue;
+            }
+            let text = std::fs::read_to_string(&p).unwrap_or_default();
+            for line in text.lines() {
+                let Some((k, v)) = line.split_once('=') else {
+                    continue;
+                };
+                let v = v
+                    .trim()
+                    .replace("$(LOITER_POS)", "x=0,y=-75")
+                    .replace("$(VNAME)", "abe");
+                match k.trim() {
+                    "polygon" => {
+                        let poly = parse_polygon(&v)
+                            .unwrap_or_else(|e| panic!("{}: {v}: {e}", p.display()));
+                        assert!(poly.is_convex(), "{}: {v}", p.display());
+                    }
+                    "points" => {
+                        parse_seglist(&v).unwrap_or_else(|e| panic!("{}: {v}: {e}", p.display()));
+                    }
+                    _ => continue,
+                }
+                n += 1;
+            }
+        }
+    }
+    println!("parsed {n} mission shapes");
+    assert!(n >= 4, "{n}");
 }

@@ -471,8 +471,8 @@ pub fn parse_polygon(input: &str) -> Result<XYPolygon, GeomError> {
         }
     }
     match format_of(&s).as_deref() {
-        Some("radial") => return radial(&s),
-        Some("ellipse") => return ellipse(&s),
+        Some("radial") => return radial(&s).or_else(|e| erase_or(&s, false, e)),
+        Some("ellipse") => return ellipse(&s).or_else(|e| erase_or(&s, false, e)),
         Some("default") | None => {}
         Some(other) => {
             return Err(GeomError::Unsupported {
@@ -484,10 +484,41 @@ pub fn parse_polygon(input: &str) -> Result<XYPolygon, GeomError> {
     let lower = s.to_ascii_lowercase();
     if lower.contains("pts=") || lower.contains("points=") {
         let (verts, obj, snap) = parse_standard("polygon", &s)?;
-        return finish_poly(XYPolygon::new(verts, obj), snap);
+        return finish_poly(XYPolygon::new(verts, obj), snap).or_else(|e| erase_or(&s, true, e));
+    }
+    if let Ok(p) = erase_or(&s, true, GeomError::Empty { what: "polygon" }) {
+        return Ok(p);
     }
     let (verts, obj) = parse_abbreviated("polygon", &s)?;
     Ok(XYPolygon::new(verts, obj))
+}
+
+/// The reference's erase forms: a string carrying `active=false` whose shape is unusable
+/// (no points, not convex, bad radial/ellipse parameters) yields an empty inactive polygon
+/// — keeping the label for the standard form (e.g. `label=foo,active=false`), without it
+/// for the radial/ellipse builders, as the reference. Otherwise `err` is returned.
+fn erase_or(s: &str, keep_label: bool, err: GeomError) -> Result<XYPolygon, GeomError> {
+    let mut inactive = false;
+    let mut label = String::new();
+    for (_, f) in split_top(s, ',') {
+        let (k, v) = key_value(f);
+        match (k.to_ascii_lowercase().as_str(), v) {
+            ("active", Some(v)) if v.eq_ignore_ascii_case("false") => inactive = true,
+            ("label", Some(v)) => label = v.to_string(),
+            _ => {}
+        }
+    }
+    if !inactive {
+        return Err(err);
+    }
+    let mut obj = ObjectParams {
+        active: Some(false),
+        ..Default::default()
+    };
+    if keep_label {
+        obj.label = label;
+    }
+    Ok(XYPolygon::new(Vec::new(), obj))
 }
 
 /// `zigzag: startx, starty, angle, length, period, amplitude[, snap]`.
@@ -862,6 +893,18 @@ mod tests {
                 field: "x"
             }
         );
+    }
+
+    #[test]
+    fn erase_forms() {
+        let p = parse_polygon("label=zone_a,active=false").unwrap();
+        assert!(p.is_empty() && !p.obj.active());
+        assert_eq!(p.obj.label, "zone_a");
+        let p = parse_polygon("pts={0,0:5,2:10,0:5,10},label=dart,active=false").unwrap();
+        assert!(p.is_empty() && p.obj.label == "dart");
+        let p = parse_polygon("radial:: x=1,y=2,pts=8,radius=-1.0,label=k,active=false").unwrap();
+        assert!(p.is_empty() && !p.obj.active() && p.obj.label.is_empty());
+        assert!(parse_polygon("label=zone_a").is_err());
     }
 
     #[test]
