@@ -766,6 +766,7 @@ pub fn parse_point(input: &str) -> Result<XYPoint, GeomError> {
         let sx = p.num("shiftx")?.unwrap_or(0.0);
         let sy = p.num("shifty")?.unwrap_or(0.0);
         let _heading = p.num("heading")?;
+        let trans = p.num("trans")?.unwrap_or(0.0).clamp(0.0, 1.0);
         let obj = p.object(&[
             "x", "y", "z", "shiftx", "shifty", "heading", "trans", "format",
         ])?;
@@ -773,6 +774,7 @@ pub fn parse_point(input: &str) -> Result<XYPoint, GeomError> {
             x: x + sx,
             y: y + sy,
             z,
+            trans,
             obj,
         });
     }
@@ -793,6 +795,7 @@ pub fn parse_point(input: &str) -> Result<XYPoint, GeomError> {
         x: v.x,
         y: v.y,
         z: v.z,
+        trans: 0.0,
         obj,
     })
 }
@@ -985,6 +988,9 @@ mod tests {
         assert_eq!(parse_point("3:4").unwrap(), XYPoint::new(3.0, 4.0));
         let p = parse_point("x=1,y=2,shiftx=10,label=foo,vertex_size=5").unwrap();
         assert_eq!((p.x, p.y, p.obj.label.as_str()), (11.0, 2.0, "foo"));
+        let p = parse_point("x=1,y=2,z=3,trans=0.5").unwrap();
+        assert_eq!((p.z, p.trans), (3.0, 0.5));
+        assert_eq!(p.spec(), "x=1,y=2,z=3,trans=0.5");
         let p = parse_point("5,6:label,bar").unwrap();
         assert_eq!((p.x, p.y, p.obj.label.as_str()), (5.0, 6.0, "bar"));
         let e = parse_point("x=1,y=zz").unwrap_err();

@@ -12,6 +12,8 @@ pub struct XYPoint {
     pub y: f64,
     /// Depth/height field carried by the reference (`z=`), printed when non-zero.
     pub z: f64,
+    /// Point transparency (`trans=`, clipped to `[0, 1]`), printed when non-zero.
+    pub trans: f64,
     /// Label, colours, `active`, ...
     pub obj: ObjectParams,
 }
@@ -26,7 +28,8 @@ impl XYPoint {
         }
     }
 
-    /// The `VIEW_POINT` spec: `x=<x>,y=<y>[,z=<z>],<object params>` (2 decimals).
+    /// The `VIEW_POINT` spec: `x=<x>,y=<y>[,z=<z>][,trans=<t>],<object params>`
+    /// (2 decimals).
     pub fn spec(&self) -> String {
         self.spec_prec(2)
     }
@@ -36,6 +39,9 @@ impl XYPoint {
         let mut g = format!("x={},y={}", fmt_num(self.x, prec), fmt_num(self.y, prec));
         if self.z != 0.0 {
             g.push_str(&format!(",z={}", fmt_num(self.z, prec)));
+        }
+        if self.trans != 0.0 {
+            g.push_str(&format!(",trans={}", fmt_num(self.trans, 2)));
         }
         join_spec(g, self.obj.spec(None))
     }
