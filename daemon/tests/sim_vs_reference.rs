@@ -1,17 +1,23 @@
-//! Closed-loop check of the pMarinePIDV22 + uSimMarineV22 models against the reference
-//! run of the s1_alpha mission (spec §11, §13.1).
+//! Closed-loop check of the marine PID + vehicle simulator models against reference runs
+//! (spec §11, §13.1).
 //!
-//! The reference trace (`shared/fixtures/traces/s1_alpha.trace`) records the helm's
-//! DESIRED_HEADING/DESIRED_SPEED posts and the NAV_* posts of the real uSimMarineV22, which
-//! was driven by the real pMarinePIDV22. This test builds both models from the mission's
-//! own `alpha.moos` ProcessConfig blocks, replays the helm's posts into the PID (20 Hz),
-//! runs the simulator at the reference's nav post times (4 Hz, nav every 2nd iteration)
-//! and compares each nav post with the reference's. Skips when the fixtures are absent.
+//! A reference trace (`shared/fixtures/traces/<mission>.trace`) records the helm's
+//! DESIRED_HEADING/DESIRED_SPEED posts and the NAV_* posts of the real simulator, which was
+//! driven by the real PID. Each test builds both models from the mission's own `.moos`
+//! ProcessConfig blocks, replays the helm's posts into the PID (20 Hz), runs the simulator
+//! at the reference's iteration times (nav post times, plus the non-posting iterations
+//! between them for uSimMarineV22) and compares every nav post with the reference's.
+//!
+//! * s1_alpha: uSimMarineV22 (4 Hz, nav every 2nd iteration) + pMarinePIDV22.
+//! * s3_charlie: the deprecated uSimMarine (10 Hz, nav every iteration, `dual_state`) +
+//!   pMarinePID, run with [`SimVariant::Legacy`] and the V22 controller.
+//!
+//! Skips when the fixtures are absent.
 
 use std::path::{Path, PathBuf};
 
 use backseat::control::{MailValue, MarinePid, MarinePidConfig, PidInput, PostValue};
-use backseat::vehicle::{Geodesy, SimConfig, VehicleModel};
+use backseat::vehicle::{Geodesy, SimConfig, SimVariant, VehicleModel};
 use backseat_helm::geometry::angle::angle_diff;
 
 fn shared() -> PathBuf {
@@ -76,21 +82,43 @@ struct Nav {
     s: f64,
 }
 
-#[test]
-fn s1_alpha_pid_and_sim_track_the_reference() {
+/// Largest errors of a replay: (posts compared, heading deg, speed m/s, position m,
+/// first post's heading and speed error).
+struct Replay {
+    posts: usize,
+    heading: f64,
+    speed: f64,
+    position: f64,
+    speed_at: f64,
+    first: (f64, f64),
+}
+
+fn replay(
+    mission: &str,
+    trace_name: &str,
+    sim_app: &str,
+    pid_app: &str,
+    span_s: f64,
+) -> Option<Replay> {
     let root = shared().join("fixtures");
     let (Ok(moos), Ok(trace)) = (
-        std::fs::read_to_string(root.join("missions/s1_alpha/alpha.moos")),
-        std::fs::read_to_string(root.join("traces/s1_alpha.trace")),
+        std::fs::read_to_string(root.join(format!("missions/{mission}"))),
+        std::fs::read_to_string(root.join(format!("traces/{trace_name}"))),
     ) else {
         println!(
-            "skipping: shared fixtures (s1_alpha mission/trace) not found under {}",
+            "skipping: shared fixtures ({mission}, {trace_name}) not found under {}",
             root.display()
         );
-        return;
+        return None;
     };
-    let pid_cfg = MarinePidConfig::from_pairs(&moos_block(&moos, "pMarinePIDV22")).unwrap();
-    let sim_cfg = SimConfig::from_pairs(&moos_block(&moos, "uSimMarineV22")).unwrap();
+    let pid_cfg = MarinePidConfig::from_pairs(&moos_block(&moos, pid_app)).unwrap();
+    let sim_pairs = moos_block(&moos, sim_app);
+    let sim_cfg = if sim_app == "uSimMarineV22" {
+        SimConfig::from_pairs(&sim_pairs).unwrap()
+    } else {
+        SimConfig::from_legacy_pairs(&sim_pairs).unwrap()
+    };
+    let legacy = sim_cfg.variant == SimVariant::Legacy;
     let geo = Geodesy::new(
         global(&moos, "LatOrigin").unwrap(),
         global(&moos, "LongOrigin").unwrap(),
@@ -119,13 +147,12 @@ fn s1_alpha_pid_and_sim_track_the_reference() {
             });
         }
     }
-    // The reference nav posts (complete groups X, Y, HEADING, SPEED) after the deploy.
     // The deploy: the helm's first non-zero DESIRED_SPEED (before it, all-stop zeros).
     let first_desired = events
         .iter()
         .find(|e| e.out && e.var == "DESIRED_SPEED" && e.val > 0.0)
-        .map(|e| e.t)
-        .unwrap();
+        .map(|e| e.t)?;
+    // The reference nav posts (complete groups X, Y, HEADING, SPEED).
     let mut navs: Vec<Nav> = Vec::new();
     let mut cur = Nav {
         t: 0.0,
@@ -156,29 +183,33 @@ fn s1_alpha_pid_and_sim_track_the_reference() {
     }
     let navs: Vec<Nav> = navs.into_iter().filter(|n| n.t > first_desired).collect();
     let start = navs[0];
-    // Compare the first leg of the survey (about 55 s, ~110 nav posts).
-    let horizon = start.t + 360.0;
+    let horizon = start.t + span_s;
 
     let mut sim = VehicleModel::new(&sim_cfg, Some(geo), start.t);
-    assert_eq!(sim.state().y, start.y);
-    // Align the posting phase: the reference posted at `start.t`, so our next post is the
-    // 2nd iteration from now.
-    sim.iterate(start.t);
-    sim.iterate(start.t);
+    assert_eq!((sim.state().x, sim.state().y), (start.x, start.y));
+    if !legacy {
+        // Align the posting phase: the reference posted at `start.t`, so our next post is
+        // the 2nd iteration from now.
+        sim.iterate(start.t);
+        sim.iterate(start.t);
+    }
     let mut pid = MarinePid::new(pid_cfg);
     pid.on_mail(start.t, start.t, PidInput::ManualOverride("false".into()));
     pid.on_mail(start.t, start.t, PidInput::NavHeading(start.h));
     pid.on_mail(start.t, start.t, PidInput::NavSpeed(start.s));
 
-    // Simulator iterations: every reference post time and the midpoints between them.
     let mut sim_times = Vec::new();
     for w in navs.windows(2).filter(|w| w[1].t <= horizon) {
-        sim_times.push((w[0].t + w[1].t) / 2.0);
+        if !legacy {
+            sim_times.push((w[0].t + w[1].t) / 2.0);
+        }
         sim_times.push(w[1].t);
     }
+    // The helm's posts from the deploy on (those made before our start are delivered at
+    // the start).
     let desired: Vec<&Event> = events
         .iter()
-        .filter(|e| e.out && e.t >= start.t && e.t <= horizon)
+        .filter(|e| e.out && e.t >= first_desired && e.t <= horizon)
         .collect();
 
     let mut ours: Vec<Nav> = Vec::new();
@@ -203,7 +234,8 @@ fn s1_alpha_pid_and_sim_track_the_reference() {
                 } else {
                     PidInput::DesiredSpeed(e.val)
                 };
-                pid.on_mail(e.t, e.t, input);
+                let t = e.t.max(start.t);
+                pid.on_mail(t, t, input);
                 di += 1;
             } else {
                 if let Some(nav) = sim.iterate(ts) {
@@ -228,35 +260,84 @@ fn s1_alpha_pid_and_sim_track_the_reference() {
         k += 1;
     }
 
-    assert!(ours.len() >= 700, "only {} nav posts", ours.len());
-    let (mut eh, mut es, mut ep) = (0.0f64, 0.0f64, 0.0f64);
-    for (o, r) in ours.iter().zip(&navs[1..]) {
-        assert!((o.t - r.t).abs() < 1e-9);
-        eh = eh.max(angle_diff(o.h, r.h));
-        es = es.max((o.s - r.s).abs());
-        ep = ep.max((o.x - r.x).hypot(o.y - r.y));
+    let mut r = Replay {
+        posts: ours.len(),
+        heading: 0.0,
+        speed: 0.0,
+        position: 0.0,
+        speed_at: 0.0,
+        first: (f64::NAN, f64::NAN),
+    };
+    for (o, n) in ours.iter().zip(&navs[1..]) {
+        assert!((o.t - n.t).abs() < 1e-9);
+        r.heading = r.heading.max(angle_diff(o.h, n.h));
+        if (o.s - n.s).abs() > r.speed {
+            r.speed = (o.s - n.s).abs();
+            r.speed_at = o.t;
+        }
+        r.position = r.position.max((o.x - n.x).hypot(o.y - n.y));
     }
-    println!(
-        "s1_alpha survey, {} nav posts: max |heading err| {eh:.3} deg, max |speed err| {es:.3} m/s, max position err {ep:.3} m",
-        ours.len()
+    r.first = (
+        angle_diff(ours[0].h, navs[1].h),
+        (ours[0].s - navs[1].s).abs(),
     );
+    println!(
+        "{trace_name}: {} nav posts over {span_s} s: max |heading err| {:.3} deg, max |speed err| {:.3} m/s (t={:.2}), max position err {:.3} m; first post err {:.4} deg {:.3} m/s",
+        r.posts, r.heading, r.speed, r.speed_at, r.position, r.first.0, r.first.1
+    );
+    Some(r)
+}
+
+#[test]
+fn s1_alpha_pid_and_sim_track_the_reference() {
+    // The whole 5-point survey (deploy at ~82.7 s, survey complete at ~451 s).
+    let Some(r) = replay(
+        "s1_alpha/alpha.moos",
+        "s1_alpha.trace",
+        "uSimMarineV22",
+        "pMarinePIDV22",
+        365.0,
+    ) else {
+        return;
+    };
+    assert!(r.posts >= 700, "only {} nav posts", r.posts);
     // The first post after the deploy is reproduced closely (both speed steps and the
     // first heading change), then the loop stays close to the reference (measured:
     // 0.31 deg, 0.01 m/s, 0.28 m over 714 posts).
+    assert!(r.first.0 < 0.5 && r.first.1 < 0.011, "{:?}", r.first);
     assert!(
-        (ours[0].s - navs[1].s).abs() < 0.011,
-        "{:?} vs {:?}",
-        ours[0],
-        navs[1]
+        r.heading < 1.0 && r.speed < 0.03 && r.position < 1.0,
+        "heading {} speed {} position {}",
+        r.heading,
+        r.speed,
+        r.position
     );
+}
+
+#[test]
+fn s3_charlie_legacy_sim_tracks_the_reference() {
+    // Deploy (~74.7 s), loiter, return (~374 s), station keeping, until just before
+    // DEPLOY=false (~593 s).
+    let Some(r) = replay(
+        "s3_charlie/charlie.moos",
+        "s3_charlie.trace",
+        "uSimMarine",
+        "pMarinePID",
+        515.0,
+    ) else {
+        return;
+    };
+    assert!(r.posts >= 5000, "only {} nav posts", r.posts);
+    // Measured: 0.93 deg, 0.10 m/s, 0.31 m over 5059 posts. The speed bound allows one
+    // iteration of timing jitter: at t=406.49 the helm's DESIRED_SPEED 1.4 and a simulator
+    // iteration were 0.2 ms apart; the reference simulator applied the new thrust one
+    // iteration later than this replay.
+    assert!(r.first.0 < 0.5 && r.first.1 < 0.011, "{:?}", r.first);
     assert!(
-        angle_diff(ours[0].h, navs[1].h) < 0.5,
-        "{:?} vs {:?}",
-        ours[0],
-        navs[1]
-    );
-    assert!(
-        eh < 1.0 && es < 0.03 && ep < 1.0,
-        "heading {eh} speed {es} position {ep}"
+        r.heading < 1.5 && r.speed < 0.15 && r.position < 1.0,
+        "heading {} speed {} position {}",
+        r.heading,
+        r.speed,
+        r.position
     );
 }

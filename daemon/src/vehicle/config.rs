@@ -14,6 +14,18 @@ use super::thrust_map::ThrustMap;
 
 const APP: &str = "uSimMarineV22";
 
+/// Which simulator application the configuration is for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SimVariant {
+    /// `uSimMarineV22`: turn-speed map, configurable turn speed loss, nav every 2nd
+    /// iteration.
+    #[default]
+    V22,
+    /// The deprecated `uSimMarine` (many older missions, e.g. s3_charlie): turn rate
+    /// independent of speed, turn speed loss fixed at 0.85, nav posted every iteration.
+    Legacy,
+}
+
 /// Initial pose.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct StartPose {
@@ -144,6 +156,8 @@ pub struct SimConfig {
     /// Keys accepted but not simulated (`wind_conditions`, `polar_plot`, `wormhole`,
     /// `trim_tolerance`, `max_trim_delay`).
     pub unsupported: Vec<String>,
+    /// The application variant.
+    pub variant: SimVariant,
 }
 
 impl Default for SimConfig {
@@ -180,6 +194,7 @@ impl Default for SimConfig {
             pid: None,
             posts_depth_extras: true,
             unsupported: Vec::new(),
+            variant: SimVariant::V22,
         }
     }
 }
@@ -204,6 +219,15 @@ fn word(key: &str, value: &str) -> Result<String, ConfigError> {
 }
 
 impl SimConfig {
+    /// Build from a deprecated `uSimMarine` ProcessConfig block: the same keys are
+    /// accepted (a superset of the legacy app's), with [`SimVariant::Legacy`] behaviour.
+    pub fn from_legacy_pairs(pairs: &[(String, String)]) -> Result<SimConfig, ConfigError> {
+        let mut c = SimConfig::from_pairs(pairs)?;
+        c.variant = SimVariant::Legacy;
+        c.turn_spd_loss = 0.85;
+        Ok(c)
+    }
+
     /// Build from a uSimMarineV22 ProcessConfig block's (key, value) pairs.
     pub fn from_pairs(pairs: &[(String, String)]) -> Result<SimConfig, ConfigError> {
         let mut c = SimConfig::default();

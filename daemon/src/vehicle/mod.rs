@@ -13,7 +13,7 @@ pub mod geodesy;
 pub mod model;
 pub mod thrust_map;
 
-pub use config::{SimConfig, StartPose};
+pub use config::{SimConfig, SimVariant, StartPose};
 pub use geodesy::{Geodesy, GeodesyError};
 pub use model::{NavOutput, NodeState, TurnSpeedMap, VehicleModel, NAV_MODULO};
 pub use thrust_map::{ThrustMap, ThrustMapError};

@@ -17,6 +17,9 @@
 //! Nav is posted on every 2nd iteration only ([`NAV_MODULO`], quirk 25):
 //! [`VehicleModel::iterate`] returns `Some(nav)` on those iterations.
 //!
+//! [`SimVariant::Legacy`] models the deprecated uSimMarine as the spec describes it: turn
+//! rate independent of speed, turn speed loss 0.85, nav every iteration.
+//!
 //! Deviations: a non-positive or non-finite `dt` changes nothing (the reference would
 //! still apply a negative heading change); the turn-radius limiter clamps its `asin`
 //! argument instead of producing NaN positions. Sailing, wormholes and the trim/buoyancy
@@ -30,7 +33,7 @@ use backseat_helm::geometry::{fmt_num, snap_to_step};
 
 use crate::control::marine_pid::{MailValue, MarinePid, PidInput};
 
-use super::config::{drift_vector_xy, SimConfig, StartPose};
+use super::config::{drift_vector_xy, SimConfig, SimVariant, StartPose};
 use super::geodesy::Geodesy;
 use super::thrust_map::ThrustMap;
 
@@ -250,6 +253,7 @@ pub struct VehicleModel {
     paused_since: Option<f64>,
     paused_total: f64,
     posts_depth_extras: bool,
+    variant: SimVariant,
     iteration: u64,
 }
 
@@ -307,6 +311,7 @@ impl VehicleModel {
             paused_since: cfg.paused.then_some(now),
             paused_total: 0.0,
             posts_depth_extras: cfg.posts_depth_extras,
+            variant: cfg.variant,
             iteration: 0,
         };
         m.update_derived_all();
@@ -341,7 +346,7 @@ impl VehicleModel {
 
     /// Whether the current iteration posts nav (quirk 25: every 2nd iteration).
     pub fn nav_due(&self) -> bool {
-        self.iteration % NAV_MODULO == 0
+        self.variant == SimVariant::Legacy || self.iteration % NAV_MODULO == 0
     }
 
     /// Current actuator commands: (rudder, thrust, elevator).
@@ -714,7 +719,11 @@ impl VehicleModel {
         let mut tsm = self.tsm;
         tsm.set_full_rate(self.turn_rate);
         tsm.set_full_speed(TURN_MAP_FULL_SPEED);
-        let rate = tsm.rate(r.speed).clamp(0.0, 100.0);
+        let rate = match self.variant {
+            SimVariant::V22 => tsm.rate(r.speed),
+            SimVariant::Legacy => self.turn_rate,
+        }
+        .clamp(0.0, 100.0);
         let rudder = rudder.clamp(-100.0, 100.0);
         let mut delta = rudder * (rate / 100.0) * dt;
         delta *= 1.0 + (thrust - 50.0) / 50.0;
