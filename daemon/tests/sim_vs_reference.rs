@@ -9,6 +9,7 @@
 //! between them for uSimMarineV22) and compares every nav post with the reference's.
 //!
 //! * s1_alpha: uSimMarineV22 (4 Hz, nav every 2nd iteration) + pMarinePIDV22.
+//! * m2_berta (vehicle abe): uSimMarineV22 with `max_speed` and COLREGS manoeuvres.
 //! * s3_charlie: the deprecated uSimMarine (10 Hz, nav every iteration, `dual_state`) +
 //!   pMarinePID, run with [`SimVariant::Legacy`] and the V22 controller.
 //!
@@ -100,13 +101,38 @@ fn replay(
     pid_app: &str,
     span_s: f64,
 ) -> Option<Replay> {
+    replay_with(&[mission], &[], trace_name, sim_app, pid_app, span_s)
+}
+
+/// As [`replay`], with the mission given as several `.moos` files (concatenated) and
+/// nsplug macros expanded by plain substitution.
+fn replay_with(
+    files: &[&str],
+    macros: &[(&str, &str)],
+    trace_name: &str,
+    sim_app: &str,
+    pid_app: &str,
+    span_s: f64,
+) -> Option<Replay> {
     let root = shared().join("fixtures");
-    let (Ok(moos), Ok(trace)) = (
-        std::fs::read_to_string(root.join(format!("missions/{mission}"))),
-        std::fs::read_to_string(root.join(format!("traces/{trace_name}"))),
-    ) else {
+    let mut moos = String::new();
+    for f in files {
+        let Ok(t) = std::fs::read_to_string(root.join(format!("missions/{f}"))) else {
+            println!(
+                "skipping: shared fixture {f} not found under {}",
+                root.display()
+            );
+            return None;
+        };
+        moos.push_str(&t);
+        moos.push('\n');
+    }
+    for (k, v) in macros {
+        moos = moos.replace(&format!("$({k})"), v);
+    }
+    let Ok(trace) = std::fs::read_to_string(root.join(format!("traces/{trace_name}"))) else {
         println!(
-            "skipping: shared fixtures ({mission}, {trace_name}) not found under {}",
+            "skipping: shared fixture {trace_name} not found under {}",
             root.display()
         );
         return None;
@@ -335,6 +361,34 @@ fn s3_charlie_legacy_sim_tracks_the_reference() {
     assert!(r.first.0 < 0.5 && r.first.1 < 0.011, "{:?}", r.first);
     assert!(
         r.heading < 1.5 && r.speed < 0.15 && r.position < 1.0,
+        "heading {} speed {} position {}",
+        r.heading,
+        r.speed,
+        r.position
+    );
+}
+
+#[test]
+fn m2_berta_abe_sim_tracks_the_reference() {
+    // nsplug-expanded as the fixture README gives for vehicle abe; 900 s of loitering with
+    // COLREGS avoidance (max_speed 2, turn_spd_loss 0.6).
+    let Some(r) = replay_with(
+        &["m2_berta/plugs.moos", "m2_berta/meta_vehicle.moos"],
+        &[("START_POS", "x=0,y=0,heading=180"), ("MAX_SPD", "2")],
+        "m2_berta_abe.trace",
+        "uSimMarineV22",
+        "pMarinePIDV22",
+        600.0,
+    ) else {
+        return;
+    };
+    assert!(r.posts >= 1000, "only {} nav posts", r.posts);
+    // Measured: 2.87 deg, 0.06 m/s, 0.50 m over 2945 posts (the largest heading errors
+    // follow the avoidance manoeuvres' abrupt DESIRED_HEADING changes, where one
+    // iteration of timing jitter matters most).
+    assert!(r.first.0 < 0.5 && r.first.1 < 0.011, "{:?}", r.first);
+    assert!(
+        r.heading < 4.0 && r.speed < 0.15 && r.position < 1.5,
         "heading {} speed {} position {}",
         r.heading,
         r.speed,
