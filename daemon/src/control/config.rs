@@ -506,4 +506,19 @@ pub(crate) mod tests {
         assert!((c.max_pitch_rad - PI / 6.0).abs() < 1e-12);
         assert!(c.depth_control);
     }
+
+    proptest::proptest! {
+        #[test]
+        fn never_panics(pairs in proptest::collection::vec(("[a-zA-Z_]{0,30}", "\\PC{0,20}"), 0..20)) {
+            let _ = MarinePidConfig::from_pairs(&pairs);
+            let _ = MarinePidConfig::from_engine_pairs("x", &pairs);
+        }
+
+        #[test]
+        fn never_panics_on_known_keys(vals in proptest::collection::vec("\\PC{0,12}", PID_ENGINE_KEYS.len())) {
+            let pairs: Vec<(String, String)> =
+                PID_ENGINE_KEYS.iter().zip(vals).map(|(k, v)| (k.to_string(), v)).collect();
+            let _ = MarinePidConfig::from_pairs(&pairs);
+        }
+    }
 }

@@ -445,7 +445,6 @@ impl MarinePid {
     pub fn iterate(&mut self, now: f64) -> PidOutput {
         self.iterations = self.iterations.saturating_add(1);
         let mut act = Actuators::default();
-        let mut computed = false;
         if self.all_received() {
             if !self.cfg.simulation {
                 self.check_staleness(now);
@@ -460,7 +459,6 @@ impl MarinePid {
                         act.elevator = Some(self.desired_elevator(now));
                     }
                 }
-                computed = true;
             }
         }
         if self.cfg.depth_control && act.elevator.is_none() {
@@ -485,7 +483,6 @@ impl MarinePid {
             self.allstop_posted = false;
             // As the reference: in control but waiting for fresh inputs (after an override
             // release) posts the zero-initialised values every iteration.
-            let _ = computed;
             Some(act)
         };
         if let Some(a) = posted {

@@ -471,4 +471,19 @@ pub(crate) mod tests {
         assert_eq!(pid.speed_factor, 20.0);
         assert!(!c.posts_depth_extras);
     }
+
+    proptest::proptest! {
+        #[test]
+        fn never_panics(pairs in proptest::collection::vec(("[a-zA-Z_]{0,24}", "\\PC{0,24}"), 0..16)) {
+            let _ = SimConfig::from_pairs(&pairs);
+            let _ = SimConfig::from_legacy_pairs(&pairs);
+        }
+
+        #[test]
+        fn start_pos_never_panics(spec in "[-0-9.,=a-z ]{0,40}") {
+            let mut p = StartPose::default();
+            let _ = p.apply_spec("start_pos", &spec);
+            let _ = SimConfig::from_pairs(&[("thrust_map".to_string(), spec.clone())]);
+        }
+    }
 }

@@ -1121,4 +1121,21 @@ mod tests {
             "{h} {s}"
         );
     }
+
+    proptest::proptest! {
+        /// Any actuator sequence keeps the state finite and in range.
+        #[test]
+        fn state_stays_finite(steps in proptest::collection::vec((0.0f64..2.0, -200.0f64..200.0, -200.0f64..200.0, -200.0f64..200.0), 1..60)) {
+            let cfg = SimConfig::from_pairs(&pairs(&[("turn_radius", "5"), ("start_depth", "3")])).unwrap();
+            let mut m = VehicleModel::new(&cfg, Geodesy::new(43.8253, -70.3304).ok(), 0.0);
+            for (dt, rudder, thrust, elevator) in steps {
+                m.step(dt, rudder, thrust, elevator);
+                let s = m.state();
+                proptest::prop_assert!(s.x.is_finite() && s.y.is_finite() && s.speed.is_finite());
+                proptest::prop_assert!((0.0..360.0).contains(&s.heading));
+                proptest::prop_assert!(s.depth >= 0.0 && s.pitch.is_finite());
+                proptest::prop_assert!(s.lat.is_some_and(f64::is_finite));
+            }
+        }
+    }
 }
