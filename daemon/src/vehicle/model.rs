@@ -24,6 +24,9 @@
 //! still apply a negative heading change); the turn-radius limiter clamps its `asin`
 //! argument instead of producing NaN positions. Sailing, wormholes and the trim/buoyancy
 //! report handshakes are not simulated.
+//!
+//! [`VehicleModel::handle_mail`] also implements `USM_ENABLED` (while disabled the model
+//! follows `NAV_X`/`NAV_Y`/`NAV_HEADING` from another simulator) and `OBSTACLE_HIT`.
 
 use backseat_helm::geometry::angle::{
     angle180, angle360, angle_diff, deg_to_rad, heading_to_radians, port_turn, project_point,
@@ -252,6 +255,8 @@ pub struct VehicleModel {
     reverse: bool,
     paused_since: Option<f64>,
     paused_total: f64,
+    enabled: bool,
+    obstacle_hit: bool,
     posts_depth_extras: bool,
     variant: SimVariant,
     iteration: u64,
@@ -310,6 +315,8 @@ impl VehicleModel {
             reverse: cfg.thrust_mode_reverse,
             paused_since: cfg.paused.then_some(now),
             paused_total: 0.0,
+            enabled: true,
+            obstacle_hit: false,
             posts_depth_extras: cfg.posts_depth_extras,
             variant: cfg.variant,
             iteration: 0,
@@ -551,6 +558,20 @@ impl VehicleModel {
             ("THRUST_MODE_REVERSE", Str(s)) => self.set_reverse(flag(s, "reverse")),
             ("THRUST_MODE_DIFFERENTIAL", Str(s)) => self.set_differential(flag(s, "differential")),
             ("USM_RESET", Str(s)) => return self.reset(s).is_ok(),
+            ("USM_ENABLED", Str(s)) => match s.to_ascii_lowercase().as_str() {
+                "true" => self.enabled = true,
+                "false" => self.enabled = false,
+                _ => return false,
+            },
+            ("OBSTACLE_HIT", Str(s)) => match s.to_ascii_lowercase().as_str() {
+                "true" => self.obstacle_hit = true,
+                "false" => self.obstacle_hit = false,
+                _ => return false,
+            },
+            // While disabled another simulator moves the vehicle: follow its nav.
+            ("NAV_X", Num(v)) if !self.enabled => self.inform(|r| r.x = v),
+            ("NAV_Y", Num(v)) if !self.enabled => self.inform(|r| r.y = v),
+            ("NAV_HEADING", Num(v)) if !self.enabled => self.inform(|r| r.heading = v),
             _ => return false,
         }
         true
@@ -568,10 +589,42 @@ impl VehicleModel {
         }
     }
 
+    fn inform(&mut self, f: impl Fn(&mut NodeState)) {
+        f(&mut self.record);
+        if let Some(g) = self.gt.as_mut() {
+            f(g);
+        }
+        self.rudder = 0.0;
+    }
+
+    /// Whether the simulator is enabled (`USM_ENABLED`).
+    pub fn enabled(&self) -> bool {
+        self.enabled
+    }
+
+    /// Whether an obstacle hit froze the vehicle (`OBSTACLE_HIT`).
+    pub fn obstacle_hit(&self) -> bool {
+        self.obstacle_hit
+    }
+
     /// One app iteration at `now`: propagate, then return the nav to post if this is a
-    /// posting iteration (every [`NAV_MODULO`]-th, quirk 25).
+    /// posting iteration (every [`NAV_MODULO`]-th, quirk 25). As the reference: after an
+    /// obstacle hit the vehicle stays put and is reported at speed 0; while disabled
+    /// (`USM_ENABLED=false`) the model's clock follows `now` and nothing is posted.
     pub fn iterate(&mut self, now: f64) -> Option<NavOutput> {
         self.iteration = self.iteration.saturating_add(1);
+        if self.obstacle_hit {
+            let mut nav = self.nav();
+            nav.speed = 0.0;
+            return self.nav_due().then_some(nav);
+        }
+        if !self.enabled {
+            self.record.time = now - self.paused_total;
+            if let Some(g) = self.gt.as_mut() {
+                g.time = now - self.paused_total;
+            }
+            return None;
+        }
         self.propagate(now);
         self.nav_due().then(|| self.nav())
     }
@@ -1011,6 +1064,23 @@ mod tests {
             (m.state().x, m.state().y, m.state().heading),
             (5.0, 6.0, 90.0)
         );
+        // Disabled: follows another simulator's nav, does not propagate or post.
+        assert!(!m.handle_mail(0.0, "NAV_X", MailValue::Num(50.0)));
+        assert!(m.handle_mail(0.0, "USM_ENABLED", MailValue::Str("false")));
+        assert!(m.handle_mail(0.0, "NAV_X", MailValue::Num(50.0)));
+        assert_eq!(m.state().x, 50.0);
+        assert_eq!(m.iterate(10.0), None);
+        assert_eq!(m.iterate(20.0), None);
+        assert_eq!(m.state().x, 50.0);
+        assert!(m.handle_mail(20.0, "USM_ENABLED", MailValue::Str("TRUE")));
+        // The clock followed `now`, so re-enabling does not jump.
+        m.iterate(20.25);
+        assert!((m.state().y - 6.0).abs() < 0.5, "{}", m.state().y);
+        // Obstacle hit: frozen, reported at speed 0.
+        assert!(m.handle_mail(20.25, "OBSTACLE_HIT", MailValue::Str("true")));
+        let (x, y) = (m.state().x, m.state().y);
+        let nav = m.iterate(30.0).or_else(|| m.iterate(30.25)).unwrap();
+        assert_eq!((nav.x, nav.y, nav.speed), (x, y, 0.0));
     }
 
     /// A closed loop as missions run it: uSimMarineV22 (4 Hz) and pMarinePIDV22 (20 Hz),
