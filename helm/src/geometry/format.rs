@@ -14,8 +14,10 @@
 //!   `x,y:label,foo`.
 //! * circle: `x=..,y=..,radius=..[,vertices=..],<params>`.
 //!
-//! Not built: polygon `wedge`/`piewedge`/`rangewedge`/`pylon`/`oval` and seglist `bowtie`
-//! ([`GeomError::Unsupported`]). The lawnmower vertex order is this crate's own
+//! * polygon builders `format=wedge|piewedge|rangewedge|pylon` and the `wedge:`,
+//!   `piewedge:`, `rangewedge:`, `pylon:` prefixes.
+//!
+//! Not built: polygon `oval` and seglist `bowtie` ([`GeomError::Unsupported`]). The lawnmower vertex order is this crate's own
 //! boustrophedon (see [`lawnmower`]), not a port of `XYPatternBlock`.
 
 use super::angle::project_point;
@@ -437,6 +439,169 @@ fn short_radial(s: &str) -> Result<XYPolygon, GeomError> {
     )
 }
 
+/// Arc points from `lang` to `rang` (compass degrees, clockwise) at `range`, stepping by
+/// `(rang - lang) / pts` exactly as the reference accumulates the angle.
+fn arc(x: f64, y: f64, lang: f64, rang: f64, pts: u32, range: f64, reverse: bool) -> Vec<Vertex> {
+    let delta = if rang > lang {
+        (rang - lang) / f64::from(pts)
+    } else {
+        0.0
+    };
+    let mut out = Vec::new();
+    let mut push = |a: f64| {
+        let (px, py) = project_point(a, range, x, y);
+        out.push(Vertex::new(px, py));
+    };
+    if !reverse {
+        let mut a = lang;
+        push(a);
+        while a < rang && delta > 0.0 {
+            a = (a + delta).min(rang);
+            push(a);
+        }
+    } else {
+        let mut a = rang;
+        push(a);
+        while a > lang && delta > 0.0 {
+            a = (a - delta).max(lang);
+            push(a);
+        }
+    }
+    out
+}
+
+fn wedge_angles(p: &Params) -> Result<(f64, f64, u32), GeomError> {
+    let lang = super::angle::angle360(p.req("lang")?);
+    let mut rang = super::angle::angle360(p.req("rang")?);
+    if rang < lang {
+        rang += 360.0;
+    }
+    let pts = p.num("pts")?.unwrap_or(0.0);
+    if pts.fract() != 0.0 || !(1.0..=10_000.0).contains(&pts) {
+        // The reference loops forever on pts=0; this implementation rejects it.
+        return Err(field_err(
+            p.what,
+            "pts",
+            p.pos("pts"),
+            "must be an integer in 1..=10000",
+        ));
+    }
+    Ok((lang, rang, pts as u32))
+}
+
+fn snap_of(p: &Params) -> Result<Option<f64>, GeomError> {
+    Ok(match p.num("snap")? {
+        Some(v) => Some(v),
+        None => p.num("snap_value")?,
+    }
+    .filter(|v| *v > 0.0))
+}
+
+/// `format=wedge|piewedge, x, y, lang, rang, range, pts[, snap]`: the centre plus an arc.
+fn pie_wedge(s: &str) -> Result<XYPolygon, GeomError> {
+    let p = Params::new("polygon", s)?;
+    let x = p.req("x")?;
+    let y = p.req("y")?;
+    let range = p.req("range")?;
+    let (lang, rang, pts) = wedge_angles(&p)?;
+    let snap = snap_of(&p)?;
+    let obj = p.object(&[
+        "format",
+        "x",
+        "y",
+        "lang",
+        "rang",
+        "range",
+        "pts",
+        "snap",
+        "snap_value",
+    ])?;
+    let mut verts = vec![Vertex::new(x, y)];
+    verts.extend(arc(x, y, lang, rang, pts, range, false));
+    finish_poly(XYPolygon::new(verts, obj), snap)
+}
+
+/// `format=rangewedge, x, y, lang, rang, range_min, range_max, pts[, snap]`: an outer arc
+/// clockwise, then the inner arc back.
+fn range_wedge(s: &str) -> Result<XYPolygon, GeomError> {
+    let p = Params::new("polygon", s)?;
+    let x = p.req("x")?;
+    let y = p.req("y")?;
+    let rmin = p.num("range_min")?.unwrap_or(0.0);
+    let rmax = p.req("range_max")?;
+    if rmin >= rmax {
+        return Err(field_err(
+            "polygon",
+            "range_min",
+            p.pos("range_min"),
+            "must be below range_max",
+        ));
+    }
+    let (lang, rang, pts) = wedge_angles(&p)?;
+    let snap = snap_of(&p)?;
+    let obj = p.object(&[
+        "format",
+        "x",
+        "y",
+        "lang",
+        "rang",
+        "range_min",
+        "range_max",
+        "pts",
+        "snap",
+        "snap_value",
+    ])?;
+    let mut verts = arc(x, y, lang, rang, pts, rmax, false);
+    verts.extend(arc(x, y, lang, rang, pts, rmin, true));
+    finish_poly(XYPolygon::new(verts, obj), snap)
+}
+
+/// `format=pylon, x1, y1, x2, y2, axis_pad, perp_pad[, z][, snap]`: the rectangle around
+/// the segment (x1,y1)-(x2,y2), padded along and across it.
+fn pylon(s: &str) -> Result<XYPolygon, GeomError> {
+    let p = Params::new("polygon", s)?;
+    let (x1, y1, x2, y2) = (p.req("x1")?, p.req("y1")?, p.req("x2")?, p.req("y2")?);
+    let z = p.num("z")?.unwrap_or(0.0);
+    let axis = p.req("axis_pad")?;
+    let perp = p.req("perp_pad")?;
+    for (k, v) in [("axis_pad", axis), ("perp_pad", perp)] {
+        if v < 0.0 {
+            return Err(field_err("polygon", k, p.pos(k), "must be >= 0"));
+        }
+    }
+    let snap = snap_of(&p)?;
+    let obj = p.object(&[
+        "format",
+        "x1",
+        "y1",
+        "x2",
+        "y2",
+        "z",
+        "axis_pad",
+        "perp_pad",
+        "snap",
+        "snap_value",
+    ])?;
+    let a = super::angle::rel_ang(x1, y1, x2, y2);
+    let corner = |bx: f64, by: f64, along: f64, side: f64| {
+        let (px, py) = project_point(along, axis, bx, by);
+        let (qx, qy) = project_point(side, perp, px, py);
+        Vertex {
+            x: qx,
+            y: qy,
+            z,
+            prop: String::new(),
+        }
+    };
+    let verts = vec![
+        corner(x1, y1, a - 180.0, a - 90.0),
+        corner(x1, y1, a - 180.0, a + 90.0),
+        corner(x2, y2, a, a + 90.0),
+        corner(x2, y2, a, a - 90.0),
+    ];
+    finish_poly(XYPolygon::new(verts, obj), snap)
+}
+
 fn format_of(s: &str) -> Option<String> {
     split_top(s, ',').into_iter().find_map(|(_, f)| {
         let (k, v) = key_value(f);
@@ -462,17 +627,27 @@ pub fn parse_polygon(input: &str) -> Result<XYPolygon, GeomError> {
     if let Some(rest) = strip_prefix_ci(&s, "ellipse:") {
         return ellipse(&format!("format=ellipse,{rest}"));
     }
-    for pre in ["wedge:", "piewedge:", "rangewedge:", "pylon:", "oval:"] {
-        if strip_prefix_ci(&s, pre).is_some() {
-            return Err(GeomError::Unsupported {
-                what: "polygon",
-                format: pre.trim_end_matches(':').to_string(),
-            });
-        }
+    if let Some(rest) = strip_prefix_ci(&s, "wedge:").or_else(|| strip_prefix_ci(&s, "piewedge:")) {
+        return pie_wedge(rest);
+    }
+    if let Some(rest) = strip_prefix_ci(&s, "rangewedge:") {
+        return range_wedge(rest);
+    }
+    if let Some(rest) = strip_prefix_ci(&s, "pylon:") {
+        return pylon(rest);
+    }
+    if strip_prefix_ci(&s, "oval:").is_some() {
+        return Err(GeomError::Unsupported {
+            what: "polygon",
+            format: "oval".to_string(),
+        });
     }
     match format_of(&s).as_deref() {
         Some("radial") => return radial(&s).or_else(|e| erase_or(&s, false, e)),
         Some("ellipse") => return ellipse(&s).or_else(|e| erase_or(&s, false, e)),
+        Some("wedge" | "piewedge") => return pie_wedge(&s),
+        Some("rangewedge") => return range_wedge(&s),
+        Some("pylon") => return pylon(&s),
         Some("default") | None => {}
         Some(other) => {
             return Err(GeomError::Unsupported {
@@ -899,6 +1074,45 @@ mod tests {
     }
 
     #[test]
+    fn wedges_and_pylons() {
+        // Quarter pie from north to east, 3 arc steps: centre + 4 arc points.
+        let w = parse_polygon("format=wedge, x=0, y=0, lang=0, rang=90, range=10, pts=3").unwrap();
+        assert_eq!(w.len(), 5);
+        assert_eq!((w.vertices()[0].x, w.vertices()[0].y), (0.0, 0.0));
+        let last = &w.vertices()[4];
+        assert!((last.x - 10.0).abs() < 1e-9 && last.y.abs() < 1e-9);
+        assert!(w.contains(3.0, 3.0) && !w.contains(-1.0, 3.0));
+        let w2 = parse_polygon("piewedge: x=0, y=0, lang=0, rang=90, range=10, pts=3").unwrap();
+        assert_eq!(w, w2);
+        // With more than one step the inner arc is concave, so (as in the reference) only a
+        // one-step range wedge is a valid (convex) polygon.
+        assert!(matches!(
+            parse_polygon(
+                "format=rangewedge, x=0, y=0, lang=350, rang=10, range_min=5, range_max=10, pts=2"
+            ),
+            Err(GeomError::NotConvex { .. })
+        ));
+        let r = parse_polygon(
+            "rangewedge: x=0, y=0, lang=350, rang=10, range_min=5, range_max=10, pts=1",
+        )
+        .unwrap();
+        assert_eq!(r.len(), 4);
+        assert!(r.contains(0.0, 7.0) && !r.contains(0.0, 3.0));
+        assert!(parse_polygon("format=wedge, x=0, y=0, lang=0, rang=90, range=10, pts=0").is_err());
+        let p =
+            parse_polygon("format=pylon, x1=0, y1=0, x2=0, y2=10, axis_pad=2, perp_pad=1").unwrap();
+        let v: Vec<(f64, f64)> = p
+            .vertices()
+            .iter()
+            .map(|v| ((v.x * 1e9).round() / 1e9, (v.y * 1e9).round() / 1e9))
+            .collect();
+        assert_eq!(
+            v,
+            vec![(-1.0, -2.0), (1.0, -2.0), (1.0, 12.0), (-1.0, 12.0)]
+        );
+    }
+
+    #[test]
     fn erase_forms() {
         let p = parse_polygon("label=zone_a,active=false").unwrap();
         assert!(p.is_empty() && !p.obj.active());
@@ -936,7 +1150,7 @@ mod tests {
             other => panic!("{other:?}"),
         }
         assert!(matches!(
-            parse_polygon("format=wedge, x=0"),
+            parse_polygon("format=oval, x=0"),
             Err(GeomError::Unsupported { .. })
         ));
     }
@@ -1045,7 +1259,7 @@ mod tests {
         }
 
         #[test]
-        fn parsers_never_panic_on_shaped_input(s in "(pts=\\{|radial:|zigzag:|format=(radial|ellipse|lawnmower),|[-0-9.,:=xy{}a-z ]){0,12}") {
+        fn parsers_never_panic_on_shaped_input(s in "(pts=\\{|radial:|zigzag:|wedge:|pylon:|rangewedge:|format=(radial|ellipse|lawnmower|wedge|pylon),|[-0-9.,:=xy{}a-z ]){0,12}") {
             let _ = parse_polygon(&s);
             let _ = parse_seglist(&s);
             let _ = parse_point(&s);
