@@ -17,7 +17,9 @@
 //! * polygon builders `format=wedge|piewedge|rangewedge|pylon` and the `wedge:`,
 //!   `piewedge:`, `rangewedge:`, `pylon:` prefixes.
 //!
-//! Not built: polygon `oval` and seglist `bowtie` ([`GeomError::Unsupported`]). The lawnmower vertex order is this crate's own
+//! * seglist `format=bowtie`.
+//!
+//! Not built: polygon `oval` ([`GeomError::Unsupported`]). The lawnmower vertex order is this crate's own
 //! boustrophedon (see [`lawnmower`]), not a port of `XYPatternBlock`.
 
 use super::angle::project_point;
@@ -889,6 +891,47 @@ fn lawnmower_spec(s: &str) -> Result<XYSegList, GeomError> {
     Ok(out)
 }
 
+/// `format=bowtie, x, y, height, wid1, wid2, wid3[, startx, starty]`: a figure-eight of
+/// ten vertices around `(x, y)`, entered from the quadrant (relative to the centre) of the
+/// start point (north-east when no start is given).
+fn bowtie(s: &str) -> Result<XYSegList, GeomError> {
+    let p = Params::new("seglist", s)?;
+    let (x, y, h) = (p.req("x")?, p.req("y")?, p.req("height")?);
+    let (w1, w2, w3) = (p.req("wid1")?, p.req("wid2")?, p.req("wid3")?);
+    let start = match (p.num("startx")?, p.num("starty")?) {
+        (Some(sx), Some(sy)) => Some((sx, sy)),
+        _ => None,
+    };
+    let obj = p.object(&[
+        "format", "x", "y", "height", "wid1", "wid2", "wid3", "startx", "starty",
+    ])?;
+    let top = y + h / 2.0;
+    let bot = y - h / 2.0;
+    // p1..p10 of the reference's layout (index 0 unused).
+    let pts = [
+        (0.0, 0.0),
+        (x - w2, top),
+        (x - w1, top),
+        (x + w1, top),
+        (x + w2, top),
+        (x - w3, y),
+        (x + w3, y),
+        (x - w2, bot),
+        (x - w1, bot),
+        (x + w1, bot),
+        (x + w2, bot),
+    ];
+    let order: [usize; 10] = match start.map(|(sx, sy)| super::angle::rel_ang(x, y, sx, sy)) {
+        Some(a) if (90.0..180.0).contains(&a) => [2, 1, 5, 7, 8, 3, 4, 6, 10, 9],
+        Some(a) if (180.0..270.0).contains(&a) => [3, 4, 6, 10, 9, 2, 1, 5, 7, 8],
+        Some(a) if a >= 270.0 => [9, 10, 6, 4, 3, 8, 7, 5, 1, 2],
+        _ => [8, 7, 5, 1, 2, 9, 10, 6, 4, 3],
+    };
+    let mut out = XYSegList::from_points(&order.map(|i| pts[i]));
+    out.obj = obj;
+    Ok(out)
+}
+
 /// Parse a seglist in any supported §9.2 form.
 pub fn parse_seglist(input: &str) -> Result<XYSegList, GeomError> {
     let s = input.trim();
@@ -903,6 +946,7 @@ pub fn parse_seglist(input: &str) -> Result<XYSegList, GeomError> {
     }
     match format_of(s).as_deref() {
         Some("lawnmower") => return lawnmower_spec(s),
+        Some("bowtie") => return bowtie(s),
         Some("default") | None => {}
         Some(other) => {
             return Err(GeomError::Unsupported {
@@ -1172,6 +1216,23 @@ mod tests {
         assert_eq!(z.len(), 11);
         assert_eq!((z.verts[1].x, z.verts[1].y), (5.0, 10.0));
         assert_eq!((z.verts[2].x, z.verts[2].y), (15.0, -10.0));
+    }
+
+    #[test]
+    fn bowtie_order() {
+        let b =
+            parse_seglist("format=bowtie, x=0, y=0, height=20, wid1=5, wid2=10, wid3=15, label=bt")
+                .unwrap();
+        assert_eq!(b.len(), 10);
+        // North-east entry (default): p8 = (-5, -10) first, p3 = (5, 10) last.
+        assert_eq!((b.verts[0].x, b.verts[0].y), (-5.0, -10.0));
+        assert_eq!((b.verts[9].x, b.verts[9].y), (5.0, 10.0));
+        let sw = parse_seglist(
+            "format=bowtie, x=0, y=0, height=20, wid1=5, wid2=10, wid3=15, startx=-50, starty=-50",
+        )
+        .unwrap();
+        assert_eq!((sw.verts[0].x, sw.verts[0].y), (5.0, 10.0));
+        assert!(parse_seglist("format=bowtie, x=0, y=0, height=20, wid1=5").is_err());
     }
 
     #[test]
