@@ -19,8 +19,10 @@
 //!
 //! * seglist `format=bowtie`.
 //!
-//! Not built: polygon `oval` ([`GeomError::Unsupported`]). The lawnmower vertex order is this crate's own
-//! boustrophedon (see [`lawnmower`]), not a port of `XYPatternBlock`.
+//! The lawnmower follows the reference's `XYPatternBlock` lane layout and entry rule
+//! (see [`lawnmower`]).
+//!
+//! Not built: polygon `oval` ([`GeomError::Unsupported`]).
 
 use super::angle::project_point;
 use super::{
@@ -756,67 +758,68 @@ fn zigzag(s: &str) -> Result<XYSegList, GeomError> {
     Ok(out)
 }
 
-/// A boustrophedon ("lawnmower") path over a `width` × `height` block centred at `(x, y)`
-/// and rotated by `degs` (clockwise): lanes `lane_width` apart run along the block's
-/// height axis (`rows=ns`, north-south before rotation) or width axis (`rows=ew`, the
-/// default), starting at the block corner nearest `(startx, starty)`.
-#[allow(clippy::too_many_arguments)]
+/// A boustrophedon ("lawnmower") path as the reference's `XYPatternBlock` builds it:
+/// lanes of length `block_len` along compass `angle`, `swath` apart across a block of
+/// width `block_wid` centred at `(x, y)` (⌈wid/swath⌉ + 1 lanes, the outer ones on the
+/// block edges), entered at the lane end nearest `start` and walked alternately.
 pub fn lawnmower(
     x: f64,
     y: f64,
-    width: f64,
-    height: f64,
-    lane_width: f64,
-    degs: f64,
-    rows_ew: bool,
+    block_wid: f64,
+    block_len: f64,
+    swath: f64,
+    angle: f64,
     start: (f64, f64),
 ) -> Vec<(f64, f64)> {
-    // Work in block coordinates (u across lanes, v along lanes), then rotate.
-    let (across, along) = if rows_ew {
-        (height, width)
-    } else {
-        (width, height)
-    };
-    let lanes = ((across / lane_width).ceil().max(1.0) as usize).min(100_000);
-    let step = across / lanes as f64;
-    let rot = |u: f64, v: f64| -> (f64, f64) {
-        // Unrotated: rows_ew lanes are east-west lines (v along x), else north-south.
-        let (ex, ny) = if rows_ew { (v, u) } else { (u, v) };
-        let r = degs.to_radians();
-        (
-            x + ex * r.cos() + ny * r.sin(),
-            y - ex * r.sin() + ny * r.cos(),
-        )
-    };
-    let mut best: Option<(bool, bool, f64)> = None;
-    for flip_u in [false, true] {
-        for flip_v in [false, true] {
-            let u = if flip_u {
-                across / 2.0 - step / 2.0
+    use super::angle::angle360;
+    let across1 = angle360(angle - 90.0);
+    let across2 = angle360(angle + 90.0);
+    let count = ((block_wid / swath + 1.0 + 0.99999).trunc().max(1.0) as usize).min(100_000);
+    let lanes: Vec<[(f64, f64); 2]> = (0..count)
+        .map(|i| {
+            let d = block_wid / 2.0 - i as f64 * swath;
+            let mid = if d == 0.0 {
+                (x, y)
+            } else if d < 0.0 {
+                project_point(across2, -d, x, y)
             } else {
-                -across / 2.0 + step / 2.0
+                project_point(across1, d, x, y)
             };
-            let v = if flip_v { along / 2.0 } else { -along / 2.0 };
-            let (cx, cy) = rot(u, v);
-            let d = (cx - start.0).hypot(cy - start.1);
-            if best.is_none_or(|b| d < b.2) {
-                best = Some((flip_u, flip_v, d));
-            }
+            [
+                project_point(angle360(angle), block_len / 2.0, mid.0, mid.1),
+                project_point(angle360(angle - 180.0), block_len / 2.0, mid.0, mid.1),
+            ]
+        })
+        .collect();
+    let dist = |p: (f64, f64)| (p.0 - start.0).hypot(p.1 - start.1);
+    let last = lanes.len() - 1;
+    // Entry candidates in the reference's order; a later one wins only if strictly nearer.
+    let cands = [
+        (false, true, lanes[0][0]),
+        (false, false, lanes[0][1]),
+        (true, true, lanes[last][0]),
+        (true, false, lanes[last][1]),
+    ];
+    let mut best = cands[0];
+    for c in &cands[1..] {
+        if dist(c.2) < dist(best.2) {
+            best = *c;
         }
     }
-    let (flip_u, flip_v, _) = best.unwrap_or((false, false, 0.0));
-    let mut pts = Vec::with_capacity(lanes * 2);
-    for i in 0..lanes {
-        let k = if flip_u { lanes - 1 - i } else { i };
-        let u = -across / 2.0 + step / 2.0 + k as f64 * step;
-        let forward = (i % 2 == 0) != flip_v;
-        let (v0, v1) = if forward {
-            (-along / 2.0, along / 2.0)
+    let (from_last, mut zeroth, _) = best;
+    let ordered: Vec<&[(f64, f64); 2]> = if from_last {
+        lanes.iter().rev().collect()
+    } else {
+        lanes.iter().collect()
+    };
+    let mut pts = Vec::with_capacity(count * 2);
+    for l in ordered {
+        if zeroth {
+            pts.extend([l[0], l[1]]);
         } else {
-            (along / 2.0, -along / 2.0)
-        };
-        pts.push(rot(u, v0));
-        pts.push(rot(u, v1));
+            pts.extend([l[1], l[0]]);
+        }
+        zeroth = !zeroth;
     }
     pts
 }
@@ -882,8 +885,17 @@ fn lawnmower_spec(s: &str) -> Result<XYSegList, GeomError> {
         "snap",
         "start",
     ])?;
-    let mut out =
-        XYSegList::from_points(&lawnmower(x, y, width, height, lane, degs, rows_ew, start));
+    // Rows east-west swap the block's sides and turn the lanes by 90 degrees. As the
+    // reference, an angle below 1 degree is ignored (the block keeps angle 0).
+    let (wid, len, mut angle) = if rows_ew {
+        (height, width, degs + 90.0)
+    } else {
+        (width, height, degs)
+    };
+    if angle < 1.0 {
+        angle = 0.0;
+    }
+    let mut out = XYSegList::from_points(&lawnmower(x, y, wid, len, lane, angle, start));
     out.obj = obj;
     if snap > 0.0 {
         out.apply_snap(snap);
@@ -1241,20 +1253,28 @@ mod tests {
             "format=lawnmower, x=0, y=0, width=100, height=60, lane_width=20, rows=ns, startx=-100, starty=-100",
         )
         .unwrap();
-        // 5 north-south lanes, 2 vertices each, starting at the south-west corner lane.
-        assert_eq!(s.len(), 10);
-        assert_eq!((s.verts[0].x, s.verts[0].y), (-40.0, -30.0));
-        assert_eq!((s.verts[1].x, s.verts[1].y), (-40.0, 30.0));
-        assert_eq!((s.verts[2].x, s.verts[2].y), (-20.0, 30.0));
-        for v in &s.verts {
-            assert!(v.x.abs() <= 50.0 && v.y.abs() <= 30.0);
+        // 100/20 + 1 = 6 north-south lanes on x = -50..50, entered at the south-west end.
+        assert_eq!(s.len(), 12);
+        let v: Vec<(f64, f64)> = s.verts.iter().map(|v| (v.x, v.y)).collect();
+        assert_eq!(
+            &v[..4],
+            &[(-50.0, -30.0), (-50.0, 30.0), (-30.0, 30.0), (-30.0, -30.0)]
+        );
+        assert_eq!(v[11], (50.0, -30.0));
+        for (x, y) in &v {
+            assert!(x.abs() <= 50.0 && y.abs() <= 30.0);
         }
+        // Rows east-west (the default): 60/20 + 1 = 4 lanes on y = 30..-30.
         let ew = parse_seglist(
             "lawnmower: x=0, y=0, width=100, height=60, swath=20, startx=100, starty=100",
         )
         .unwrap();
-        assert_eq!(ew.len(), 6);
-        assert_eq!((ew.verts[0].x, ew.verts[0].y), (50.0, 20.0));
+        let v: Vec<(f64, f64)> = ew.verts.iter().map(|v| (v.x, v.y)).collect();
+        assert_eq!(v.len(), 8);
+        assert_eq!(
+            &v[..4],
+            &[(50.0, 30.0), (-50.0, 30.0), (-50.0, 10.0), (50.0, 10.0)]
+        );
     }
 
     #[test]
