@@ -9,11 +9,13 @@
 //! * [`bench_problems`]: the synthetic problems of `shared/bench/PROBLEMS.md`.
 //! * [`mission`]: `.bhv`/`.moos` parsing and the nsplug preprocessor (spec §5).
 //! * [`logic`]: conditions, InfoBuffer, flags, modes, updates and macros (spec §4.4, §5.5–§7.1).
+//! * [`geometry`]: angles, shapes, their string formats and NODE_REPORT (`lib_geometry`).
 #![warn(missing_docs)]
 #![deny(unsafe_code)]
 
 pub mod bench_problems;
 pub mod build;
+pub mod geometry;
 pub mod ivp;
 pub mod logic;
 pub mod mission;
