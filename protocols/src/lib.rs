@@ -7,3 +7,5 @@
 //! front-seat sentences, and the MOOS wire protocol (spec §12).
 #![warn(missing_docs)]
 #![deny(unsafe_code)]
+
+pub mod moos;
