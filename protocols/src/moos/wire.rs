@@ -344,8 +344,8 @@ mod tests {
         w.community = "alpha".into();
         let got = packet_bytes(std::slice::from_ref(&w));
         let mut msg = Vec::new();
-        let mlen = 54 + 10 + 5 + 12;
-        msg.extend_from_slice(&(mlen as i32).to_le_bytes());
+        let mlen: i32 = 54 + 10 + 5 + 12;
+        msg.extend_from_slice(&mlen.to_le_bytes());
         msg.extend_from_slice(&(-1i32).to_le_bytes());
         msg.extend_from_slice(b"WD");
         msg.extend_from_slice(&0i32.to_le_bytes());
@@ -360,7 +360,7 @@ mod tests {
         msg.extend_from_slice(&12i32.to_le_bytes());
         msg.extend_from_slice(b"asynchronous");
         let mut want = Vec::new();
-        want.extend_from_slice(&((9 + mlen) as i32).to_le_bytes());
+        want.extend_from_slice(&(9 + mlen).to_le_bytes());
         want.extend_from_slice(&1i32.to_le_bytes());
         want.push(0);
         want.extend_from_slice(&msg);
