@@ -3,3 +3,6 @@
 //! The binary in `main.rs` is a thin wrapper around this crate.
 #![warn(missing_docs)]
 #![deny(unsafe_code)]
+
+pub mod bus;
+pub mod clock;
