@@ -309,6 +309,7 @@ struct QueueState {
 struct Queue {
     state: Mutex<QueueState>,
     notify: Notify,
+    closed_notify: Notify,
     capacity: usize,
     dropped: AtomicU64,
 }
@@ -347,6 +348,7 @@ impl Queue {
     fn close(&self, reason: CloseReason) {
         self.lock().closed = Some(reason);
         self.notify.notify_one();
+        self.closed_notify.notify_waiters();
     }
 }
 
@@ -503,6 +505,7 @@ impl Bus {
                 closed: None,
             }),
             notify: Notify::new(),
+            closed_notify: Notify::new(),
             capacity: opts.queue_capacity.max(1),
             dropped: AtomicU64::new(0),
         });
@@ -1140,6 +1143,18 @@ impl Client {
     /// Messages dropped because the queue was full.
     pub fn dropped(&self) -> u64 {
         self.queue.dropped.load(Ordering::Relaxed)
+    }
+
+    /// Resolve once the bus has disconnected this client (e.g. on overflow),
+    /// to abort work such as a blocked socket write.
+    pub async fn wait_closed(&self) -> CloseReason {
+        loop {
+            let notified = self.queue.closed_notify.notified();
+            if let Some(r) = self.closed() {
+                return r;
+            }
+            notified.await;
+        }
     }
 
     /// Why the bus disconnected this client, if it did.

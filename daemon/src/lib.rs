@@ -5,4 +5,7 @@
 #![deny(unsafe_code)]
 
 pub mod bus;
+pub mod cli;
 pub mod clock;
+pub mod config;
+pub mod moos;
