@@ -65,8 +65,12 @@ pub fn var_to_message(v: &Var) -> Message {
 pub fn message_to_var(m: Message) -> Option<Var> {
     let value = match m.data_type {
         DataType::Double => Value::Double(m.dval),
-        // The decoder has checked that `S` values are UTF-8.
-        DataType::String => Value::String(String::from_utf8_lossy(&m.sval).into_owned()),
+        // The decoder has checked that `S` values are UTF-8 (lossy is only a
+        // fallback); converting the unique buffer reuses its allocation.
+        DataType::String => Value::String(
+            String::from_utf8(Vec::from(m.sval))
+                .unwrap_or_else(|e| String::from_utf8_lossy(e.as_bytes()).into_owned()),
+        ),
         DataType::Binary => Value::Binary(m.sval),
         DataType::NotSet => return None,
     };

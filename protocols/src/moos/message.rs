@@ -396,7 +396,30 @@ pub struct MessageRef<'a> {
     pub sval: &'a [u8],
 }
 
-impl MessageRef<'_> {
+impl<'a> MessageRef<'a> {
+    /// Decode one message from the start of `buf` without copying (the
+    /// borrowed twin of [`Message::decode`], same checks and errors).
+    pub fn decode(buf: &'a [u8], base: usize) -> Result<(MessageRef<'a>, usize), DecodeError> {
+        decode_message_ref(buf, base)
+    }
+
+    /// An owned copy.
+    pub fn to_owned_message(&self) -> Message {
+        Message {
+            id: self.id,
+            kind: self.kind,
+            data_type: self.data_type,
+            source: self.source.to_owned(),
+            source_aux: self.source_aux.to_owned(),
+            community: self.community.to_owned(),
+            key: self.key.to_owned(),
+            time: self.time,
+            dval: self.dval,
+            dval2: self.dval2,
+            sval: Bytes::copy_from_slice(self.sval),
+        }
+    }
+
     /// Serialised size in bytes.
     pub fn encoded_len(&self) -> usize {
         MIN_MESSAGE_LEN
@@ -487,15 +510,18 @@ impl<'a> Reader<'a> {
         Ok((self.take(field, n)?, start))
     }
 
-    fn string(&mut self, field: &'static str) -> Result<String, DecodeError> {
+    fn string(&mut self, field: &'static str) -> Result<&'a str, DecodeError> {
         let (b, offset) = self.bytes(field)?;
-        std::str::from_utf8(b)
-            .map(str::to_owned)
-            .map_err(|_| DecodeError::InvalidUtf8 { field, offset })
+        std::str::from_utf8(b).map_err(|_| DecodeError::InvalidUtf8 { field, offset })
     }
 }
 
 fn decode_message(buf: &[u8], base: usize) -> Result<(Message, usize), DecodeError> {
+    let (r, used) = decode_message_ref(buf, base)?;
+    Ok((r.to_owned_message(), used))
+}
+
+fn decode_message_ref(buf: &[u8], base: usize) -> Result<(MessageRef<'_>, usize), DecodeError> {
     let mut head = Reader { buf, pos: 0, base };
     let declared = head.i32("length")?;
     let len = usize::try_from(declared)
@@ -540,7 +566,7 @@ fn decode_message(buf: &[u8], base: usize) -> Result<(Message, usize), DecodeErr
             offset: sval_at,
         });
     }
-    let msg = Message {
+    let msg = MessageRef {
         id,
         kind,
         data_type,
@@ -551,7 +577,7 @@ fn decode_message(buf: &[u8], base: usize) -> Result<(Message, usize), DecodeErr
         time,
         dval,
         dval2,
-        sval: Bytes::copy_from_slice(sval),
+        sval,
     };
     Ok((msg, len))
 }
