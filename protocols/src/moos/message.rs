@@ -604,15 +604,17 @@ impl WildcardSpec {
     }
 
     /// Parse an `sval`. Keys are case-insensitive and may come in any order;
-    /// a missing pattern is empty (matches only the empty string, as in the
-    /// MOOSDB), a missing or unparsable interval is 0.
+    /// pairs are separated by commas (as libMOOS writes them) or, leniently,
+    /// whitespace (as some third-party clients do); a missing pattern is empty
+    /// (matches only the empty string, as in the MOOSDB), a missing or
+    /// unparsable interval is 0.
     pub fn parse(sval: &str) -> WildcardSpec {
         let mut spec = WildcardSpec {
             app_pattern: String::new(),
             var_pattern: String::new(),
             interval: 0.0,
         };
-        for part in sval.split(',') {
+        for part in sval.split(|c: char| c == ',' || c.is_whitespace()) {
             let Some((k, v)) = part.split_once('=') else {
                 continue;
             };
@@ -781,6 +783,9 @@ pub(crate) mod tests {
         assert!(!s.matches("uSim", "NAV_X"));
         assert!(!s.matches("pHelm", "NAV_XY"));
         assert_eq!(WildcardSpec::parse(&s.to_sval()), s);
+        let spaced = WildcardSpec::parse("AppPattern=* VarPattern=DB_* Interval=0.5");
+        assert_eq!(spaced.var_pattern, "DB_*");
+        assert_eq!(spaced.interval, 0.5);
         let e = WildcardSpec::parse("varpattern=*");
         assert!(e.matches("", "A"));
         assert!(!e.matches("x", "A"));
