@@ -4,5 +4,10 @@
 #![warn(missing_docs)]
 #![deny(unsafe_code)]
 
+pub mod bus;
+pub mod cli;
+pub mod clock;
+pub mod config;
 pub mod control;
+pub mod moos;
 pub mod vehicle;
