@@ -4,6 +4,9 @@
 //! `backseat scope HOST:PORT [VARS|--all]` shows them like uXMS (spec §12).
 //! New subcommands (`sim`, `check`, ...) are added as [`Command`] variants and
 //! arms of [`execute`]; the MOOS flags are a reusable [`MoosArgs`] group.
+//! `backseat sim` runs a mission in simulated time ([`crate::sim`], spec §13),
+//! `backseat nsplug IN OUT VAR=VAL...` expands a mission file (spec §5.8) and
+//! `backseat check FILE` parses a `.bhv`, `.moos` or `.toml` file and reports.
 
 use std::future::Future;
 use std::path::PathBuf;
@@ -37,6 +40,87 @@ pub enum Command {
     Poke(PokeArgs),
     /// Watch variables of a MOOSDB in the terminal (like uXMS).
     Scope(ScopeArgs),
+    /// Run a mission with simulated vehicles (default: the bundled mission).
+    Sim(SimArgs),
+    /// Expand a mission file with nsplug: IN OUT [VAR=VAL | FLAG]...
+    Nsplug(NsplugArgs),
+    /// Parse a .bhv, .moos or .toml file and report what it declares.
+    Check(CheckArgs),
+}
+
+/// `backseat sim`.
+#[derive(Debug, Args)]
+pub struct SimArgs {
+    /// The mission's .moos file (nsplug is applied; its .bhv is read from the same
+    /// directory). Default: the bundled mission.
+    pub mission: Option<PathBuf>,
+    /// Pace: N simulated seconds per wall second (default: as fast as possible).
+    #[arg(long, conflicts_with = "fast")]
+    pub warp: Option<f64>,
+    /// Run as fast as possible (the default).
+    #[arg(long)]
+    pub fast: bool,
+    /// Stop when this condition holds on a vehicle, e.g. "MODE = ACTIVE:RETURNING".
+    #[arg(long, value_name = "COND")]
+    pub until: Option<String>,
+    /// Simulated-time limit, seconds.
+    #[arg(long, value_name = "S", default_value_t = 3600.0)]
+    pub duration: f64,
+    /// A vehicle: NAME[:MACRO=VAL;MACRO=VAL...] (repeat for several vehicles; VNAME=NAME
+    /// is defined for nsplug).
+    #[arg(long = "vehicle", value_name = "NAME=...")]
+    pub vehicles: Vec<String>,
+    /// An nsplug macro for every vehicle, MACRO=VAL (repeatable).
+    #[arg(long = "macro", value_name = "K=V")]
+    pub macros: Vec<String>,
+    /// Deploy poke VAR=VAL (repeatable; replaces DEPLOY=true, MOOS_MANUAL_OVERRIDE=false).
+    #[arg(long = "deploy", value_name = "VAR=VAL")]
+    pub deploy: Vec<String>,
+    /// A later poke, SECS:VAR=VAL, SECS after the deploy (repeatable).
+    #[arg(long = "poke-at", value_name = "SECS:VAR=VAL")]
+    pub poke_at: Vec<String>,
+    /// Random seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Directory for the .alog files and the SVG plot.
+    #[arg(long = "out", value_name = "DIR", default_value = "backseat-sim")]
+    pub out: PathBuf,
+    /// Write no files.
+    #[arg(long)]
+    pub no_log: bool,
+    /// No progress line.
+    #[arg(long, short)]
+    pub quiet: bool,
+    /// Write the bundled mission (.moos + .bhv) into DIR and exit.
+    #[arg(long, value_name = "DIR")]
+    pub write_example: Option<PathBuf>,
+}
+
+/// `backseat nsplug`.
+#[derive(Debug, Args)]
+pub struct NsplugArgs {
+    /// Input file.
+    pub input: PathBuf,
+    /// Output file (`-` for stdout).
+    pub output: PathBuf,
+    /// Macros: VAR=VAL, or a bare FLAG (defined without value).
+    pub macros: Vec<String>,
+    /// Directories searched for #include files after `.` (colon-separated).
+    #[arg(long)]
+    pub path: Vec<String>,
+    /// Fail on an undefined macro.
+    #[arg(long, conflicts_with = "lenient")]
+    pub strict: bool,
+    /// Keep partial expansions of lines with undefined macros.
+    #[arg(long)]
+    pub lenient: bool,
+}
+
+/// `backseat check`.
+#[derive(Debug, Args)]
+pub struct CheckArgs {
+    /// A .bhv, .moos or .toml file.
+    pub file: PathBuf,
 }
 
 /// `backseat run`.
@@ -142,6 +226,202 @@ pub enum CliError {
     /// A poke was not accepted by the DB.
     #[error("{0} of the writes were not accepted")]
     PokeRejected(usize),
+    /// A mission file.
+    #[error(transparent)]
+    Mission(#[from] backseat_helm::mission::Error),
+    /// The simulation.
+    #[error(transparent)]
+    Sim(#[from] crate::sim::SimError),
+}
+
+/// The helm `backseat sim` uses.
+pub fn sim_helm() -> crate::sim::HelmFactory {
+    crate::sim::no_helm(
+        "the helm engine is not part of this build yet (it lands with the engine branch)",
+    )
+}
+
+fn parse_kv(s: &str) -> Result<(String, String), CliError> {
+    s.split_once('=')
+        .map(|(k, v)| (k.trim().to_string(), v.trim().to_string()))
+        .ok_or_else(|| CliError::Usage(format!("`{s}` is not K=V")))
+}
+
+/// Build the sim options of `backseat sim` from its arguments.
+pub fn sim_options(args: &SimArgs) -> Result<crate::sim::SimOptions, CliError> {
+    use crate::sim::{MissionSource, Pace, Poke, PokeWhen, SimOptions, VehicleSpec};
+    let src = match &args.mission {
+        Some(p) => MissionSource::File(p.clone()),
+        None => MissionSource::Bundled,
+    };
+    let mut o = SimOptions::new(src, sim_helm());
+    o.pace = match args.warp {
+        Some(w) if w.is_finite() && w > 0.0 => Pace::Warp(w),
+        Some(w) => return Err(CliError::Usage(format!("--warp {w}: must be > 0"))),
+        None => Pace::Fast,
+    };
+    o.until.clone_from(&args.until);
+    if !(args.duration.is_finite() && args.duration > 0.0) {
+        return Err(CliError::Usage("--duration must be > 0".into()));
+    }
+    o.duration = Duration::from_secs_f64(args.duration);
+    o.vehicles = args
+        .vehicles
+        .iter()
+        .map(|v| VehicleSpec::parse(v))
+        .collect::<Result<_, _>>()?;
+    o.macros = args
+        .macros
+        .iter()
+        .map(|m| parse_kv(m))
+        .collect::<Result<_, _>>()?;
+    if !args.deploy.is_empty() {
+        o.deploy = Some(args.deploy.clone());
+    }
+    for p in &args.poke_at {
+        let bad = || CliError::Usage(format!("--poke-at {p}: expected SECS:VAR=VAL"));
+        let (t, a) = p.split_once(':').ok_or_else(bad)?;
+        let t: f64 = t.trim().parse().map_err(|_| bad())?;
+        if !(t.is_finite() && t >= 0.0) {
+            return Err(bad());
+        }
+        let poke =
+            Poke::parse(a, PokeWhen::AfterDeploy(Duration::from_secs_f64(t))).ok_or_else(bad)?;
+        o.pokes.push(poke);
+    }
+    o.seed = args.seed;
+    o.out_dir = (!args.no_log).then(|| args.out.clone());
+    Ok(o)
+}
+
+async fn run_sim(args: SimArgs, shutdown: impl Future<Output = ()>) -> Result<(), CliError> {
+    use std::io::IsTerminal;
+    if let Some(dir) = &args.write_example {
+        let files = crate::sim::mission::write_example(dir)?;
+        for f in files {
+            println!("wrote {}", f.display());
+        }
+        return Ok(());
+    }
+    let opts = sim_options(&args)?;
+    let (mut runner, base) = crate::sim::build(&opts)?;
+    let cancel = runner.cancel_flag();
+    let quiet = args.quiet;
+    let task = tokio::task::spawn_blocking(move || {
+        let tty = std::io::stderr().is_terminal();
+        let mut last = std::time::Instant::now();
+        let mut last_line = -1e9;
+        let r = crate::sim::finish(&opts, &mut runner, base, |p| {
+            if quiet {
+                return;
+            }
+            let due = if tty {
+                last.elapsed() >= Duration::from_millis(200)
+            } else {
+                p.t - last_line >= 60.0
+            };
+            if !due {
+                return;
+            }
+            last = std::time::Instant::now();
+            last_line = p.t;
+            let mut line = format!("t={:7.1}s", p.t);
+            for v in &p.vehicles {
+                let (x, y) = v.position.unwrap_or((0.0, 0.0));
+                line.push_str(&format!(
+                    "  {} {} x={x:.1} y={y:.1}{}",
+                    v.name,
+                    if v.state.is_empty() { "-" } else { v.state },
+                    if v.mode.is_empty() {
+                        String::new()
+                    } else {
+                        format!(" {}", v.mode)
+                    }
+                ));
+            }
+            if tty {
+                eprint!("\r{line:<100}");
+            } else {
+                eprintln!("{line}");
+            }
+        });
+        if tty && !quiet {
+            eprintln!();
+        }
+        r
+    });
+    tokio::pin!(task);
+    let run = tokio::select! {
+        r = &mut task => r,
+        _ = shutdown => {
+            cancel.store(true, std::sync::atomic::Ordering::Relaxed);
+            task.await
+        }
+    };
+    let run = run.map_err(|e| CliError::Usage(format!("simulation task failed: {e}")))??;
+    print!("{}", run.summary);
+    Ok(())
+}
+
+fn run_nsplug(args: NsplugArgs) -> Result<(), CliError> {
+    use backseat_helm::mission::nsplug::{expand_file, Macros, Options, UndefinedPolicy};
+    let macros = Macros::from_args(&args.macros);
+    let mut opts = Options::default();
+    for p in &args.path {
+        opts.add_path_list(p);
+    }
+    opts.undefined = if args.strict {
+        UndefinedPolicy::Strict
+    } else if args.lenient {
+        UndefinedPolicy::Lenient
+    } else {
+        UndefinedPolicy::KeepLine
+    };
+    let text = expand_file(&args.input, &macros, &opts)?;
+    if args.output.as_os_str() == "-" {
+        print!("{text}");
+    } else {
+        std::fs::write(&args.output, text)?;
+    }
+    Ok(())
+}
+
+fn run_check(args: CheckArgs) -> Result<(), CliError> {
+    let ext = args
+        .file
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    match ext.as_str() {
+        "bhv" => {
+            let s = backseat_helm::mission::check_bhv_file(&args.file)?;
+            print!("{s}");
+        }
+        "moos" => {
+            let m = backseat_helm::mission::parse_moos_file(&args.file)?;
+            println!("community: {}", m.community().unwrap_or("(none)"));
+            for b in &m.blocks {
+                println!(
+                    "  line {:>4}  ProcessConfig = {} ({} parameters)",
+                    b.line,
+                    b.name,
+                    b.params.len()
+                );
+            }
+        }
+        "toml" => {
+            let cfg = RawConfig::load(&args.file)?.validate()?;
+            println!("{cfg:?}");
+        }
+        _ => {
+            return Err(CliError::Usage(format!(
+                "check: {}: expected a .bhv, .moos or .toml file",
+                args.file.display()
+            )))
+        }
+    }
+    println!("{}: ok", args.file.display());
+    Ok(())
 }
 
 /// Run the bus's MOOS side per `cfg` until `shutdown` resolves.
@@ -228,6 +508,9 @@ pub async fn execute(cli: Cli, shutdown: impl Future<Output = ()>) -> Result<(),
             }
             Ok(())
         }
+        Command::Sim(args) => run_sim(args, shutdown).await,
+        Command::Nsplug(args) => run_nsplug(args),
+        Command::Check(args) => run_check(args),
     }
 }
 

@@ -4,10 +4,14 @@
 #![warn(missing_docs)]
 #![deny(unsafe_code)]
 
+pub mod alog;
 pub mod bus;
 pub mod cli;
 pub mod clock;
 pub mod config;
 pub mod control;
 pub mod moos;
+pub mod node_reporter;
+pub mod plot;
+pub mod sim;
 pub mod vehicle;
