@@ -95,13 +95,19 @@ impl<W: Write> AlogWriter<W> {
         use std::fmt::Write as _;
         self.line.clear();
         let t = var.time.as_secs_f64() - self.log_start;
-        let src = if var.source_aux.is_empty() {
-            std::borrow::Cow::Borrowed(var.source.as_str())
-        } else {
-            std::borrow::Cow::Owned(format!("{}:{}", var.source, var.source_aux))
-        };
-        // Writing into a String cannot fail.
-        let _ = write!(self.line, "{t:<15.5} {:<20} {src:<15} ", var.name);
+        // Columns padded by hand: cheaper than the formatter's padding.
+        let _ = write!(self.line, "{t:.5}");
+        pad_to(&mut self.line, 16);
+        let col = self.line.len();
+        self.line.push_str(&var.name);
+        pad_to(&mut self.line, col + 21);
+        let col = self.line.len();
+        self.line.push_str(&var.source);
+        if !var.source_aux.is_empty() {
+            self.line.push(':');
+            self.line.push_str(&var.source_aux);
+        }
+        pad_to(&mut self.line, col + 16);
         match &var.value {
             Value::Double(d) => {
                 let _ = write!(self.line, "{d:.5}");
@@ -126,6 +132,14 @@ impl<W: Write> AlogWriter<W> {
     pub fn into_inner(mut self) -> io::Result<W> {
         self.out.flush()?;
         Ok(self.out)
+    }
+}
+
+/// Pad with blanks to `width` bytes, always leaving at least one blank.
+fn pad_to(line: &mut String, width: usize) {
+    line.push(' ');
+    while line.len() < width {
+        line.push(' ');
     }
 }
 

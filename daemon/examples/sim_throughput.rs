@@ -1,0 +1,74 @@
+//! Simulated-time throughput of `backseat sim` (BENCHMARKS.md "Simulation"): runs a
+//! mission at `--fast` several times and prints simulated seconds per wall second.
+//!
+//! `cargo run --release -p backseat --example sim_throughput -- [MISSION.moos] [--scripted] [--no-log] [--runs N]`
+//!
+//! Default mission: the bundled one. `--scripted` replaces the helm with a fixed
+//! DESIRED_* schedule (the cost of the sim, PID, node reporter, bus and logger alone).
+
+use std::time::Duration;
+
+use backseat::sim::{self, MissionSource, SimOptions};
+
+fn main() {
+    let mut mission = MissionSource::Bundled;
+    let mut scripted = false;
+    let mut log = true;
+    let mut runs = 5usize;
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--scripted" => scripted = true,
+            "--no-log" => log = false,
+            "--runs" => runs = args.next().and_then(|n| n.parse().ok()).unwrap_or(5),
+            p => mission = MissionSource::File(p.into()),
+        }
+    }
+    let helm = if scripted {
+        // A 450 s square-ish course, then stop: about as long as s1_alpha.
+        sim::scripted_helm(vec![
+            (0.0, 180.0, 1.5),
+            (110.0, 90.0, 1.5),
+            (220.0, 0.0, 1.5),
+            (330.0, 270.0, 1.5),
+            (450.0, 0.0, 0.0),
+        ])
+    } else {
+        backseat::cli::sim_helm()
+    };
+    let mut o = SimOptions::new(mission, helm);
+    let dir = std::env::temp_dir().join(format!("backseat-throughput-{}", std::process::id()));
+    o.out_dir = log.then(|| dir.clone());
+    o.duration = Duration::from_secs(3600);
+    println!(
+        "{:>4} {:>10} {:>10} {:>12} {:>10} {:>12}",
+        "run", "sim s", "wall s", "sim/wall", "ticks", "helm iters"
+    );
+    let mut ratios = Vec::new();
+    for i in 0..runs {
+        let r = match sim::run(&o, |_| {}) {
+            Ok(r) => r,
+            Err(e) => {
+                eprintln!("sim failed: {e}");
+                std::process::exit(1);
+            }
+        };
+        let ratio = r.outcome.sim_secs / r.outcome.wall_secs;
+        ratios.push(ratio);
+        println!(
+            "{i:>4} {:>10.1} {:>10.4} {:>12.0} {:>10} {:>12}",
+            r.outcome.sim_secs,
+            r.outcome.wall_secs,
+            ratio,
+            r.outcome.ticks,
+            r.summary
+                .vehicles
+                .iter()
+                .map(|v| v.helm_iterations)
+                .sum::<u64>()
+        );
+    }
+    ratios.sort_by(f64::total_cmp);
+    println!("median sim/wall: {:.0}x", ratios[ratios.len() / 2]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
