@@ -96,7 +96,7 @@ impl<W: Write> AlogWriter<W> {
         self.line.clear();
         let t = var.time.as_secs_f64() - self.log_start;
         // Columns padded by hand: cheaper than the formatter's padding.
-        let _ = write!(self.line, "{t:.5}");
+        push_fixed5(&mut self.line, t);
         pad_to(&mut self.line, 16);
         let col = self.line.len();
         self.line.push_str(&var.name);
@@ -109,9 +109,7 @@ impl<W: Write> AlogWriter<W> {
         }
         pad_to(&mut self.line, col + 16);
         match &var.value {
-            Value::Double(d) => {
-                let _ = write!(self.line, "{d:.5}");
-            }
+            Value::Double(d) => push_fixed5(&mut self.line, *d),
             // A record is one line: line breaks inside a string are escaped.
             Value::String(s) => push_one_line(&mut self.line, s),
             Value::Binary(b) => {
@@ -132,6 +130,31 @@ impl<W: Write> AlogWriter<W> {
     pub fn into_inner(mut self) -> io::Result<W> {
         self.out.flush()?;
         Ok(self.out)
+    }
+}
+
+/// Append `d` in fixed notation with 5 decimals (as `{:.5}` prints it, rounding the
+/// scaled value to the nearest integer; exact halves may round the other way). Large
+/// or non-finite values go through the formatter.
+pub fn push_fixed5(line: &mut String, d: f64) {
+    use std::fmt::Write as _;
+    if !(d.is_finite() && d.abs() < 1e13) {
+        let _ = write!(line, "{d:.5}");
+        return;
+    }
+    let scaled = (d * 1e5).round();
+    // |scaled| < 1e18 < i64::MAX: the cast is exact for these integers.
+    let n = scaled.abs() as i64;
+    if d.is_sign_negative() {
+        line.push('-');
+    }
+    let _ = write!(line, "{}", n / 100_000);
+    line.push('.');
+    let frac = n % 100_000;
+    let mut div = 10_000;
+    while div > 0 {
+        line.push(char::from(b'0' + ((frac / div) % 10) as u8));
+        div /= 10;
     }
 }
 
@@ -265,7 +288,43 @@ mod tests {
         assert_eq!(format_ctime(f64::NAN), "Thu Jan  1 00:00:00 1970");
     }
 
+    #[test]
+    fn fixed5_matches_the_formatter() {
+        for d in [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            0.5,
+            17.5,
+            123.456789,
+            -20.000004,
+            359.99999,
+            1e-7,
+            1750000448.4,
+            0.112104,
+            99999.999996,
+            -0.000001,
+            4.2e12,
+        ] {
+            let mut s = String::new();
+            push_fixed5(&mut s, d);
+            assert_eq!(s, format!("{d:.5}"), "{d}");
+        }
+        let mut s = String::new();
+        push_fixed5(&mut s, f64::NAN);
+        assert_eq!(s, "NaN");
+    }
+
     proptest! {
+        #[test]
+        fn fixed5_within_half_unit(d in -1e9f64..1e9) {
+            let mut s = String::new();
+            push_fixed5(&mut s, d);
+            let back: f64 = s.parse().unwrap();
+            prop_assert!((back - d).abs() <= 0.5e-5 + d.abs() * 1e-15, "{} -> {}", d, s);
+        }
+
         #[test]
         fn parse_never_panics(s in "\\PC{0,80}") {
             let _ = parse_record(&s);

@@ -296,21 +296,6 @@ impl App for NodeReporterApp {
     }
 }
 
-/// One message delivered to a helm (the fields of a MOOS message the helm uses).
-#[derive(Debug, Clone, PartialEq)]
-pub struct HelmMail {
-    /// Variable.
-    pub var: String,
-    /// Value.
-    pub value: HValue,
-    /// Posting app.
-    pub src: String,
-    /// Source auxiliary.
-    pub src_aux: String,
-    /// Message time, seconds.
-    pub time: f64,
-}
-
 /// One post a helm makes.
 #[derive(Debug, Clone, PartialEq)]
 pub struct HelmPost {
@@ -326,8 +311,18 @@ pub struct HelmPost {
 pub trait HelmCore: Send {
     /// Variables the helm reads now (may grow after ticks).
     fn subscriptions(&self) -> BTreeSet<String>;
-    /// Handle `mail` and iterate at `now` (seconds); returns the posts in order.
-    fn tick(&mut self, now: f64, mail: &[HelmMail]) -> Vec<HelmPost>;
+    /// Handle `mail` (the bus writes delivered since the last tick, in order) and
+    /// iterate at `now` (seconds); returns the posts in order.
+    fn tick(&mut self, now: f64, mail: &[Arc<Var>]) -> Vec<HelmPost>;
+}
+
+/// A bus value as the helm sees it (`None` for binary values, which it ignores).
+pub fn helm_value(v: &Value) -> Option<HValue> {
+    match v {
+        Value::Double(d) => Some(HValue::Double(*d)),
+        Value::String(s) => Some(HValue::Str(s.clone())),
+        Value::Binary(_) => None,
+    }
 }
 
 /// pHelmIvP on the bus, over a [`HelmCore`].
@@ -338,7 +333,7 @@ pub struct HelmApp {
     period: Duration,
     subscribed: BTreeSet<String>,
     mail: Vec<Arc<Var>>,
-    helm_mail: Vec<HelmMail>,
+    ticks: u64,
 }
 
 impl HelmApp {
@@ -351,7 +346,7 @@ impl HelmApp {
             period,
             subscribed: BTreeSet::new(),
             mail: Vec::new(),
-            helm_mail: Vec::new(),
+            ticks: 0,
         };
         app.update_subscriptions();
         app
@@ -378,22 +373,7 @@ impl App for HelmApp {
     }
     fn tick(&mut self, now: Timestamp) {
         drain(&self.client, &mut self.mail);
-        self.helm_mail.clear();
-        for m in &self.mail {
-            let value = match &m.value {
-                Value::Double(d) => HValue::Double(*d),
-                Value::String(s) => HValue::Str(s.clone()),
-                Value::Binary(_) => continue,
-            };
-            self.helm_mail.push(HelmMail {
-                var: m.name.clone(),
-                value,
-                src: m.source.clone(),
-                src_aux: m.source_aux.clone(),
-                time: m.time.as_secs_f64(),
-            });
-        }
-        let posts = self.core.tick(now.as_secs_f64(), &self.helm_mail);
+        let posts = self.core.tick(now.as_secs_f64(), &self.mail);
         let batch = posts.into_iter().map(|p| {
             let value = match p.value {
                 HValue::Double(d) => Value::Double(d),
@@ -406,7 +386,12 @@ impl App for HelmApp {
         for e in self.client.publish_many(batch) {
             tracing::debug!(app = %self.name, error = %e, "post rejected");
         }
-        self.update_subscriptions();
+        // New registrations (behaviours' variables) are picked up on the first ticks,
+        // then every 4th tick: asking the helm costs a set build per call.
+        self.ticks += 1;
+        if self.ticks <= 8 || self.ticks % 4 == 0 {
+            self.update_subscriptions();
+        }
     }
 }
 
@@ -445,10 +430,10 @@ impl HelmCore for ScriptedHelm {
             .collect()
     }
 
-    fn tick(&mut self, now: f64, mail: &[HelmMail]) -> Vec<HelmPost> {
+    fn tick(&mut self, now: f64, mail: &[Arc<Var>]) -> Vec<HelmPost> {
         for m in mail {
-            if m.var == "MOOS_MANUAL_OVERRIDE" {
-                if let HValue::Str(s) = &m.value {
+            if m.name == "MOOS_MANUAL_OVERRIDE" {
+                if let Value::String(s) = &m.value {
                     self.overridden = !s.eq_ignore_ascii_case("false");
                 }
             }
@@ -714,6 +699,7 @@ mod tests {
 
     #[test]
     fn app_periods() {
+        assert_eq!(helm_value(&Value::Binary(Default::default())), None);
         assert_eq!(app_period(Some(4.0)), Duration::from_millis(250));
         assert_eq!(app_period(Some(20.0)), Duration::from_millis(50));
         assert_eq!(app_period(None), Duration::from_millis(250));
@@ -725,14 +711,13 @@ mod tests {
         let mut h = ScriptedHelm::new(vec![(0.0, 90.0, 2.0), (10.0, 0.0, 0.0)]);
         let out = h.tick(1.0, &[]);
         assert_eq!(out[0].value, HValue::Str("PARK".into()));
-        let m = HelmMail {
-            var: "MOOS_MANUAL_OVERRIDE".into(),
-            value: HValue::Str("false".into()),
-            src: "x".into(),
-            src_aux: String::new(),
-            time: 1.0,
-        };
-        let out = h.tick(2.0, &[m]);
+        let m = Var::new(
+            "MOOS_MANUAL_OVERRIDE",
+            Value::String("false".into()),
+            "x",
+            Timestamp::ZERO,
+        );
+        let out = h.tick(2.0, &[Arc::new(m)]);
         assert!(out
             .iter()
             .any(|p| p.var == "DESIRED_SPEED" && p.value == HValue::Double(2.0)));

@@ -40,7 +40,7 @@ use crate::control::{MarinePid, MarinePidConfig};
 use crate::node_reporter::{NodeReporter, NodeReporterConfig};
 use crate::vehicle::{Geodesy, SimConfig, VehicleModel};
 
-pub use apps::{HelmCore, HelmMail, HelmPost, ScriptedHelm};
+pub use apps::{HelmCore, HelmPost, ScriptedHelm};
 pub use runner::{Pace, Poke, PokeWhen, RunOutcome, Runner, StopRule};
 pub use summary::{Summary, VehicleRecord};
 
