@@ -8,7 +8,7 @@
 use std::fmt::Write as _;
 
 use backseat_helm::geometry::format::{parse_circle, parse_point, parse_polygon, parse_seglist};
-use backseat_helm::geometry::ObjectParams;
+use backseat_helm::geometry::{fmt_num, ObjectParams};
 
 use crate::sim::VehicleRecord;
 
@@ -53,22 +53,22 @@ fn shapes(records: &[VehicleRecord]) -> Vec<Drawn> {
                 "VIEW_POLYGON" => parse_polygon(spec).ok().map(|p| Drawn {
                     shape: Shape::Poly(p.vertices().iter().map(|v| (v.x, v.y)).collect(), true),
                     label: p.obj.label.clone(),
-                    color: color(&p.obj, "#868e96"),
+                    color: color(&p.obj, "#ced4da"),
                 }),
                 "VIEW_SEGLIST" => parse_seglist(spec).ok().map(|s| Drawn {
                     shape: Shape::Poly(s.verts.iter().map(|v| (v.x, v.y)).collect(), false),
                     label: s.obj.label.clone(),
-                    color: color(&s.obj, "#868e96"),
+                    color: color(&s.obj, "#ced4da"),
                 }),
                 "VIEW_POINT" => parse_point(spec).ok().map(|p| Drawn {
                     shape: Shape::Point(p.x, p.y),
                     label: p.obj.label.clone(),
-                    color: color(&p.obj, "#495057"),
+                    color: color(&p.obj, "#f1f3f5"),
                 }),
                 "VIEW_CIRCLE" => parse_circle(spec).ok().map(|c| Drawn {
                     shape: Shape::Circle(c.x, c.y, c.radius),
                     label: c.obj.label.clone(),
-                    color: color(&c.obj, "#868e96"),
+                    color: color(&c.obj, "#ced4da"),
                 }),
                 _ => None,
             };
@@ -157,10 +157,10 @@ pub fn render(title: &str, records: &[VehicleRecord]) -> String {
         s,
         r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w:.0}" height="{h:.0}" viewBox="0 0 {w:.0} {h:.0}" font-family="sans-serif" font-size="11">"#
     );
-    let _ = writeln!(s, r##"<rect width="100%" height="100%" fill="#f8f9fa"/>"##);
+    let _ = writeln!(s, r##"<rect width="100%" height="100%" fill="#14213d"/>"##);
     let _ = writeln!(
         s,
-        r#"<text x="{MARGIN}" y="22" font-size="14">{} — x east, y north (m)</text>"#,
+        r##"<text x="{MARGIN}" y="22" font-size="14" fill="#e9ecef">{} — x east, y north (m)</text>"##,
         escape(title)
     );
     // Grid.
@@ -169,12 +169,12 @@ pub fn render(title: &str, records: &[VehicleRecord]) -> String {
     while gx <= x1 {
         let _ = writeln!(
             s,
-            r##"<line x1="{0:.1}" y1="{1:.1}" x2="{0:.1}" y2="{2:.1}" stroke="#dee2e6"/><text x="{0:.1}" y="{3:.1}" fill="#868e96" text-anchor="middle">{4}</text>"##,
+            r##"<line x1="{0:.1}" y1="{1:.1}" x2="{0:.1}" y2="{2:.1}" stroke="#2b3a55"/><text x="{0:.1}" y="{3:.1}" fill="#adb5bd" text-anchor="middle">{4}</text>"##,
             px(gx),
             py(y1),
             py(y0),
             py(y0) + 14.0,
-            gx
+            fmt_num(gx, 1)
         );
         gx += step;
     }
@@ -182,12 +182,12 @@ pub fn render(title: &str, records: &[VehicleRecord]) -> String {
     while gy <= y1 {
         let _ = writeln!(
             s,
-            r##"<line x1="{1:.1}" y1="{0:.1}" x2="{2:.1}" y2="{0:.1}" stroke="#dee2e6"/><text x="{3:.1}" y="{0:.1}" fill="#868e96" text-anchor="end">{4}</text>"##,
+            r##"<line x1="{1:.1}" y1="{0:.1}" x2="{2:.1}" y2="{0:.1}" stroke="#2b3a55"/><text x="{3:.1}" y="{0:.1}" fill="#adb5bd" text-anchor="end">{4}</text>"##,
             py(gy),
             px(x0),
             px(x1),
             px(x0) - 4.0,
-            gy
+            fmt_num(gy, 1)
         );
         gy += step;
     }
