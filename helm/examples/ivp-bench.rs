@@ -2,7 +2,7 @@
 //! build the functions of 21 problems and solve them, 7 times each, and print the
 //! reference's table shape (median over problems of the per-problem median).
 //!
-//! `cargo run --release -p backseat-helm --example ivp-bench [-- --problems P --reps R]`
+//! `cargo run --release -p backseat-helm --example ivp-bench [-- --problems P --reps R --only NAME]`
 //!
 //! When `shared/bench/REFERENCE.md` is beside the workspace (or under
 //! `$BACKSEAT_SHARED`), a second table puts our medians next to the reference's.
@@ -63,7 +63,16 @@ fn main() {
     let reps = arg("--reps", 7);
     let mut solver = Solver::new();
     let mut rows = Vec::new();
+    let only: Option<String> = std::env::args()
+        .position(|a| a == "--only")
+        .and_then(|i| std::env::args().nth(i + 1));
     for config in configurations() {
+        if only
+            .as_ref()
+            .is_some_and(|o| !config.name().contains(o.as_str()))
+        {
+            continue;
+        }
         let (mut build, mut solve, mut opt, mut leaves) = (vec![], vec![], vec![], vec![]);
         let mut pieces = vec![];
         for p in 0..problems {

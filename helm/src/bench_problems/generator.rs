@@ -245,7 +245,7 @@ pub fn build_problem(config: &Config, p: u32) -> Result<GeneratedProblem, BuildE
                     let mut dp = peak_pieces(&domain, "depth", &d, false, &mut segs)?;
                     cs = couple_flat(&mut cs, w_cs, &mut dp, w_dep, true);
                 }
-                let mut f = IvpFunction::new(domain.clone(), cs.to_pieces())?;
+                let mut f = cs.into_function(domain.clone())?;
                 f.set_pwt(pwt);
                 f
             }

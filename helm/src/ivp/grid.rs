@@ -80,10 +80,12 @@ impl Grid {
             })
             .collect();
         let cells_along = |d: usize, cs: &[u32]| points[d].max(1).div_ceil(cs[d]);
+        // No more cells than pieces: finer grids cost more to build than they save.
+        let cell_cap = (n as u64).clamp(1, MAX_CELLS);
         while (0..dim)
             .map(|d| u64::from(cells_along(d, &cell_size)))
             .product::<u64>()
-            > MAX_CELLS
+            > cell_cap
         {
             // Double the cells of the dimension that has the most.
             let d = (0..dim)
@@ -135,16 +137,28 @@ impl Grid {
         grid.start[total] = acc;
         let mut members = vec![0u32; acc as usize];
         let mut fill: Vec<u32> = grid.start[..total].to_vec();
+        // The second pass also takes each piece's maximum within each of its cells.
+        let mut cell_max = std::mem::take(&mut grid.cell_max);
+        let mut clo = [0u32; MAX_DIMS];
+        let mut chi = [0u32; MAX_DIMS];
         for i in 0..n {
             let p = piece(i);
             grid.cell_span(p.lo, p.hi, &mut lo, &mut hi);
-            grid.for_each_cell(&lo[..dim], &hi[..dim], |c| {
+            grid.for_each_cell_at(&lo[..dim], &hi[..dim], |c, k| {
                 members[fill[c] as usize] = i as u32;
                 fill[c] += 1;
+                for d in 0..dim {
+                    (clo[d], chi[d]) = grid.cell_extent(d, k[d]);
+                }
+                if let Some(v) = p.max_within(&clo[..dim], &chi[..dim]) {
+                    if v > cell_max[c] {
+                        cell_max[c] = v;
+                    }
+                }
             });
         }
         grid.members = members;
-        grid.refresh(piece);
+        grid.cell_max = cell_max;
         grid
     }
 
