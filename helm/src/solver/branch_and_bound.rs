@@ -97,6 +97,8 @@ pub struct Solver {
     w: Vec<f64>,
     /// Candidate pieces per level.
     cand: Vec<Vec<u32>>,
+    /// Per level, the function whose bound last pruned a node there.
+    killer: Vec<usize>,
     /// Per cell of `F[0]`'s grid: no leaf above the threshold meets it.
     cell_pruned: Vec<bool>,
     best_lo: Vec<u32>,
@@ -199,6 +201,8 @@ impl Solver {
         if self.cand.len() < n {
             self.cand.resize_with(n, Vec::new);
         }
+        self.killer.clear();
+        self.killer.resize(n + 1, 0);
         self.best_lo.resize(dim, 0);
         self.best_hi.resize(dim, 0);
         self.best_w.resize(dim + 1, 0.0);
@@ -538,16 +542,20 @@ impl Search<'_, '_> {
         {
             return true;
         }
-        for j in level..n {
+        // The function that pruned last at this level goes first: it often does again.
+        let first = self.s.killer[level].clamp(level, n - 1);
+        for j in std::iter::once(first).chain((level..n).filter(|&j| j != first)) {
             let old = self.s.bound[row + j];
             self.s.stats.bound_queries += 1;
             let Some(m) = self.box_max(j, level) else {
+                self.s.killer[level] = j;
                 return false;
             };
             if m < old {
                 ub += m - old;
                 self.s.bound[row + j] = m;
                 if ub <= thresh {
+                    self.s.killer[level] = j;
                     return false;
                 }
             }
