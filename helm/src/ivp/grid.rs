@@ -33,6 +33,9 @@ pub struct Grid {
     start: Vec<u32>,
     /// Piece indices per cell, in ascending piece order.
     members: Vec<u32>,
+    /// Per entry of `members`: that piece's maximum inside the cell. Within a cell the
+    /// entries are sorted by it, highest first (ties: lower piece first).
+    member_max: Vec<f64>,
     /// Exact maximum of the function over each cell (−∞ for an empty cell).
     cell_max: Vec<f64>,
 }
@@ -118,6 +121,7 @@ impl Grid {
             stride,
             start: vec![0; total + 1],
             members: Vec::new(),
+            member_max: Vec::new(),
             cell_max: vec![f64::NEG_INFINITY; total],
         };
         // Two passes: count, then fill, so the member list is one exact allocation.
@@ -136,6 +140,7 @@ impl Grid {
         }
         grid.start[total] = acc;
         let mut members = vec![0u32; acc as usize];
+        let mut member_max = vec![f64::NEG_INFINITY; acc as usize];
         let mut fill: Vec<u32> = grid.start[..total].to_vec();
         // The second pass also takes each piece's maximum within each of its cells.
         let mut cell_max = std::mem::take(&mut grid.cell_max);
@@ -145,12 +150,14 @@ impl Grid {
             let p = piece(i);
             grid.cell_span(p.lo, p.hi, &mut lo, &mut hi);
             grid.for_each_cell_at(&lo[..dim], &hi[..dim], |c, k| {
-                members[fill[c] as usize] = i as u32;
+                let at = fill[c] as usize;
                 fill[c] += 1;
+                members[at] = i as u32;
                 for d in 0..dim {
                     (clo[d], chi[d]) = grid.cell_extent(d, k[d]);
                 }
                 if let Some(v) = p.max_within(&clo[..dim], &chi[..dim]) {
+                    member_max[at] = v;
                     if v > cell_max[c] {
                         cell_max[c] = v;
                     }
@@ -158,8 +165,29 @@ impl Grid {
             });
         }
         grid.members = members;
+        grid.member_max = member_max;
         grid.cell_max = cell_max;
+        grid.sort_members();
         grid
+    }
+
+    /// Orders each cell's entries by their in-cell maximum, highest first (an
+    /// insertion sort: cells hold a handful of pieces).
+    fn sort_members(&mut self) {
+        for c in 0..self.cell_max.len() {
+            let (a, b) = (self.start[c] as usize, self.start[c + 1] as usize);
+            for k in a + 1..b {
+                let (m, i) = (self.member_max[k], self.members[k]);
+                let mut at = k;
+                while at > a && self.member_max[at - 1] < m {
+                    self.member_max[at] = self.member_max[at - 1];
+                    self.members[at] = self.members[at - 1];
+                    at -= 1;
+                }
+                self.member_max[at] = m;
+                self.members[at] = i;
+            }
+        }
     }
 
     /// Recomputes every cell's maximum from the pieces (after the pieces changed).
@@ -171,19 +199,23 @@ impl Grid {
         for c in 0..total {
             self.cell_bounds(c, &mut clo[..dim], &mut chi[..dim]);
             let mut m = f64::NEG_INFINITY;
-            for &i in self.cell_members(c) {
-                if let Some(v) = piece(i as usize).max_within(&clo[..dim], &chi[..dim]) {
-                    m = m.max(v);
-                }
+            for k in self.start[c] as usize..self.start[c + 1] as usize {
+                let i = self.members[k] as usize;
+                let v = piece(i)
+                    .max_within(&clo[..dim], &chi[..dim])
+                    .unwrap_or(f64::NEG_INFINITY);
+                self.member_max[k] = v;
+                m = m.max(v);
             }
             self.cell_max[c] = m;
         }
+        self.sort_members();
     }
 
     /// Applies `v ↦ (v + shift)·scale` to every cell maximum, for `scale ≥ 0`.
     pub(crate) fn transform(&mut self, shift: f64, scale: f64) {
         debug_assert!(scale >= 0.0);
-        for m in &mut self.cell_max {
+        for m in self.cell_max.iter_mut().chain(self.member_max.iter_mut()) {
             if m.is_finite() {
                 *m = (*m + shift) * scale;
             }
@@ -210,10 +242,17 @@ impl Grid {
         &self.cell_size
     }
 
-    /// The pieces overlapping cell `c`, in ascending order.
+    /// The pieces overlapping cell `c`, highest in-cell maximum first.
     #[inline]
     pub fn cell_members(&self, c: usize) -> &[u32] {
         &self.members[self.start[c] as usize..self.start[c + 1] as usize]
+    }
+
+    /// The in-cell maxima of cell `c`'s pieces, in the order of
+    /// [`cell_members`](Self::cell_members) (descending).
+    #[inline]
+    pub fn cell_member_max(&self, c: usize) -> &[f64] {
+        &self.member_max[self.start[c] as usize..self.start[c + 1] as usize]
     }
 
     /// The exact maximum of the function inside cell `c`.

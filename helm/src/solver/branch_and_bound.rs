@@ -568,13 +568,26 @@ impl Search<'_, '_> {
     /// boundary cells are scanned piece by piece, and cells or pieces whose maximum
     /// cannot raise the value found so far are skipped.
     fn box_max(&self, j: usize, level: usize) -> Option<f64> {
+        match self.fns[j].dim() {
+            1 => self.box_max_n::<1>(j, level),
+            2 => self.box_max_n::<2>(j, level),
+            3 => self.box_max_n::<3>(j, level),
+            4 => self.box_max_n::<4>(j, level),
+            _ => self.box_max_n::<MAX_DIMS>(j, level),
+        }
+    }
+
+    /// [`box_max`](Self::box_max) for a function of `F` dimensions (`MAX_DIMS`: any).
+    #[inline(always)]
+    fn box_max_n<const F: usize>(&self, j: usize, level: usize) -> Option<f64> {
         let f = self.fns[j];
         let g = f.grid();
         let info = self.s.info[j];
-        let fdims = f.dim();
+        // `F == MAX_DIMS` is the catch-all for any dimension count.
+        let fdims = if F == MAX_DIMS { f.dim() } else { F };
         let dim = self.s.dim;
-        let mut qlo = [0u32; MAX_DIMS];
-        let mut qhi = [0u32; MAX_DIMS];
+        let mut qlo = [0u32; F];
+        let mut qhi = [0u32; F];
         let fdim = &self.s.fdim[j * MAX_DIMS..j * MAX_DIMS + dim];
         let (lo, hi) = (
             &self.s.lo[level * dim..(level + 1) * dim],
@@ -588,8 +601,8 @@ impl Search<'_, '_> {
             }
         }
         let (qlo, qhi) = (&qlo[..fdims], &qhi[..fdims]);
-        let mut clo = [0u32; MAX_DIMS];
-        let mut chi = [0u32; MAX_DIMS];
+        let mut clo = [0u32; F];
+        let mut chi = [0u32; F];
         g.cell_span(qlo, qhi, &mut clo[..fdims], &mut chi[..fdims]);
         if clo[..fdims] == chi[..fdims] {
             // One cell (the usual case deep in the tree): its maximum if the box
@@ -607,12 +620,12 @@ impl Search<'_, '_> {
                 cm
             } else {
                 let mut best = f64::NEG_INFINITY;
-                for &i in g.cell_members(c) {
-                    let i = i as usize;
-                    if f.piece_max(i) > best {
-                        if let Some(v) = f.piece(i).max_within(qlo, qhi) {
-                            best = best.max(v);
-                        }
+                for (&i, &mm) in g.cell_members(c).iter().zip(g.cell_member_max(c)) {
+                    if mm <= best {
+                        break;
+                    }
+                    if let Some(v) = f.piece(i as usize).max_within(qlo, qhi) {
+                        best = best.max(v);
                     }
                 }
                 if best == f64::NEG_INFINITY {
@@ -629,8 +642,8 @@ impl Search<'_, '_> {
             };
             return Some((best + info.shift) * info.scale);
         }
-        let mut ilo = [0u32; MAX_DIMS];
-        let mut ihi = [0u32; MAX_DIMS];
+        let mut ilo = [0u32; F];
+        let mut ihi = [0u32; F];
         for d in 0..fdims {
             (ilo[d], ihi[d]) = g.inner_cells(d, qlo[d], qhi[d]);
         }
@@ -650,17 +663,19 @@ impl Search<'_, '_> {
                 any = true;
                 return;
             }
-            for &i in g.cell_members(c) {
-                let i = i as usize;
-                if f.piece_max(i) <= best {
-                    // Cannot raise the maximum; it still proves the box is covered
-                    // if it overlaps, but another piece will show that too.
-                    if !any && f.piece(i).overlaps(qlo, qhi) {
-                        any = true;
+            for (&i, &mm) in g.cell_members(c).iter().zip(g.cell_member_max(c)) {
+                if mm <= best {
+                    // Nothing later in this cell can raise the maximum; what is
+                    // found so far already proves the box is met.
+                    if !any {
+                        any = g
+                            .cell_members(c)
+                            .iter()
+                            .any(|&i| f.piece(i as usize).overlaps(qlo, qhi));
                     }
-                    continue;
+                    break;
                 }
-                if let Some(v) = f.piece(i).max_within(qlo, qhi) {
+                if let Some(v) = f.piece(i as usize).max_within(qlo, qhi) {
                     any = true;
                     best = best.max(v);
                 }
