@@ -474,7 +474,20 @@ impl Search<'_, '_> {
     /// the intersection is empty.
     #[inline]
     fn make_child(&mut self, k: usize, ci: usize) -> bool {
-        let dim = self.s.dim;
+        match self.s.dim {
+            1 => self.make_child_n::<1>(k, ci),
+            2 => self.make_child_n::<2>(k, ci),
+            3 => self.make_child_n::<3>(k, ci),
+            4 => self.make_child_n::<4>(k, ci),
+            _ => self.make_child_n::<MAX_DIMS>(k, ci),
+        }
+    }
+
+    /// [`make_child`](Self::make_child) for a problem of `D` dimensions.
+    #[inline(always)]
+    fn make_child_n<const D: usize>(&mut self, k: usize, ci: usize) -> bool {
+        // `D == MAX_DIMS` is the catch-all for any dimension count.
+        let dim = if D == MAX_DIMS { self.s.dim } else { D };
         let p = self.fns[k].piece(ci);
         let info = self.s.info[k];
         let (parent, child) = (k * dim, (k + 1) * dim);
@@ -690,12 +703,25 @@ impl Search<'_, '_> {
     /// Fills `cand[level]` with the pieces of `F[level]` overlapping the node box at
     /// `level`, each once, in ascending piece order.
     fn collect(&mut self, level: usize) {
+        match self.fns[level].dim() {
+            1 => self.collect_n::<1>(level),
+            2 => self.collect_n::<2>(level),
+            3 => self.collect_n::<3>(level),
+            4 => self.collect_n::<4>(level),
+            _ => self.collect_n::<MAX_DIMS>(level),
+        }
+    }
+
+    /// [`collect`](Self::collect) for a function of `F` dimensions.
+    #[inline(always)]
+    fn collect_n<const F: usize>(&mut self, level: usize) {
         let f = self.fns[level];
         let g = f.grid();
-        let fdims = f.dim();
+        // `F == MAX_DIMS` is the catch-all for any dimension count.
+        let fdims = if F == MAX_DIMS { f.dim() } else { F };
         let dim = self.s.dim;
-        let mut qlo = [0u32; MAX_DIMS];
-        let mut qhi = [0u32; MAX_DIMS];
+        let mut qlo = [0u32; F];
+        let mut qhi = [0u32; F];
         for pd in 0..dim {
             let fd = self.s.fdim[level * MAX_DIMS + pd];
             if fd != NONE {
@@ -704,12 +730,12 @@ impl Search<'_, '_> {
             }
         }
         let (qlo, qhi) = (&qlo[..fdims], &qhi[..fdims]);
-        let mut clo = [0u32; MAX_DIMS];
-        let mut chi = [0u32; MAX_DIMS];
+        let mut clo = [0u32; F];
+        let mut chi = [0u32; F];
         g.cell_span(qlo, qhi, &mut clo[..fdims], &mut chi[..fdims]);
         let mut cand = std::mem::take(&mut self.s.cand[level]);
         cand.clear();
-        let mut corner = [0u32; MAX_DIMS];
+        let mut corner = [0u32; F];
         g.for_each_cell(&clo[..fdims], &chi[..fdims], |c| {
             for &i in g.cell_members(c) {
                 let p = f.piece(i as usize);
