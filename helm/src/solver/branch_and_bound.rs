@@ -101,6 +101,12 @@ pub struct Solver {
     killer: Vec<usize>,
     /// Per cell of `F[0]`'s grid: no leaf above the threshold meets it.
     cell_pruned: Vec<bool>,
+    /// Per cell of `F[0]`'s grid: its block in `block_rows`.
+    cell_block: Vec<u32>,
+    /// Per block of `F[0]`'s grid: bounds (row layout) of every function over it.
+    block_rows: Vec<f64>,
+    /// Per level-0 candidate: the block holding the whole piece, or `u32::MAX`.
+    cand_block: Vec<u32>,
     best_lo: Vec<u32>,
     best_hi: Vec<u32>,
     best_w: Vec<f64>,
@@ -316,6 +322,7 @@ impl Search<'_, '_> {
         self.s.stats.seed = self.s.thresh;
         let mut c = std::mem::take(&mut self.s.cand[0]);
         c.clear();
+        self.s.cand_block.clear();
         if self.fns.len() >= 2 && f0.len() >= BLOCK_MIN_PIECES {
             self.prune_blocks();
             let g = f0.grid();
@@ -331,6 +338,12 @@ impl Search<'_, '_> {
                 });
                 if live {
                     c.push(i as u32);
+                    // The piece's block, if one block holds all its cells.
+                    let first = self.s.cell_block[g.cell_of(p.lo)];
+                    let last = self.s.cell_block[g.cell_of(p.hi)];
+                    self.s
+                        .cand_block
+                        .push(if first == last { first } else { u32::MAX });
                 } else {
                     self.s.stats.pruned += 1;
                 }
@@ -356,6 +369,9 @@ impl Search<'_, '_> {
         let rest: f64 = self.s.info[1..].iter().map(|i| i.gmax).sum();
         self.s.cell_pruned.clear();
         self.s.cell_pruned.resize(g.cell_count(), false);
+        self.s.cell_block.clear();
+        self.s.cell_block.resize(g.cell_count(), u32::MAX);
+        self.s.block_rows.clear();
         let mut bf = [1u32; MAX_DIMS];
         let mut nb = [1u32; MAX_DIMS];
         for d in 0..fdims {
@@ -377,6 +393,13 @@ impl Search<'_, '_> {
             });
             let top = (top + info.shift) * info.scale;
             let mut ub = top + rest;
+            let block = (self.s.block_rows.len() / n) as u32;
+            let row = self.s.block_rows.len();
+            self.s.block_rows.extend(self.s.info.iter().map(|i| i.gmax));
+            {
+                let cell_block = &mut self.s.cell_block;
+                g.for_each_cell(&clo[..fdims], &chi[..fdims], |c| cell_block[c] = block);
+            }
             if ub > self.s.thresh {
                 // The block's box in problem dimensions, into the level-1 scratch.
                 for pd in 0..dim {
@@ -393,7 +416,10 @@ impl Search<'_, '_> {
                 for j in 1..n {
                     self.s.stats.bound_queries += 1;
                     match self.box_max(j, 1) {
-                        Some(m) => ub += m - self.s.info[j].gmax,
+                        Some(m) => {
+                            ub += m - self.s.info[j].gmax;
+                            self.s.block_rows[row + j] = m;
+                        }
                         None => ub = f64::NEG_INFINITY,
                     }
                     if ub <= self.s.thresh {
@@ -429,11 +455,28 @@ impl Search<'_, '_> {
         let info = self.s.info[k];
         let cands = std::mem::take(&mut self.s.cand[k]);
         // The parent's bounds on the functions after the child's level.
-        let rest: f64 = self.s.bound[k * n + k + 1..(k + 1) * n].iter().sum();
+        let mut rest: f64 = self.s.bound[k * n + k + 1..(k + 1) * n].iter().sum();
+        // At level 0 a piece inside a block starts from the block's bounds instead.
+        let blocks = k == 0 && !self.s.cand_block.is_empty();
         // No child can exceed the parent's own maximum plus the piece's maximum plus
         // the rest: a test that costs nothing and discards most candidates.
         let parent_max = if k == 0 { 0.0 } else { self.node_max(k) };
-        for &ci in &cands {
+        for (at, &ci) in cands.iter().enumerate() {
+            if blocks {
+                let b = self.s.cand_block[at];
+                let src = if b == u32::MAX {
+                    None
+                } else {
+                    Some(b as usize * n)
+                };
+                for j in 1..n {
+                    self.s.bound[j] = match src {
+                        Some(r) => self.s.block_rows[r + j],
+                        None => self.s.info[j].gmax,
+                    };
+                }
+                rest = self.s.bound[1..n].iter().sum();
+            }
             let piece_top = (f.piece_max(ci as usize) + info.shift) * info.scale;
             if parent_max + piece_top + rest <= self.s.thresh {
                 self.s.stats.pruned += 1;
