@@ -36,22 +36,7 @@ impl MacroLookup for BTreeMap<String, String> {
 
 /// Renders a double with at most 3 decimals and no trailing zeros (`1.5`, `2`, `0.333`).
 pub fn format_double(x: f64) -> String {
-    if !x.is_finite() {
-        return format!("{x}");
-    }
-    let mut s = format!("{x:.3}");
-    if s.contains('.') {
-        while s.ends_with('0') {
-            s.pop();
-        }
-        if s.ends_with('.') {
-            s.pop();
-        }
-    }
-    if s == "-0" {
-        s = "0".to_string();
-    }
-    s
+    crate::geometry::fmt_num(x, 3)
 }
 
 /// Expands `$[NAME]` and `$(NAME)` macros in `text` (one left-to-right pass).
