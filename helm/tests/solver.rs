@@ -31,6 +31,12 @@ proptest! {
         // A reused solver gives the same answer.
         let again = solver.solve(&domain, &refs).unwrap();
         prop_assert_eq!(&sol.indices, &again.indices);
+        // A hint changes nothing but speed: at the optimum, or anywhere else.
+        let hinted = solver.solve_from(&domain, &refs, Some(&sol.indices)).unwrap();
+        prop_assert_eq!(&sol.indices, &hinted.indices);
+        let corner = vec![0u32; domain.len()];
+        let hinted = solver.solve_from(&domain, &refs, Some(&corner)).unwrap();
+        prop_assert_eq!(&sol.indices, &hinted.indices);
     }
 }
 

@@ -131,6 +131,19 @@ impl Solver {
         domain: &Domain,
         functions: &[&IvpFunction],
     ) -> Result<&Solution, SolveError> {
+        self.solve_from(domain, functions, None)
+    }
+
+    /// Like [`solve`](Self::solve), with a point (an index per dimension of `domain`)
+    /// where a good solution is expected, such as the previous helm iteration's
+    /// decision. It only speeds the search up: the result is the same with or without
+    /// it, and a hint of the wrong length is ignored.
+    pub fn solve_from(
+        &mut self,
+        domain: &Domain,
+        functions: &[&IvpFunction],
+        hint: Option<&[u32]>,
+    ) -> Result<&Solution, SolveError> {
         let n = functions.len();
         let dim = domain.len();
         if n == 0 {
@@ -140,7 +153,7 @@ impl Solver {
             return Err(SolveError::BadDomain(dim));
         }
         self.prepare(domain, functions)?;
-        self.seed_threshold(domain, functions);
+        self.seed_threshold(domain, functions, hint);
         let mut search = Search {
             s: self,
             fns: functions,
@@ -217,19 +230,26 @@ impl Solver {
         Ok(())
     }
 
-    /// Sets the pruning threshold: from each function's own argmax, climb over leaf
-    /// boxes (the intersection of the pieces holding the current point, whose summed
-    /// linear function is maximised at one of its corners) until the point stops
-    /// moving, and keep the best value seen.
-    fn seed_threshold(&mut self, domain: &Domain, functions: &[&IvpFunction]) {
-        const MAX_CLIMB: usize = 12;
+    /// Sets the pruning threshold: from each function's own argmax (and from `start`,
+    /// if given), climb over leaf boxes (the intersection of the pieces holding the
+    /// current point, whose summed linear function is maximised at one of its corners)
+    /// until the point stops moving, and keep the best value seen.
+    fn seed_threshold(
+        &mut self,
+        domain: &Domain,
+        functions: &[&IvpFunction],
+        start: Option<&[u32]>,
+    ) {
         let dim = self.dim;
         let mut best = f64::NEG_INFINITY;
         let mut point = [0u32; MAX_DIMS];
         let mut fpoint = [0u32; MAX_DIMS];
-        let mut lo = [0u32; MAX_DIMS];
-        let mut hi = [0u32; MAX_DIMS];
-        let mut w = [0f64; MAX_DIMS + 1];
+        if let Some(start) = start.filter(|s| s.len() == dim) {
+            for pd in 0..dim {
+                point[pd] = start[pd].min(domain.dim(pd).max_index());
+            }
+            best = best.max(self.climb(domain, functions, &mut point[..dim]));
+        }
         for (j, f) in functions.iter().enumerate() {
             f.piece(f.top_piece()).max_pt(&mut fpoint[..f.dim()]);
             for pd in 0..dim {
@@ -238,53 +258,67 @@ impl Solver {
                     fd => fpoint[fd],
                 };
             }
-            'climb: for _ in 0..MAX_CLIMB {
-                for pd in 0..dim {
-                    lo[pd] = 0;
-                    hi[pd] = domain.dim(pd).max_index();
-                }
-                w[..=dim].fill(0.0);
-                for (i, g) in functions.iter().enumerate() {
-                    let map = &self.fdim[i * MAX_DIMS..i * MAX_DIMS + dim];
-                    for pd in 0..dim {
-                        if map[pd] != NONE {
-                            fpoint[map[pd]] = point[pd];
-                        }
-                    }
-                    let Some(pi) = g.piece_index_at(&fpoint[..g.dim()]) else {
-                        break 'climb;
-                    };
-                    let p = g.piece(pi);
-                    let info = self.info[i];
-                    for pd in 0..dim {
-                        let fd = map[pd];
-                        if fd != NONE {
-                            lo[pd] = lo[pd].max(p.lo[fd]);
-                            hi[pd] = hi[pd].min(p.hi[fd]);
-                            w[pd] += p.slopes[fd] * info.scale;
-                        }
-                    }
-                    w[dim] += (p.intercept + info.shift) * info.scale;
-                }
-                let mut v = w[dim];
-                let mut moved = false;
-                for pd in 0..dim {
-                    let to = if w[pd] < 0.0 { lo[pd] } else { hi[pd] };
-                    v += w[pd] * f64::from(to);
-                    moved |= to != point[pd];
-                    point[pd] = to;
-                }
-                best = best.max(v);
-                if !moved {
-                    break;
-                }
-            }
+            best = best.max(self.climb(domain, functions, &mut point[..dim]));
         }
         self.thresh = if best.is_finite() {
             best - 1e-12 * best.abs().max(1.0)
         } else {
             f64::NEG_INFINITY
         };
+    }
+
+    /// Climbs from `point` over leaf boxes; returns the best objective value reached
+    /// (−∞ if some function does not cover the point).
+    fn climb(&self, domain: &Domain, functions: &[&IvpFunction], point: &mut [u32]) -> f64 {
+        const MAX_CLIMB: usize = 12;
+        let dim = self.dim;
+        let mut best = f64::NEG_INFINITY;
+        let mut fpoint = [0u32; MAX_DIMS];
+        let mut lo = [0u32; MAX_DIMS];
+        let mut hi = [0u32; MAX_DIMS];
+        let mut w = [0f64; MAX_DIMS + 1];
+        for _ in 0..MAX_CLIMB {
+            for pd in 0..dim {
+                lo[pd] = 0;
+                hi[pd] = domain.dim(pd).max_index();
+            }
+            w[..=dim].fill(0.0);
+            for (i, g) in functions.iter().enumerate() {
+                let map = &self.fdim[i * MAX_DIMS..i * MAX_DIMS + dim];
+                for pd in 0..dim {
+                    if map[pd] != NONE {
+                        fpoint[map[pd]] = point[pd];
+                    }
+                }
+                let Some(pi) = g.piece_index_at(&fpoint[..g.dim()]) else {
+                    return best;
+                };
+                let p = g.piece(pi);
+                let info = self.info[i];
+                for pd in 0..dim {
+                    let fd = map[pd];
+                    if fd != NONE {
+                        lo[pd] = lo[pd].max(p.lo[fd]);
+                        hi[pd] = hi[pd].min(p.hi[fd]);
+                        w[pd] += p.slopes[fd] * info.scale;
+                    }
+                }
+                w[dim] += (p.intercept + info.shift) * info.scale;
+            }
+            let mut v = w[dim];
+            let mut moved = false;
+            for pd in 0..dim {
+                let to = if w[pd] < 0.0 { lo[pd] } else { hi[pd] };
+                v += w[pd] * f64::from(to);
+                moved |= to != point[pd];
+                point[pd] = to;
+            }
+            best = best.max(v);
+            if !moved {
+                break;
+            }
+        }
+        best
     }
 
     /// Reads the decision out of the best leaf.
