@@ -548,4 +548,119 @@ mod tests {
             MoosMode::Connect(_)
         ));
     }
+
+    fn sim_args(args: &[&str]) -> Result<SimArgs, clap::Error> {
+        let mut v = vec!["backseat", "sim"];
+        v.extend_from_slice(args);
+        Cli::try_parse_from(v).map(|c| match c.command {
+            Command::Sim(s) => s,
+            _ => panic!("not sim"),
+        })
+    }
+
+    #[test]
+    fn sim_arguments_become_options() {
+        use crate::sim::{MissionSource, Pace, PokeWhen};
+        let a = sim_args(&[]).unwrap();
+        let o = sim_options(&a).unwrap();
+        assert_eq!(o.mission, MissionSource::Bundled);
+        assert_eq!(o.pace, Pace::Fast);
+        assert_eq!(o.out_dir, Some(PathBuf::from("backseat-sim")));
+        assert!(o.deploy.is_none());
+        let a = sim_args(&[
+            "m.moos",
+            "--warp",
+            "10",
+            "--until",
+            "MODE = ACTIVE:RETURNING",
+            "--duration",
+            "120",
+            "--vehicle",
+            "abe:START_POS=x=0,y=0;COLOR=red",
+            "--vehicle",
+            "ben",
+            "--macro",
+            "WARP=10",
+            "--deploy",
+            "DEPLOY=true",
+            "--poke-at",
+            "300:RETURN=true",
+            "--seed",
+            "7",
+            "--no-log",
+        ])
+        .unwrap();
+        let o = sim_options(&a).unwrap();
+        assert_eq!(o.mission, MissionSource::File("m.moos".into()));
+        assert_eq!(o.pace, Pace::Warp(10.0));
+        assert_eq!(o.duration, Duration::from_secs(120));
+        assert_eq!(o.vehicles.len(), 2);
+        assert_eq!(
+            o.vehicles[0].macros,
+            [
+                ("VNAME".to_string(), "abe".to_string()),
+                ("START_POS".to_string(), "x=0,y=0".to_string()),
+                ("COLOR".to_string(), "red".to_string())
+            ]
+        );
+        assert_eq!(o.macros, [("WARP".to_string(), "10".to_string())]);
+        assert_eq!(o.deploy, Some(vec!["DEPLOY=true".to_string()]));
+        assert!(
+            matches!(o.pokes[0].when, PokeWhen::AfterDeploy(d) if d == Duration::from_secs(300))
+        );
+        assert_eq!(o.seed, 7);
+        assert!(o.out_dir.is_none());
+        assert!(sim_args(&["--warp", "2", "--fast"]).is_err());
+        for bad in [
+            &["--warp", "0"][..],
+            &["--poke-at", "x:A=1"],
+            &["--poke-at", "5:A"],
+            &["--macro", "NOEQUALS"],
+            &["--vehicle", ":X=1"],
+            &["--duration=-1"],
+        ] {
+            let a = sim_args(bad).unwrap();
+            assert!(sim_options(&a).is_err(), "{bad:?}");
+        }
+    }
+
+    #[test]
+    fn check_and_nsplug_commands() {
+        let d = std::env::temp_dir().join(format!("backseat-cli-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        let bhv = d.join("t.bhv");
+        std::fs::write(&bhv, "initialize DEPLOY=false\nBehavior = BHV_Waypoint\n{\n name = w\n condition = DEPLOY = true\n}\n").unwrap();
+        run_check(CheckArgs { file: bhv.clone() }).unwrap();
+        std::fs::write(d.join("bad.bhv"), "Behavior = \n{").unwrap();
+        assert!(run_check(CheckArgs {
+            file: d.join("bad.bhv")
+        })
+        .is_err());
+        assert!(run_check(CheckArgs {
+            file: d.join("x.txt")
+        })
+        .is_err());
+        let input = d.join("in.moos");
+        std::fs::write(
+            &input,
+            "Community = $(VNAME)\n#ifdef SIM\nsim = yes\n#endif\n",
+        )
+        .unwrap();
+        let out = d.join("out.moos");
+        run_nsplug(NsplugArgs {
+            input,
+            output: out.clone(),
+            macros: vec!["VNAME=abe".into(), "SIM".into()],
+            path: vec![],
+            strict: true,
+            lenient: false,
+        })
+        .unwrap();
+        assert_eq!(
+            std::fs::read_to_string(&out).unwrap(),
+            "Community = abe\nsim = yes\n"
+        );
+        run_check(CheckArgs { file: out }).unwrap();
+        std::fs::remove_dir_all(&d).unwrap();
+    }
 }

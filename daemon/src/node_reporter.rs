@@ -321,6 +321,19 @@ impl NodeReporter {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn config_and_mail_never_panic(k in "\\PC{0,20}", v in "\\PC{0,30}", s in "\\PC{0,60}") {
+            let _ = NodeReporterConfig::from_pairs("a", &[(k.clone(), v)]);
+            let mut r = NodeReporter::new(NodeReporterConfig::new("a"), None);
+            r.on_mail("IVPHELM_SUMMARY", MailValue::Str(&s));
+            r.on_mail(&k, MailValue::Str(&s));
+            r.on_mail(&k, MailValue::Num(1.0));
+            let _ = r.iterate(1.0);
+        }
+    }
 
     fn pairs(p: &[(&str, &str)]) -> Vec<(String, String)> {
         p.iter()

@@ -683,6 +683,22 @@ impl App for TimerScriptApp {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn timer_event_parse_never_panics(s in "\\PC{0,60}") {
+            let _ = parse_event(&s);
+        }
+
+        #[test]
+        fn timer_event_round_trip(var in "[A-Z_]{1,12}", val in "[a-z=0-9.]{0,12}", t in 0u32..10_000) {
+            let e = parse_event(&format!("var={var}, val=\"{val}\", time={t}")).unwrap();
+            prop_assert_eq!(e.var, var);
+            prop_assert_eq!(e.value, HValue::Str(val));
+            prop_assert_eq!(e.time, f64::from(t));
+        }
+    }
 
     #[test]
     fn timer_events_parse() {

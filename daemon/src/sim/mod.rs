@@ -584,3 +584,55 @@ pub fn no_helm(msg: &'static str) -> HelmFactory {
 pub fn scripted_helm(legs: Vec<(f64, f64, f64)>) -> HelmFactory {
     Arc::new(move |_| Ok(Box::new(ScriptedHelm::new(legs.clone())) as Box<dyn HelmCore>))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    #[test]
+    fn vehicle_specs() {
+        let v =
+            VehicleSpec::parse("abe:START_POS=x=0,y=0,heading=180;LOITER_POS=x=0,y=-75").unwrap();
+        assert_eq!(v.name, "abe");
+        assert_eq!(
+            v.macros[1],
+            ("START_POS".into(), "x=0,y=0,heading=180".into())
+        );
+        assert_eq!(v.macros[2], ("LOITER_POS".into(), "x=0,y=-75".into()));
+        assert!(VehicleSpec::parse("a b").is_err());
+        assert!(VehicleSpec::parse("abe:NOVALUE").is_err());
+        let p = Poke::parse("WPT_UPDATE=speed=1.5", PokeWhen::Deploy).unwrap();
+        assert_eq!(p.var, "WPT_UPDATE");
+        assert_eq!(
+            p.value,
+            backseat_helm::logic::Value::Str("speed=1.5".into())
+        );
+        let p = Poke::parse("X = 2", PokeWhen::Deploy).unwrap();
+        assert_eq!(p.value, backseat_helm::logic::Value::Double(2.0));
+        assert!(Poke::parse("=1", PokeWhen::Deploy).is_none());
+    }
+
+    #[test]
+    fn missing_mission_file_is_an_error() {
+        let o = SimOptions::new(
+            MissionSource::File("/nonexistent/x.moos".into()),
+            scripted_helm(vec![]),
+        );
+        assert!(matches!(build(&o), Err(SimError::Io { .. })));
+        let mut o = SimOptions::new(MissionSource::Bundled, no_helm("no helm here"));
+        o.until = Some("((".into());
+        assert!(matches!(build(&o), Err(SimError::Usage(_))));
+        o.until = None;
+        let e = build(&o).err().unwrap().to_string();
+        assert!(e.contains("no helm here"), "{e}");
+    }
+
+    proptest! {
+        #[test]
+        fn spec_parsers_never_panic(s in "\\PC{0,60}") {
+            let _ = VehicleSpec::parse(&s);
+            let _ = Poke::parse(&s, PokeWhen::Deploy);
+        }
+    }
+}
