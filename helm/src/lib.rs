@@ -9,12 +9,16 @@
 //! * [`bench_problems`]: the synthetic problems of `shared/bench/PROBLEMS.md`.
 //! * [`mission`]: `.bhv`/`.moos` parsing and the nsplug preprocessor (spec §5).
 //! * [`logic`]: conditions, InfoBuffer, flags, modes, updates and macros (spec §4.4, §5.5–§7.1).
+//! * [`behaviors`]: the Behavior trait, generic behaviour state and Waypoint/Constant* (spec §5.4, §8).
+//! * [`engine`]: the helm engine (pHelmIvP: config, iterate, behaviour set, posts, replay; spec §4, §7).
 //! * [`geometry`]: angles, shapes, their string formats and NODE_REPORT (`lib_geometry`).
 #![warn(missing_docs)]
 #![deny(unsafe_code)]
 
+pub mod behaviors;
 pub mod bench_problems;
 pub mod build;
+pub mod engine;
 pub mod geometry;
 pub mod ivp;
 pub mod logic;

@@ -169,8 +169,9 @@ impl MacroLookup for BehaviorMacros {
             "OSY" => format_double(os?.1),
             "OSH" => format_double(os?.2),
             "OSV" => format_double(os?.3),
-            "DUR_RUN_TIME" => format_double(self.dur_run_time),
-            "DUR_IDLE_TIME" => format_double(self.dur_idle_time),
+            // Durations render with 2 decimals (reference trace: `time=368.22`).
+            "DUR_RUN_TIME" => format_double((self.dur_run_time * 100.0).round() / 100.0),
+            "DUR_IDLE_TIME" => format_double((self.dur_idle_time * 100.0).round() / 100.0),
             "NOW" => {
                 let start = *self.now_start.get_or_insert(self.utc);
                 format_double(self.utc - start)

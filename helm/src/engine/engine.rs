@@ -1,0 +1,873 @@
+//! The helm: [`Helm::tick`] runs one `OnNewMail` + `Iterate` of pHelmIvP
+//! (spec §4.2–§4.12) on explicit time and mail, and returns everything it would post.
+//!
+//! Order inside a tick is the normative order of §4.5: state report, the gates (not
+//! enabled / waiting for nav / no control / first second), then the decision
+//! (§4.6: spawnings, modes, behaviours in set order with halt on `BHV_ERROR`, solve over
+//! the §2.1 sub-domain with functions in behaviour-name order), update results, mode
+//! posts, behaviour posts through the dedup filter (§4.8), removal of completed
+//! behaviours with life events (§7.3–§7.4), reports, all-stop (§4.9) and `DESIRED_*`.
+//!
+//! Not built here: the contact ledger (§4.13) and `NODE_REPORT` handling, standby
+//! helms, `RESTART_HELM`, `hold_on_apps`, `BHV_ABLE_FILTER`, CPU/timing report values
+//! (the helm reads no clock, so `IVPHELM_CPU`/`*_CPU` are not posted).
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use super::behavior_set::{build_from_spec, produce_of, spawn_from_template, Slot, UpdateResult};
+use super::config::HelmConfig;
+use super::posts::{Dedup, LifeEvent, LifeKind, Post};
+use super::{BehaviorReport, Decision, Error, HelmState, Mail, Output};
+use crate::behaviors::{BhvCtx, RunState};
+use crate::ivp::{Domain, IvpFunction};
+use crate::logic::updates::{is_spawn_request, parse_update_string};
+use crate::logic::{InfoBuffer, ModeSet, Value};
+use crate::mission::{BehaviorSpec, InitVar, MissionSpec, Templating};
+use crate::solver::{problem_domain, Solver};
+
+/// How many completed behaviours the summary remembers.
+const COMPLETED_KEEP: usize = 20;
+
+/// A running helm (pHelmIvP equivalent). Pure: time and mail are inputs.
+#[derive(Debug)]
+pub struct Helm {
+    cfg: HelmConfig,
+    domain: Domain,
+    info: InfoBuffer,
+    malconfig: Vec<String>,
+    has_control: bool,
+    slots: Vec<Slot>,
+    templates: Vec<(BehaviorSpec, u32)>,
+    modes: ModeSet,
+    init_vars: Vec<InitVar>,
+    started: bool,
+    start_time: f64,
+    iteration: u64,
+    nav_started: bool,
+    init_vars_ready: bool,
+    deferred_done: bool,
+    allstop_msg: String,
+    no_decision_count: u32,
+    dedup: Dedup,
+    mode_last: Option<String>,
+    solver: Solver,
+    life: Vec<LifeEvent>,
+    bhv_cnt_ever: u64,
+    completed: Vec<String>,
+    last_lists: [Option<String>; 4],
+    last_counts: BTreeMap<&'static str, f64>,
+    last_statevars: Option<String>,
+    last_updatevars: Option<String>,
+    last_summary: BTreeMap<String, String>,
+    rejournal: bool,
+    state: HelmState,
+}
+
+fn upper(v: &str) -> String {
+    v.to_ascii_uppercase()
+}
+
+/// `DESIRED_*` name of a decision variable (course is renamed heading, §4.5 step 21).
+pub fn desired_var(name: &str) -> String {
+    if name == "course" {
+        "DESIRED_HEADING".to_string()
+    } else {
+        format!("DESIRED_{}", upper(name))
+    }
+}
+
+impl Helm {
+    /// Builds a helm from its configuration and the parsed mission. Every non-template
+    /// behaviour is instantiated and every template trial-built; any configuration
+    /// problem is an error (the reference would go MALCONFIG, see
+    /// [`Helm::malconfigured`]).
+    pub fn new(config: HelmConfig, mission: MissionSpec) -> Result<Helm, Error> {
+        if let Some(w) = config.warnings.first() {
+            return Err(Error::Config(w.clone()));
+        }
+        if config.domain.is_empty() {
+            return Err(Error::Config("no decision domain configured".into()));
+        }
+        let mut h = Helm::empty(config, mission.modes.clone(), mission.initialize.clone());
+        let mut names: Vec<String> = Vec::new();
+        for spec in &mission.behaviors {
+            let built =
+                build_from_spec(spec, &h.domain, &h.cfg.ownship).map_err(|e| Error::Behavior {
+                    line: spec.line,
+                    kind: spec.kind.clone(),
+                    msg: e.to_string(),
+                })?;
+            if spec.templating != Templating::Disallow {
+                if spec.generic.updates.is_none() {
+                    return Err(Error::Behavior {
+                        line: spec.line,
+                        kind: spec.kind.clone(),
+                        msg: "a template needs `updates = VAR`".into(),
+                    });
+                }
+                h.templates.push((spec.clone(), 0));
+            }
+            if spec.templating == Templating::Spawn {
+                continue;
+            }
+            let (bhv, mut core) = built;
+            if names.iter().any(|n| n == &core.name) {
+                return Err(Error::Behavior {
+                    line: spec.line,
+                    kind: spec.kind.clone(),
+                    msg: format!("duplicate behavior name `{}`", core.name),
+                });
+            }
+            names.push(core.name.clone());
+            core.macros = crate::logic::macros::BehaviorMacros::new(
+                &h.cfg.ownship,
+                &core.name,
+                &core.kind,
+                h.slots.len() as u64 + 1,
+            );
+            h.slots.push(Slot {
+                bhv,
+                core,
+                last_fn: None,
+                seed: "helm_startup".into(),
+            });
+        }
+        h.bhv_cnt_ever = h.slots.len() as u64;
+        for s in &h.slots {
+            h.life.push(LifeEvent {
+                time: f64::NAN,
+                bname: s.core.name.clone(),
+                btype: s.core.kind.clone(),
+                kind: LifeKind::Spawn,
+                seed: "helm_startup".into(),
+                post_mortem: String::new(),
+            });
+        }
+        Ok(h)
+    }
+
+    /// A helm in state MALCONFIG: it only ever posts `IVPHELM_STATE=MALCONFIG` (§4.2).
+    pub fn malconfigured(config: HelmConfig, reasons: Vec<String>) -> Helm {
+        let mut h = Helm::empty(config, ModeSet::default(), Vec::new());
+        h.malconfig = if reasons.is_empty() {
+            vec!["malconfigured".into()]
+        } else {
+            reasons
+        };
+        h.state = HelmState::Malconfig;
+        h
+    }
+
+    fn empty(config: HelmConfig, modes: ModeSet, init_vars: Vec<InitVar>) -> Helm {
+        Helm {
+            domain: config.domain.clone(),
+            has_control: config.start_engaged,
+            cfg: config,
+            info: InfoBuffer::new(0.0),
+            malconfig: Vec::new(),
+            slots: Vec::new(),
+            templates: Vec::new(),
+            modes,
+            init_vars,
+            started: false,
+            start_time: 0.0,
+            iteration: 0,
+            nav_started: false,
+            init_vars_ready: false,
+            deferred_done: false,
+            allstop_msg: String::new(),
+            no_decision_count: 0,
+            dedup: Dedup::default(),
+            mode_last: None,
+            solver: Solver::new(),
+            life: Vec::new(),
+            bhv_cnt_ever: 0,
+            completed: Vec::new(),
+            last_lists: [None, None, None, None],
+            last_counts: BTreeMap::new(),
+            last_statevars: None,
+            last_updatevars: None,
+            last_summary: BTreeMap::new(),
+            rejournal: true,
+            state: HelmState::Park,
+        }
+    }
+
+    /// The helm's decision domain (helm order).
+    pub fn domain(&self) -> &Domain {
+        &self.domain
+    }
+
+    /// The InfoBuffer (read-only), for tools and tests.
+    pub fn info(&self) -> &InfoBuffer {
+        &self.info
+    }
+
+    /// Current state.
+    pub fn state(&self) -> HelmState {
+        self.state
+    }
+
+    /// Deciding iterations so far.
+    pub fn iteration(&self) -> u64 {
+        self.iteration
+    }
+
+    /// Names of the live behaviours in set order.
+    pub fn behavior_names(&self) -> Vec<String> {
+        self.slots.iter().map(|s| s.core.name.clone()).collect()
+    }
+
+    /// Variables the helm subscribes to (§4.11): standard set, behaviour info and
+    /// condition variables, mode condition variables, template update variables.
+    pub fn subscriptions(&self) -> BTreeSet<String> {
+        let mut s: BTreeSet<String> = [
+            "DB_CLIENTS",
+            "MOOS_MANUAL_OVERIDE",
+            "MOOS_MANUAL_OVERRIDE",
+            "RESTART_HELM",
+            "IVPHELM_REJOURNAL",
+            "BHV_ABLE_FILTER",
+            "NAV_X",
+            "NAV_Y",
+            "NAV_SPEED",
+            "NAV_HEADING",
+            "NAV_DEPTH",
+            "HELM_MAP_CLEAR",
+            "IVPHELM_STATE",
+            "AIS_REPORT",
+            "NODE_REPORT",
+            "AIS_REPORT_LOCAL",
+            "NODE_REPORT_LOCAL",
+        ]
+        .iter()
+        .map(|v| v.to_string())
+        .collect();
+        if let Some(v) = &self.cfg.other_override_var {
+            s.insert(v.clone());
+        }
+        for slot in &self.slots {
+            let g = &slot.core.params;
+            for c in &g.conditions {
+                s.extend(c.cond.vars());
+            }
+            s.extend(g.updates.iter().cloned());
+            s.extend(g.duration_reset.iter().map(|(v, _)| v.clone()));
+            if let Some((vars, _)) = &g.nostarve {
+                s.extend(vars.iter().cloned());
+            }
+            s.extend(slot.bhv.info_vars().iter().map(|v| v.to_string()));
+        }
+        s.extend(self.modes.condition_vars());
+        for (t, _) in &self.templates {
+            s.extend(t.generic.updates.iter().cloned());
+        }
+        s
+    }
+
+    /// Startup (§4.2 steps 6–8): posts the `initialize` variables and the static
+    /// reports. Called by the first [`tick`](Self::tick) if not called before.
+    pub fn startup(&mut self, now: f64) -> Vec<Post> {
+        let mut posts = Vec::new();
+        if self.started {
+            return posts;
+        }
+        self.started = true;
+        self.start_time = now;
+        self.info = InfoBuffer::new(now);
+        if self.state == HelmState::Malconfig {
+            return posts;
+        }
+        for iv in &self.init_vars {
+            if iv.deferred {
+                continue;
+            }
+            self.info.set_value(&iv.var, &iv.value, now);
+            posts.push(Post {
+                var: iv.var.clone(),
+                value: iv.value.clone(),
+                src_aux: "HELM_VAR_INIT".into(),
+            });
+        }
+        for f in &self.cfg.behavior_files {
+            posts.push(Post::new("PLOGGER_CMD", format!("COPY_FILE_REQUEST = {f}")));
+        }
+        let dom: Vec<String> = self.domain.dims().iter().map(|d| d.to_string()).collect();
+        posts.push(Post::new("IVPHELM_DOMAIN", dom.join(":")));
+        posts.push(Post::new("IVPHELM_MODESET", self.modes.modeset_string()));
+        if let Some(a) = &self.cfg.helm_alias {
+            posts.push(Post::new("IVPHELM_ALIAS", a.clone()));
+        }
+        for v in ["ACTIVE", "IDLE", "RUNNING", "DISABLED"] {
+            posts.push(Post::new(&format!("IVPHELM_BHV_{v}_CNT"), 0.0));
+        }
+        for s in &mut self.slots {
+            for p in std::mem::take(&mut s.core.start_msgs) {
+                posts.push(Post {
+                    var: p.var,
+                    value: p.value,
+                    src_aux: "HELM_STARTUP_MSG".into(),
+                });
+            }
+        }
+        posts
+    }
+
+    /// One helm cycle: handle `mail` (OnNewMail), then Iterate at time `now` (seconds).
+    pub fn tick(&mut self, now: f64, mail: &[Mail]) -> Output {
+        let mut out = Output::default();
+        if !self.started {
+            out.posts = self.startup(now);
+        }
+        self.on_new_mail(now, mail, &mut out.posts);
+        self.iterate(now, &mut out);
+        out.state = self.state;
+        out.allstop = match self.allstop_msg.as_str() {
+            "" | "clear" => None,
+            "IncompleteOrEmptyDecision" | "NoActiveGoalBehavior" => None,
+            m => Some(m.to_string()),
+        };
+        out
+    }
+
+    fn on_new_mail(&mut self, now: f64, mail: &[Mail], posts: &mut Vec<Post>) {
+        if self.state == HelmState::Disabled {
+            return;
+        }
+        self.info.set_time(now);
+        for m in mail {
+            let own = m.src == "pHelmIvP";
+            if let Some(ok) = self.cfg.ok_skew {
+                let skew = (now - m.time).abs();
+                if skew > ok && !own && m.var != "HELM_MAP_CLEAR" {
+                    posts.push(Post::new(
+                        "IVPHELM_SKEW",
+                        format!("var={},src={},skew={skew:.2}", m.var, m.src),
+                    ));
+                    continue;
+                }
+            }
+            let is_override = m.var == "MOOS_MANUAL_OVERRIDE"
+                || m.var == "MOOS_MANUAL_OVERIDE"
+                || self.cfg.other_override_var.as_deref() == Some(m.var.as_str());
+            if is_override {
+                if let Value::Str(s) = &m.value {
+                    if s.trim().eq_ignore_ascii_case("false") {
+                        self.has_control = true;
+                    } else if s.trim().eq_ignore_ascii_case("true") && self.cfg.allow_park {
+                        self.has_control = false;
+                    }
+                }
+            }
+            if m.var == "IVPHELM_STATE" {
+                self.init_vars_ready = true;
+            }
+            if m.var == "IVPHELM_REJOURNAL" {
+                self.rejournal = true;
+            }
+            if m.src_aux == "HELM_VAR_INIT" {
+                continue;
+            }
+            self.info.set_value(&m.var, &m.value, m.time);
+        }
+    }
+
+    fn post_allstop(&mut self, msg: &str, posts: &mut Vec<Post>) {
+        if !matches!(self.state, HelmState::Park | HelmState::Drive) {
+            return;
+        }
+        if msg == self.allstop_msg {
+            return;
+        }
+        self.allstop_msg = msg.to_string();
+        posts.push(Post::new("IVPHELM_ALLSTOP", msg));
+        if msg == "clear" {
+            self.no_decision_count = 0;
+            return;
+        }
+        let no_decision = msg == "NothingToDo" || msg.starts_with("MissingDecVars");
+        let no_goal = msg == "NoGoalBehavior";
+        if no_decision || no_goal {
+            self.no_decision_count += 1;
+            if self.no_decision_count == 1 {
+                self.allstop_msg = if no_goal {
+                    "NoActiveGoalBehavior".into()
+                } else {
+                    "IncompleteOrEmptyDecision".into()
+                };
+                return;
+            }
+        } else {
+            self.no_decision_count = 0;
+        }
+        for d in self.domain.dims() {
+            posts.push(Post::new(&desired_var(d.name()), 0.0));
+        }
+    }
+
+    fn iterate(&mut self, now: f64, out: &mut Output) {
+        let posts = &mut out.posts;
+        // Step 3: state.
+        if self.state != HelmState::Malconfig && self.state != HelmState::Disabled {
+            self.state = if self.has_control {
+                HelmState::Drive
+            } else {
+                HelmState::Park
+            };
+        }
+        posts.push(Post::new("IVPHELM_STATE", self.state.as_str()));
+        if !matches!(self.state, HelmState::Drive | HelmState::Park) {
+            self.info.clear_delta_vectors();
+            return;
+        }
+        // Step 5: nav gate.
+        if !self.nav_started {
+            let mut need = vec!["NAV_X", "NAV_Y", "NAV_HEADING", "NAV_SPEED"];
+            if self.domain.get("depth").is_some() {
+                need.push("NAV_DEPTH");
+            }
+            if need.iter().all(|v| self.info.is_known(v)) {
+                self.nav_started = true;
+            } else {
+                return;
+            }
+        }
+        // Step 6: deferred initialize_ variables.
+        if self.init_vars_ready && !self.deferred_done {
+            self.deferred_done = true;
+            for iv in &self.init_vars {
+                if iv.deferred && !self.info.is_known(&iv.var) {
+                    self.info.set_value(&iv.var, &iv.value, now);
+                    posts.push(Post {
+                        var: iv.var.clone(),
+                        value: iv.value.clone(),
+                        src_aux: "HELM_VAR_INIT".into(),
+                    });
+                }
+            }
+        }
+        self.info.set_time(now);
+        // Step 8: control.
+        if !self.has_control {
+            self.post_allstop("ManualOverride", posts);
+            self.info.clear_delta_vectors();
+            return;
+        }
+        // Step 9: first second.
+        if now - self.start_time < 1.0 {
+            return;
+        }
+        self.decide(now, out);
+        if !self.allstop_msg.is_empty()
+            && self.allstop_msg != "clear"
+            && self.cfg.allow_park
+            && self.cfg.park_on_allstop
+        {
+            self.has_control = false;
+        }
+        self.info.clear_delta_vectors();
+    }
+
+    fn rel(&self, now: f64) -> f64 {
+        now - self.start_time
+    }
+
+    fn handle_spawnings(&mut self, now: f64) {
+        let rel = self.rel(now);
+        for ti in 0..self.templates.len() {
+            let Some(var) = self.templates[ti].0.generic.updates.clone() else {
+                continue;
+            };
+            let strings: Vec<String> = self.info.s_deltas(&var).to_vec();
+            for s in strings {
+                if !is_spawn_request(&s) {
+                    continue;
+                }
+                let Some(u) = parse_update_string(&s).name else {
+                    continue;
+                };
+                let (spec, count) = &self.templates[ti];
+                let full = format!("{}{}", spec.spawn_prefix, u);
+                if self
+                    .slots
+                    .iter()
+                    .any(|x| x.core.name == full || x.core.name == u)
+                {
+                    continue;
+                }
+                if spec.max_spawnings > 0 && *count >= spec.max_spawnings {
+                    continue;
+                }
+                match spawn_from_template(spec, &s, &u, &self.domain, &self.cfg.ownship, &self.info)
+                {
+                    Ok(mut slot) => {
+                        slot.core.macros = crate::logic::macros::BehaviorMacros::new(
+                            &self.cfg.ownship,
+                            &slot.core.name,
+                            &slot.core.kind,
+                            self.bhv_cnt_ever + 1,
+                        );
+                        self.templates[ti].1 += 1;
+                        self.bhv_cnt_ever += 1;
+                        self.life.push(LifeEvent {
+                            time: rel,
+                            bname: slot.core.name.clone(),
+                            btype: slot.core.kind.clone(),
+                            kind: LifeKind::Spawn,
+                            seed: s.clone(),
+                            post_mortem: String::new(),
+                        });
+                        self.slots.push(slot);
+                    }
+                    Err(why) => {
+                        self.life.push(LifeEvent {
+                            time: rel,
+                            bname: full.clone(),
+                            btype: spec.kind.clone(),
+                            kind: LifeKind::Abort,
+                            seed: s.clone(),
+                            post_mortem: why,
+                        });
+                    }
+                }
+            }
+        }
+    }
+
+    fn decide(&mut self, now: f64, out: &mut Output) {
+        self.iteration += 1;
+        let iter = self.iteration;
+        let rel = self.rel(now);
+        // part1: spawnings, modes.
+        self.handle_spawnings(now);
+        let mode_vals = self.modes.evaluate(&self.info);
+        for (k, v) in &mode_vals {
+            self.info.set_str(k, v, now);
+        }
+        // part2: behaviours.
+        let mut updates: Vec<UpdateResult> = Vec::new();
+        let mut fns: Vec<(String, IvpFunction)> = Vec::new();
+        let mut halted: Option<String> = None;
+        let mut lists: [Vec<String>; 4] = Default::default(); // active, running, idle, disabled
+        let mut completed_now: Vec<usize> = Vec::new();
+        for (i, slot) in self.slots.iter_mut().enumerate() {
+            let ctx = BhvCtx {
+                info: &self.info,
+                helm_domain: &self.domain,
+                now,
+                iteration: iter,
+            };
+            let f = produce_of(slot, &ctx, rel, &mut updates);
+            match slot.core.state {
+                RunState::Active => lists[0].push(slot.core.name.clone()),
+                RunState::Running => lists[1].push(slot.core.name.clone()),
+                RunState::Idle => lists[2].push(slot.core.name.clone()),
+                RunState::Disabled => lists[3].push(slot.core.name.clone()),
+                RunState::Completed => completed_now.push(i),
+                RunState::Unset => {}
+            }
+            out.reports.push(BehaviorReport {
+                name: slot.core.name.clone(),
+                kind: slot.core.kind.clone(),
+                state: slot.core.state,
+                pwt: slot.core.pwt,
+                pieces: f.as_ref().map(|f| f.len()).unwrap_or(0),
+                updates: slot.core.update_summary(),
+            });
+            if let Some(f) = f {
+                fns.push((slot.core.name.clone(), f));
+            }
+            if !slot.core.state_ok {
+                let prev = self.info.s_query("BHV_ERROR").unwrap_or("").to_string();
+                halted = Some(format!("BHV_ERROR: {prev}"));
+                break;
+            }
+        }
+        // part3/4: solve.
+        let mut decision: Option<Decision> = None;
+        let ofnum = if halted.is_some() { 0 } else { fns.len() };
+        if halted.is_none() && !fns.is_empty() {
+            fns.sort_by(|a, b| a.0.cmp(&b.0));
+            let refs: Vec<&IvpFunction> = fns.iter().map(|(_, f)| f).collect();
+            match problem_domain(&self.domain, &refs) {
+                Ok(pd) => match self.solver.solve(&pd, &refs) {
+                    Ok(sol) => {
+                        let mut values = Vec::new();
+                        for (d, v) in pd.dims().iter().zip(sol.values.iter()) {
+                            values.push((d.name().to_string(), *v));
+                        }
+                        decision = Some(Decision { values });
+                    }
+                    Err(e) => halted = Some(format!("solver: {e}")),
+                },
+                Err(e) => halted = Some(format!("{e}")),
+            }
+        }
+        let posts = &mut out.posts;
+        // Step 12: update results.
+        for u in &updates {
+            posts.push(Post::new("IVPHELM_UPDATE_RESULT", u.to_post()));
+        }
+        // Step 15: mode posts (one dedup key for all mode variables, quirk §14.12).
+        for (k, v) in &mode_vals {
+            let text = format!("{k}={v}");
+            if self.mode_last.as_deref() != Some(text.as_str()) || mode_vals.len() > 1 {
+                posts.push(Post {
+                    var: k.clone(),
+                    value: Value::auto(v),
+                    src_aux: "HELM_MODE".into(),
+                });
+            }
+            self.mode_last = Some(text);
+        }
+        // Step 16: behaviour posts.
+        self.count_post("IVPHELM_BHV_CNT", self.slots.len() as f64, posts);
+        self.count_post("IVPHELM_BHV_CNT_EVER", self.bhv_cnt_ever as f64, posts);
+        posts.push(Post::new("IVPHELM_ITER", iter as f64));
+        for slot in &mut self.slots {
+            let aux = format!("{iter}:{}", slot.core.name);
+            for p in std::mem::take(&mut slot.core.posts) {
+                self.info.set_value(&p.var, &p.value, now);
+                let admit = match &p.key {
+                    None => true,
+                    Some(k) => self.dedup.admit(k, &p.value),
+                };
+                if admit {
+                    posts.push(Post {
+                        var: p.var,
+                        value: p.value,
+                        src_aux: aux.clone(),
+                    });
+                }
+            }
+        }
+        let statevars = self.statevars();
+        if self.last_statevars.as_deref() != Some(statevars.as_str()) {
+            posts.push(Post::new("IVPHELM_STATEVARS", statevars.clone()));
+            self.last_statevars = Some(statevars);
+        }
+        let pending = if completed_now.is_empty() {
+            "false"
+        } else {
+            "true"
+        };
+        let key = "IVPHELM_COMPLETED_PENDING";
+        if self.dedup.admit(key, &Value::Str(pending.into())) {
+            posts.push(Post::new(key, pending));
+        }
+        // Remove completed behaviours (§7.3).
+        for &i in completed_now.iter().rev() {
+            let slot = self.slots.remove(i);
+            self.completed.push(slot.core.name.clone());
+            if self.completed.len() > COMPLETED_KEEP {
+                self.completed.remove(0);
+            }
+            self.life.push(LifeEvent {
+                time: rel,
+                bname: slot.core.name.clone(),
+                btype: slot.core.kind.clone(),
+                kind: LifeKind::Death,
+                seed: String::new(),
+                post_mortem: String::new(),
+            });
+        }
+        // Step 17: life events.
+        for mut e in std::mem::take(&mut self.life) {
+            if e.time.is_nan() {
+                e.time = rel;
+            }
+            posts.push(Post::new("IVPHELM_LIFE_EVENT", e.to_post(iter)));
+        }
+        // Step 19: summary and lists.
+        self.post_summary(
+            now, iter, ofnum, &decision, &halted, &mode_vals, &lists, posts,
+        );
+        posts.push(Post::new("IVPHELM_IPF_CNT", ofnum as f64));
+        let names = ["ACTIVE", "RUNNING", "IDLE", "DISABLED"];
+        for (i, l) in lists.iter().enumerate() {
+            let text = l.join(",");
+            // The reference posts only after the list changed; at the first report it
+            // posts the non-empty lists.
+            let changed = match &self.last_lists[i] {
+                Some(prev) => *prev != text,
+                None => !text.is_empty(),
+            };
+            if changed {
+                posts.push(Post::new(
+                    &format!("IVPHELM_BHV_{}", names[i]),
+                    text.clone(),
+                ));
+                posts.push(Post::new(
+                    &format!("IVPHELM_BHV_{}_CNT", names[i]),
+                    l.len() as f64,
+                ));
+            }
+            self.last_lists[i] = Some(text);
+        }
+        // Step 20: all-stop decision.
+        let mut missing: Vec<String> = Vec::new();
+        if let Some(d) = &decision {
+            for dim in self.domain.dims() {
+                let have = d.values.iter().any(|(n, _)| n == dim.name());
+                if !have && !self.cfg.optional_vars.iter().any(|o| o == dim.name()) {
+                    missing.push(dim.name().to_string());
+                }
+            }
+        }
+        let goal_active = !fns.is_empty();
+        let allstop = if halted.is_some() {
+            Some("BehaviorError".to_string())
+        } else if ofnum == 0 {
+            Some("NothingToDo".to_string())
+        } else if self.cfg.goals_mandatory && !goal_active {
+            Some("NoGoalBehavior".to_string())
+        } else if !missing.is_empty() {
+            let m = format!("MissingDecVars:{}", missing.join(","));
+            posts.push(Post::new("BHV_ERROR", m.clone()));
+            Some(m)
+        } else {
+            None
+        };
+        match allstop {
+            Some(msg) => {
+                self.post_allstop(&msg, posts);
+                out.decision = None;
+            }
+            None => {
+                self.post_allstop("clear", posts);
+                if let Some(d) = &decision {
+                    for dim in self.domain.dims() {
+                        if let Some((_, v)) = d.values.iter().find(|(n, _)| n == dim.name()) {
+                            let var =
+                                format!("{}{}", self.cfg.helm_prefix, desired_var(dim.name()));
+                            posts.push(Post::new(&var, *v));
+                        }
+                    }
+                }
+                out.decision = decision;
+            }
+        }
+        // Step 22: update-variable map.
+        let mut uv: Vec<String> = self
+            .slots
+            .iter()
+            .filter_map(|s| {
+                s.core
+                    .params
+                    .updates
+                    .as_ref()
+                    .map(|u| format!("{}={}", s.core.name, u))
+            })
+            .collect();
+        uv.sort();
+        let uv = uv.join(",");
+        if self.last_updatevars.as_deref() != Some(uv.as_str()) {
+            posts.push(Post::new("IVPHELM_UPDATEVARS", uv.clone()));
+            self.last_updatevars = Some(uv);
+        }
+        out.iteration = Some(iter);
+    }
+
+    fn count_post(&mut self, var: &'static str, v: f64, posts: &mut Vec<Post>) {
+        if self.last_counts.get(var) != Some(&v) {
+            posts.push(Post::new(var, v));
+            self.last_counts.insert(var, v);
+        }
+    }
+
+    fn statevars(&self) -> String {
+        let mut set: BTreeSet<String> = BTreeSet::new();
+        for s in &self.slots {
+            let g = &s.core.params;
+            for c in &g.conditions {
+                set.extend(c.cond.vars());
+            }
+            for (_, list) in g.all_flags() {
+                for f in list {
+                    set.insert(f.var.clone());
+                }
+            }
+        }
+        set.into_iter().collect::<Vec<_>>().join(",")
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn post_summary(
+        &mut self,
+        now: f64,
+        iter: u64,
+        ofnum: usize,
+        decision: &Option<Decision>,
+        halted: &Option<String>,
+        modes: &[(String, String)],
+        lists: &[Vec<String>; 4],
+        posts: &mut Vec<Post>,
+    ) {
+        let mut fields: Vec<(String, String)> = Vec::new();
+        fields.push(("ofnum".into(), ofnum.to_string()));
+        for d in self.domain.dims() {
+            let v = decision
+                .as_ref()
+                .and_then(|dec| dec.values.iter().find(|(n, _)| n == d.name()))
+                .map(|(_, v)| crate::logic::format_double(*v))
+                .unwrap_or_else(|| "varbalk".into());
+            fields.push((format!("var={}", d.name()), v));
+        }
+        fields.push(("halted".into(), halted.is_some().to_string()));
+        fields.push(("active_goal".into(), (ofnum > 0).to_string()));
+        let m = if modes.is_empty() {
+            "none".to_string()
+        } else {
+            ModeSet::summary_string(modes)
+        };
+        fields.push(("modes".into(), m));
+        let keys = ["active_bhvs", "running_bhvs", "idle_bhvs", "disabled_bhvs"];
+        for (i, k) in keys.iter().enumerate() {
+            let entries: Vec<String> = lists[i]
+                .iter()
+                .filter_map(|n| self.slots.iter().find(|s| &s.core.name == n))
+                .map(|s| {
+                    format!(
+                        "{}${:.2}${}",
+                        s.core.name,
+                        s.core.state_time_entered,
+                        s.core.update_summary()
+                    )
+                })
+                .collect();
+            let v = if entries.is_empty() {
+                "none".into()
+            } else {
+                entries.join(":")
+            };
+            fields.push(((*k).into(), v));
+        }
+        let comp = if self.completed.is_empty() {
+            "none".into()
+        } else {
+            self.completed.join(":")
+        };
+        fields.push(("completed_bhvs".into(), comp));
+        let dom: Vec<String> = self.domain.dims().iter().map(|d| d.to_string()).collect();
+        fields.push(("ivpdomain".into(), format!("\"{}\"", dom.join(":"))));
+        fields.push((
+            "halt_msg".into(),
+            halted.clone().unwrap_or_else(|| "none".into()),
+        ));
+        let mut s = format!("iter={iter},utc_time={now:.2}");
+        let full = self.rejournal;
+        self.rejournal = false;
+        for (k, v) in fields {
+            let changed = self.last_summary.get(&k) != Some(&v);
+            if full || changed {
+                if k.starts_with("var=") {
+                    s.push_str(&format!(",{k}:{v}"));
+                } else {
+                    s.push_str(&format!(",{k}={v}"));
+                }
+            }
+            self.last_summary.insert(k, v);
+        }
+        posts.push(Post::new("IVPHELM_SUMMARY", s));
+    }
+}

@@ -1,0 +1,699 @@
+//! Replay harness: time-stamped mail scripts in, helm posts out (acceptance 2), and
+//! replay of reference pHelmIvP traces with match rates (acceptance 3).
+//!
+//! **Scripts** ([`parse_script`], [`run_script`]): one event per line, `<t> VAR=VALUE`
+//! (value typed `auto`: numeric → double, `"quoted"` → string); `#` lines and blank lines
+//! are ignored. The helm ticks every `period` seconds from the first tick time; mail
+//! with `t` before a tick's time is delivered at that tick. A closure may add mail after
+//! every tick (a kinematic stepper closing the loop in tests). Output lines are
+//! `<t> VAR=VALUE` with doubles printed with 5 decimals, like the traces.
+//!
+//! **Traces** ([`parse_trace`], [`replay_trace`]): the format of
+//! `shared/fixtures/traces/README.md`. The replay follows its rule: each `Iterate()`
+//! call opens with an `OUT IVPHELM_CPU` line at time s_n; IN/ECHO/ECHO_INIT events with
+//! `t < s_n − 4 ms` are fed before ticking at s_n; the reference posts of that call are
+//! the OUT events in `[s_n, s_{n+1})`. The [`ReplayReport`] gives match rates for the
+//! event sequences (IVPHELM_STATE changes, IVPHELM_ALLSTOP, WPT_INDEX, WPT_STAT,
+//! endflag variables, IVPHELM_LIFE_EVENT without `time=`), each element matched when
+//! the same value occurs within one call of the reference's, and the share of the
+//! reference's deciding calls whose DESIRED_HEADING (±1°, wrapping) and DESIRED_SPEED
+//! (±0.01 m/s) we reproduce.
+
+use std::collections::BTreeSet;
+use std::fmt;
+use std::path::Path;
+
+use super::config::HelmConfig;
+use super::posts::{value_text, Post};
+use super::{Error, Helm, Mail, Output};
+use crate::logic::Value;
+use crate::mission::{parse_bhv_file, parse_moos_file, MissionSpec};
+
+/// Delivery margin of the replay rule (README: feed events with t < s_n − 4 ms).
+pub const DELIVERY_MARGIN: f64 = 0.004;
+
+/// Margin for re-timed ("late") IN events, whose trace time is only a lower bound of
+/// their arrival: one MOOS comms batching window at warp 10 (README: 4 ms wall =
+/// 40 ms MOOS).
+pub const LATE_MARGIN: f64 = 0.040;
+
+/// The `(var, t)` of every re-timed IN event listed in a trace header
+/// (`# late: VAR=value from APP: ... IN event placed at T ...`).
+pub fn late_events(text: &str) -> Vec<(String, f64)> {
+    let mut out = Vec::new();
+    for line in text.lines().take_while(|l| l.starts_with('#')) {
+        let Some(rest) = line.strip_prefix("# late: ") else {
+            continue;
+        };
+        let Some((var, _)) = rest.split_once('=') else {
+            continue;
+        };
+        let Some(pos) = rest.find("placed at ") else {
+            continue;
+        };
+        let num: String = rest[pos + 10..]
+            .chars()
+            .take_while(|c| c.is_ascii_digit() || *c == '.' || *c == '-')
+            .collect();
+        if let Ok(t) = num.parse::<f64>() {
+            out.push((var.trim().to_string(), t));
+        }
+    }
+    out
+}
+
+/// One scripted mail event.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScriptEvent {
+    /// Time, seconds.
+    pub t: f64,
+    /// Mail.
+    pub mail: Mail,
+}
+
+/// Why a script line was rejected.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("script line {line}: {msg}")]
+pub struct ScriptError {
+    /// 1-based line.
+    pub line: usize,
+    /// What is wrong.
+    pub msg: String,
+}
+
+/// Parses a `t VAR=VALUE` script.
+pub fn parse_script(text: &str) -> Result<Vec<ScriptEvent>, ScriptError> {
+    let mut out = Vec::new();
+    for (i, raw) in text.lines().enumerate() {
+        let line = raw.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let err = |msg: &str| ScriptError {
+            line: i + 1,
+            msg: msg.to_string(),
+        };
+        let (t, rest) = line
+            .split_once(char::is_whitespace)
+            .ok_or_else(|| err("expected `<t> VAR=VALUE`"))?;
+        let t: f64 = t
+            .parse()
+            .ok()
+            .filter(|t: &f64| t.is_finite())
+            .ok_or_else(|| err("bad time"))?;
+        let (var, val) = rest
+            .trim()
+            .split_once('=')
+            .ok_or_else(|| err("expected VAR=VALUE"))?;
+        let var = var.trim();
+        if var.is_empty() || var.contains(char::is_whitespace) {
+            return Err(err("bad variable name"));
+        }
+        out.push(ScriptEvent {
+            t,
+            mail: Mail::new(var, Value::auto(val), t),
+        });
+    }
+    out.sort_by(|a, b| a.t.total_cmp(&b.t));
+    Ok(out)
+}
+
+/// Renders posts as `<t> VAR=VALUE` lines.
+pub fn format_posts(t: f64, posts: &[Post], out: &mut String) {
+    for p in posts {
+        out.push_str(&format!("{t:.2} {}={}\n", p.var, value_text(&p.value)));
+    }
+}
+
+/// Runs a script: ticks at `start, start+period, ...` up to `end`, delivering due
+/// events, and calls `feedback(t, output)` after each tick for extra mail (delivered at
+/// the next tick). Returns every tick's time and output.
+pub fn run_script(
+    helm: &mut Helm,
+    events: &[ScriptEvent],
+    start: f64,
+    period: f64,
+    end: f64,
+    feedback: &mut dyn FnMut(f64, &Output) -> Vec<Mail>,
+) -> Vec<(f64, Output)> {
+    let mut outs = Vec::new();
+    let mut next = 0;
+    let mut extra: Vec<Mail> = Vec::new();
+    let period = if period > 0.0 { period } else { 0.25 };
+    let mut k: u64 = 0;
+    loop {
+        let t = start + period * k as f64;
+        if t > end {
+            break;
+        }
+        let mut mail = std::mem::take(&mut extra);
+        while next < events.len() && events[next].t < t {
+            mail.push(events[next].mail.clone());
+            next += 1;
+        }
+        let out = helm.tick(t, &mail);
+        extra = feedback(t, &out);
+        outs.push((t, out));
+        k += 1;
+    }
+    outs
+}
+
+/// Kind of a trace event.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TraceKind {
+    /// Mail from another process.
+    In,
+    /// The DB's copy of a helm post.
+    Echo,
+    /// Same for an `initialize` post.
+    EchoInit,
+    /// `IVPHELM_ITER = n`.
+    Iter,
+    /// A helm post.
+    Out,
+}
+
+/// One trace line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TraceEvent {
+    /// Time.
+    pub t: f64,
+    /// Kind.
+    pub kind: TraceKind,
+    /// Variable (`IVPHELM_ITER` for ITER lines).
+    pub var: String,
+    /// Value (doubles per the type rule).
+    pub value: Value,
+}
+
+/// A value is a double iff it matches `^-?[0-9]+\.[0-9]{5}$` (README type rule).
+pub fn trace_value(s: &str) -> Value {
+    let b = s.as_bytes();
+    let digits = |x: &[u8]| !x.is_empty() && x.iter().all(u8::is_ascii_digit);
+    let body = s.strip_prefix('-').unwrap_or(s);
+    if let Some((a, f)) = body.split_once('.') {
+        if digits(a.as_bytes()) && f.len() == 5 && digits(f.as_bytes()) && !b.is_empty() {
+            if let Ok(d) = s.parse::<f64>() {
+                return Value::Double(d);
+            }
+        }
+    }
+    Value::Str(s.to_string())
+}
+
+/// Parses a trace (header lines skipped; malformed lines skipped and counted).
+pub fn parse_trace(text: &str) -> (Vec<TraceEvent>, usize) {
+    let mut out = Vec::new();
+    let mut bad = 0;
+    for line in text.lines() {
+        if line.starts_with('#') || line.trim().is_empty() {
+            continue;
+        }
+        let mut it = line.splitn(3, ' ');
+        let (Some(t), Some(kind), Some(rest)) = (it.next(), it.next(), it.next()) else {
+            bad += 1;
+            continue;
+        };
+        let Ok(t) = t.parse::<f64>() else {
+            bad += 1;
+            continue;
+        };
+        let kind = match kind {
+            "IN" => TraceKind::In,
+            "ECHO" => TraceKind::Echo,
+            "ECHO_INIT" => TraceKind::EchoInit,
+            "ITER" => TraceKind::Iter,
+            "OUT" => TraceKind::Out,
+            _ => {
+                bad += 1;
+                continue;
+            }
+        };
+        let (var, value) = if kind == TraceKind::Iter {
+            ("IVPHELM_ITER".to_string(), trace_value(rest.trim()))
+        } else {
+            match rest.split_once(' ') {
+                Some((v, val)) => (v.to_string(), trace_value(val)),
+                None => (rest.to_string(), Value::Str(String::new())),
+            }
+        };
+        out.push(TraceEvent {
+            t,
+            kind,
+            var,
+            value,
+        });
+    }
+    (out, bad)
+}
+
+/// Match statistics of one event variable.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct EventMatch {
+    /// Variable.
+    pub var: String,
+    /// Elements in the reference sequence.
+    pub reference: usize,
+    /// Elements in ours.
+    pub ours: usize,
+    /// Reference elements matched by one of ours (same value, within one call).
+    pub matched: usize,
+}
+
+impl EventMatch {
+    /// matched / max(reference, ours), 1 when both are empty.
+    pub fn rate(&self) -> f64 {
+        let n = self.reference.max(self.ours);
+        if n == 0 {
+            1.0
+        } else {
+            self.matched as f64 / n as f64
+        }
+    }
+}
+
+/// Outcome of a trace replay.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ReplayReport {
+    /// `Iterate()` calls replayed.
+    pub calls: usize,
+    /// Reference deciding calls (with an ITER).
+    pub deciding: usize,
+    /// Our deciding calls.
+    pub our_deciding: usize,
+    /// Reference deciding calls with DESIRED_HEADING that we matched within 1°.
+    pub heading_ok: usize,
+    /// Reference deciding calls with a DESIRED_HEADING post.
+    pub heading_total: usize,
+    /// Same for DESIRED_SPEED within 0.01 m/s.
+    pub speed_ok: usize,
+    /// Reference deciding calls with a DESIRED_SPEED post.
+    pub speed_total: usize,
+    /// Event sequences.
+    pub events: Vec<EventMatch>,
+    /// First mismatches, for diagnosis.
+    pub mismatches: Vec<String>,
+}
+
+impl ReplayReport {
+    /// Share of heading matches.
+    pub fn heading_rate(&self) -> f64 {
+        ratio(self.heading_ok, self.heading_total)
+    }
+    /// Share of speed matches.
+    pub fn speed_rate(&self) -> f64 {
+        ratio(self.speed_ok, self.speed_total)
+    }
+    /// The lowest event-sequence rate.
+    pub fn min_event_rate(&self) -> f64 {
+        self.events.iter().map(EventMatch::rate).fold(1.0, f64::min)
+    }
+}
+
+fn ratio(a: usize, b: usize) -> f64 {
+    if b == 0 {
+        1.0
+    } else {
+        a as f64 / b as f64
+    }
+}
+
+impl fmt::Display for ReplayReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(
+            f,
+            "calls {}  deciding: reference {} ours {}",
+            self.calls, self.deciding, self.our_deciding
+        )?;
+        writeln!(
+            f,
+            "DESIRED_HEADING ±1°:      {}/{} ({:.2}%)",
+            self.heading_ok,
+            self.heading_total,
+            100.0 * self.heading_rate()
+        )?;
+        writeln!(
+            f,
+            "DESIRED_SPEED ±0.01 m/s:  {}/{} ({:.2}%)",
+            self.speed_ok,
+            self.speed_total,
+            100.0 * self.speed_rate()
+        )?;
+        for e in &self.events {
+            writeln!(
+                f,
+                "{:<22} reference {:>4} ours {:>4} matched {:>4} ({:.1}%)",
+                e.var,
+                e.reference,
+                e.ours,
+                e.matched,
+                100.0 * e.rate()
+            )?;
+        }
+        for m in &self.mismatches {
+            writeln!(f, "  mismatch: {m}")?;
+        }
+        Ok(())
+    }
+}
+
+fn angle_close(a: f64, b: f64, tol: f64) -> bool {
+    let d = (a - b).rem_euclid(360.0);
+    d.min(360.0 - d) <= tol + 1e-9
+}
+
+fn strip_time(s: &str) -> String {
+    s.split(',')
+        .filter(|p| !p.trim_start().starts_with("time="))
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+/// Matches sequence `ours` against `reference` (elements: call index, value text).
+fn match_seq(
+    var: &str,
+    reference: &[(usize, String)],
+    ours: &[(usize, String)],
+    mism: &mut Vec<String>,
+) -> EventMatch {
+    let mut used = vec![false; ours.len()];
+    let mut matched = 0;
+    let mut start = 0;
+    for (ci, v) in reference {
+        let mut found = None;
+        for (j, (cj, w)) in ours.iter().enumerate().skip(start) {
+            if used[j] {
+                continue;
+            }
+            if *cj + 1 < *ci {
+                continue;
+            }
+            if *cj > ci + 1 {
+                break;
+            }
+            if w == v {
+                found = Some(j);
+                break;
+            }
+        }
+        match found {
+            Some(j) => {
+                used[j] = true;
+                matched += 1;
+                start = j;
+            }
+            None => {
+                if mism.len() < 20 {
+                    mism.push(format!(
+                        "{var}: reference `{v}` at call {ci} not reproduced"
+                    ));
+                }
+            }
+        }
+    }
+    for (j, (cj, w)) in ours.iter().enumerate() {
+        if !used[j] && mism.len() < 20 {
+            mism.push(format!("{var}: extra `{w}` at call {cj}"));
+        }
+    }
+    EventMatch {
+        var: var.to_string(),
+        reference: reference.len(),
+        ours: ours.len(),
+        matched,
+    }
+}
+
+/// Replays a parsed trace through `helm`. `event_vars` are the variables whose post
+/// sequences are compared (besides IVPHELM_STATE changes and IVPHELM_LIFE_EVENT).
+pub fn replay_events(
+    helm: &mut Helm,
+    events: &[TraceEvent],
+    late: &[(String, f64)],
+    event_vars: &[String],
+) -> ReplayReport {
+    let opens: Vec<usize> = events
+        .iter()
+        .enumerate()
+        .filter(|(_, e)| e.kind == TraceKind::Out && e.var == "IVPHELM_CPU")
+        .map(|(i, _)| i)
+        .collect();
+    let mut report = ReplayReport::default();
+    // Startup at the helm's first static post.
+    let start_t = events
+        .iter()
+        .find(|e| {
+            e.kind == TraceKind::Out && (e.var == "IVPHELM_DOMAIN" || e.var == "PHELMIVP_PID")
+        })
+        .map(|e| e.t)
+        .or_else(|| opens.first().map(|&i| events[i].t))
+        .unwrap_or(0.0);
+    let _ = helm.startup(start_t);
+    let mut seq_vars: Vec<String> = vec!["IVPHELM_STATE".into(), "IVPHELM_ALLSTOP".into()];
+    for v in event_vars {
+        if !seq_vars.contains(v) {
+            seq_vars.push(v.clone());
+        }
+    }
+    seq_vars.push("IVPHELM_LIFE_EVENT".into());
+    let mut refs: Vec<Vec<(usize, String)>> = vec![Vec::new(); seq_vars.len()];
+    let mut ours: Vec<Vec<(usize, String)>> = vec![Vec::new(); seq_vars.len()];
+    let mut last_state = [String::new(), String::new()];
+    let mut fed = 0;
+    let mut pending: Vec<&TraceEvent> = Vec::new();
+    for (ci, &oi) in opens.iter().enumerate() {
+        let s_n = events[oi].t;
+        let end_i = opens.get(ci + 1).copied().unwrap_or(events.len());
+        let mut mail = Vec::new();
+        let mut held: Vec<&TraceEvent> = Vec::new();
+        // Re-timed events not yet due are held back, keeping their order.
+        for e in std::mem::take(&mut pending) {
+            if e.t < s_n - LATE_MARGIN {
+                held.push(e);
+            } else {
+                pending.push(e);
+            }
+        }
+        while fed < events.len() && events[fed].t < s_n - DELIVERY_MARGIN {
+            let e = &events[fed];
+            fed += 1;
+            let is_late = e.kind == TraceKind::In
+                && late
+                    .iter()
+                    .any(|(v, t)| *v == e.var && (*t - e.t).abs() < 1e-6);
+            if is_late && e.t >= s_n - LATE_MARGIN {
+                pending.push(e);
+                continue;
+            }
+            held.push(e);
+        }
+        for e in held {
+            match e.kind {
+                TraceKind::In => mail.push(Mail {
+                    var: e.var.clone(),
+                    value: e.value.clone(),
+                    src: "other".into(),
+                    src_aux: String::new(),
+                    time: e.t,
+                }),
+                TraceKind::Echo | TraceKind::EchoInit => mail.push(Mail {
+                    var: e.var.clone(),
+                    value: e.value.clone(),
+                    src: "pHelmIvP".into(),
+                    src_aux: if e.kind == TraceKind::EchoInit {
+                        "HELM_VAR_INIT".into()
+                    } else {
+                        String::new()
+                    },
+                    time: e.t,
+                }),
+                _ => {}
+            }
+        }
+        let out = helm.tick(s_n, &mail);
+        report.calls += 1;
+        if out.iteration.is_some() {
+            report.our_deciding += 1;
+        }
+        // Reference posts of this call: OUT events in [s_n, s_{n+1}).
+        let ref_posts: Vec<&TraceEvent> = events[oi..end_i]
+            .iter()
+            .filter(|e| e.kind == TraceKind::Out || e.kind == TraceKind::Iter)
+            .collect();
+        let deciding = ref_posts.iter().any(|e| e.kind == TraceKind::Iter);
+        if deciding {
+            report.deciding += 1;
+        }
+        let find_ref = |var: &str| {
+            ref_posts
+                .iter()
+                .filter(|e| e.kind == TraceKind::Out && e.var == var)
+                .filter_map(|e| match e.value {
+                    Value::Double(d) => Some(d),
+                    _ => None,
+                })
+                .next_back()
+        };
+        let find_ours = |var: &str| {
+            out.posts
+                .iter()
+                .filter(|p| p.var == var)
+                .filter_map(|p| match p.value {
+                    Value::Double(d) => Some(d),
+                    _ => None,
+                })
+                .next_back()
+        };
+        if deciding {
+            if let Some(h) = find_ref("DESIRED_HEADING") {
+                report.heading_total += 1;
+                match find_ours("DESIRED_HEADING") {
+                    Some(o) if angle_close(h, o, 1.0) => report.heading_ok += 1,
+                    o => {
+                        if report.mismatches.len() < 20 {
+                            report.mismatches.push(format!(
+                                "DESIRED_HEADING at call {ci} (t={s_n:.2}): reference {h}, ours {o:?}"
+                            ));
+                        }
+                    }
+                }
+            }
+            if let Some(s) = find_ref("DESIRED_SPEED") {
+                report.speed_total += 1;
+                match find_ours("DESIRED_SPEED") {
+                    Some(o) if (o - s).abs() <= 0.01 + 1e-9 => report.speed_ok += 1,
+                    o => {
+                        if report.mismatches.len() < 20 {
+                            report.mismatches.push(format!(
+                                "DESIRED_SPEED at call {ci} (t={s_n:.2}): reference {s}, ours {o:?}"
+                            ));
+                        }
+                    }
+                }
+            }
+        }
+        for (k, var) in seq_vars.iter().enumerate() {
+            let norm = |v: &Value| {
+                let t = value_text(v);
+                if var == "IVPHELM_LIFE_EVENT" {
+                    strip_time(&t)
+                } else {
+                    t
+                }
+            };
+            let rv: Vec<String> = ref_posts
+                .iter()
+                .filter(|e| e.kind == TraceKind::Out && &e.var == var)
+                .map(|e| norm(&e.value))
+                .collect();
+            let ov: Vec<String> = out
+                .posts
+                .iter()
+                .filter(|p| &p.var == var)
+                .map(|p| norm(&p.value))
+                .collect();
+            if k == 0 {
+                // IVPHELM_STATE: compare changes only.
+                for (slot, vals, dst) in [(0usize, &rv, &mut refs[0]), (1, &ov, &mut ours[0])] {
+                    for v in vals {
+                        if *v != last_state[slot] {
+                            last_state[slot] = v.clone();
+                            dst.push((ci, v.clone()));
+                        }
+                    }
+                }
+            } else {
+                refs[k].extend(rv.into_iter().map(|v| (ci, v)));
+                ours[k].extend(ov.into_iter().map(|v| (ci, v)));
+            }
+        }
+    }
+    let mut mism = Vec::new();
+    for (k, var) in seq_vars.iter().enumerate() {
+        report
+            .events
+            .push(match_seq(var, &refs[k], &ours[k], &mut mism));
+    }
+    report.mismatches.extend(mism);
+    report
+}
+
+/// Endflag variables of a mission (compared as event sequences).
+pub fn endflag_vars(mission: &MissionSpec) -> Vec<String> {
+    let mut set = BTreeSet::new();
+    for b in &mission.behaviors {
+        for f in &b.generic.endflags {
+            set.insert(f.var.clone());
+        }
+    }
+    set.into_iter().collect()
+}
+
+/// Loads a mission from its `.moos` file: the pHelmIvP block gives the config (ownship
+/// = `Community`), its `behaviors` files (relative to the `.moos` file) the mission.
+pub fn load_mission(moos_path: &Path) -> Result<(HelmConfig, MissionSpec), Error> {
+    let moos = parse_moos_file(moos_path)?;
+    let ownship = moos.community().unwrap_or("").to_string();
+    let block = moos
+        .block("pHelmIvP")
+        .ok_or_else(|| Error::Config("no ProcessConfig = pHelmIvP block".into()))?;
+    let cfg = HelmConfig::from_process_config(&ownship, block);
+    let dir = moos_path.parent().unwrap_or(Path::new("."));
+    let mut mission = MissionSpec::default();
+    for f in &cfg.behavior_files {
+        mission.extend(parse_bhv_file(&dir.join(f))?);
+    }
+    Ok((cfg, mission))
+}
+
+/// Replays trace file `trace` against the mission of `.moos` file `moos`: the entry
+/// point behind `backseat replay TRACE`.
+pub fn replay_trace(trace: &Path, moos: &Path) -> Result<ReplayReport, Error> {
+    let text = std::fs::read_to_string(trace)
+        .map_err(|e| Error::Config(format!("{}: {e}", trace.display())))?;
+    let (cfg, mission) = load_mission(moos)?;
+    let vars = {
+        let mut v = vec!["WPT_INDEX".to_string(), "WPT_STAT".to_string()];
+        v.extend(endflag_vars(&mission));
+        v
+    };
+    let mut helm = Helm::new(cfg, mission)?;
+    let (events, _) = parse_trace(&text);
+    let late = late_events(&text);
+    Ok(replay_events(&mut helm, &events, &late, &vars))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn script_parses_and_types() {
+        let ev = parse_script("# c\n1.5 DEPLOY=true\n0.5 X=3\n2 S=\"7\"\n").unwrap();
+        assert_eq!(ev.len(), 3);
+        assert_eq!(ev[0].mail.value, Value::Double(3.0));
+        assert_eq!(ev[1].mail.value, Value::Str("true".into()));
+        assert_eq!(ev[2].mail.value, Value::Str("7".into()));
+        assert!(parse_script("x Y=1").is_err());
+        assert!(parse_script("1 Y").is_err());
+    }
+
+    #[test]
+    fn trace_type_rule() {
+        assert_eq!(trace_value("1.00000"), Value::Double(1.0));
+        assert_eq!(trace_value("-20.28072"), Value::Double(-20.28072));
+        assert_eq!(trace_value("1.0000"), Value::Str("1.0000".into()));
+        assert_eq!(trace_value("true"), Value::Str("true".into()));
+        let (ev, bad) = parse_trace("# h\n1.0 IN X 2.00000\n1.1 ITER 3\n1.2 OUT S \nbogus\n");
+        assert_eq!(bad, 1);
+        assert_eq!(ev.len(), 3);
+        assert_eq!(ev[2].value, Value::Str(String::new()));
+    }
+
+    #[test]
+    fn angle_tolerance_wraps() {
+        assert!(angle_close(359.5, 0.2, 1.0));
+        assert!(!angle_close(10.0, 12.0, 1.0));
+    }
+}

@@ -1,0 +1,31 @@
+//! Replays the reference pHelmIvP trace of s1_alpha through our helm (acceptance 3)
+//! and checks the match rates. Skips when the shared fixtures are absent.
+
+use backseat_helm::engine::replay::replay_trace;
+use std::path::{Path, PathBuf};
+
+fn shared() -> PathBuf {
+    match std::env::var("BACKSEAT_SHARED") {
+        Ok(p) => PathBuf::from(p),
+        Err(_) => Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared"),
+    }
+}
+
+#[test]
+fn s1_alpha_trace_matches_reference() {
+    let root = shared().join("fixtures");
+    let trace = root.join("traces/s1_alpha.trace");
+    let moos = root.join("missions/s1_alpha/alpha.moos");
+    if !trace.exists() || !moos.exists() {
+        eprintln!("skipping: {} not found", trace.display());
+        return;
+    }
+    let r = replay_trace(&trace, &moos).expect("replay");
+    println!("{r}");
+    assert!(r.deciding > 1000, "{r}");
+    assert!(r.heading_rate() >= 0.99, "{r}");
+    assert!(r.speed_rate() >= 0.99, "{r}");
+    for e in &r.events {
+        assert!(e.rate() >= 0.99, "{}: {r}", e.var);
+    }
+}
