@@ -609,7 +609,11 @@ impl Search<'_, '_> {
                 }
                 if best == f64::NEG_INFINITY {
                     // Only pieces no higher than −∞ (or none) meet the box.
-                    if !g.cell_members(c).iter().any(|&i| f.piece(i as usize).overlaps(qlo, qhi)) {
+                    if !g
+                        .cell_members(c)
+                        .iter()
+                        .any(|&i| f.piece(i as usize).overlaps(qlo, qhi))
+                    {
                         return None;
                     }
                 }
