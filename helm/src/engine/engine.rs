@@ -60,6 +60,8 @@ pub struct Helm {
     last_updatevars: Option<String>,
     last_summary: BTreeMap<String, String>,
     rejournal: bool,
+    map_clear_pending: bool,
+    last_map_clear: Option<f64>,
     state: HelmState,
 }
 
@@ -189,6 +191,8 @@ impl Helm {
             last_updatevars: None,
             last_summary: BTreeMap::new(),
             rejournal: true,
+            map_clear_pending: false,
+            last_map_clear: None,
             state: HelmState::Park,
         }
     }
@@ -364,6 +368,9 @@ impl Helm {
             }
             if m.var == "IVPHELM_REJOURNAL" {
                 self.rejournal = true;
+            }
+            if m.var == "HELM_MAP_CLEAR" {
+                self.map_clear_pending = true;
             }
             if m.src_aux == "HELM_VAR_INIT" {
                 continue;
@@ -607,6 +614,13 @@ impl Helm {
         // Step 12: update results.
         for u in &updates {
             posts.push(Post::new("IVPHELM_UPDATE_RESULT", u.to_post()));
+        }
+        // Step 13: HELM_MAP_CLEAR empties the dedup maps, at most every 2 s.
+        if self.map_clear_pending && self.last_map_clear.is_none_or(|t| now - t >= 2.0) {
+            self.map_clear_pending = false;
+            self.last_map_clear = Some(now);
+            self.dedup.clear();
+            self.mode_last = None;
         }
         // Step 15: mode posts (one dedup key for all mode variables, quirk §14.12).
         for (k, v) in &mode_vals {
@@ -869,5 +883,120 @@ impl Helm {
             self.last_summary.insert(k, v);
         }
         posts.push(Post::new("IVPHELM_SUMMARY", s));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mission::parse_bhv;
+
+    fn cfg() -> HelmConfig {
+        HelmConfig::from_params(
+            "alpha",
+            &[
+                ("domain".into(), "course:0:359:360".into()),
+                ("domain".into(), "speed:0:4:41".into()),
+            ],
+        )
+    }
+
+    const WPT: &str = "Behavior = BHV_Waypoint\n{\n name = w\n speed = 2\n points = 0,100\n}\n";
+
+    fn nav(t: f64) -> Vec<Mail> {
+        vec![
+            Mail::new("NAV_X", 0.0, t),
+            Mail::new("NAV_Y", 0.0, t),
+            Mail::new("NAV_HEADING", 0.0, t),
+            Mail::new("NAV_SPEED", 0.0, t),
+        ]
+    }
+
+    fn var<'a>(o: &'a Output, v: &str) -> Vec<&'a Value> {
+        o.posts
+            .iter()
+            .filter(|p| p.var == v)
+            .map(|p| &p.value)
+            .collect()
+    }
+
+    #[test]
+    fn gates_nav_control_and_first_second() {
+        let mut h = Helm::new(cfg(), parse_bhv(WPT, "t").unwrap()).unwrap();
+        let o = h.tick(0.0, &[]);
+        assert_eq!(o.state, HelmState::Park);
+        assert!(var(&o, "IVPHELM_ALLSTOP").is_empty(), "waiting for nav");
+        let o = h.tick(0.25, &nav(0.2));
+        assert_eq!(
+            var(&o, "IVPHELM_ALLSTOP"),
+            [&Value::Str("ManualOverride".into())]
+        );
+        let mut m = nav(0.4);
+        m.push(Mail::new("MOOS_MANUAL_OVERRIDE", "false", 0.4));
+        let o = h.tick(0.5, &m);
+        assert_eq!(o.state, HelmState::Drive);
+        assert!(o.iteration.is_none(), "no decision in the first second");
+        let o = h.tick(1.0, &[]);
+        assert_eq!(o.iteration, Some(1));
+        assert_eq!(o.decision.as_ref().and_then(|d| d.heading()), Some(0.0));
+        assert_eq!(o.decision.as_ref().and_then(|d| d.speed()), Some(2.0));
+        assert_eq!(var(&o, "DESIRED_SPEED"), [&Value::Double(2.0)]);
+    }
+
+    #[test]
+    fn skewed_mail_is_dropped_and_errors_halt() {
+        let mut h = Helm::new(cfg(), parse_bhv(WPT, "t").unwrap()).unwrap();
+        let mut m = nav(0.0);
+        m.push(Mail::new("MOOS_MANUAL_OVERRIDE", "false", 0.0));
+        h.tick(0.0, &m);
+        let o = h.tick(100.0, &[Mail::new("NAV_X", 5.0, 0.0)]);
+        assert_eq!(var(&o, "IVPHELM_SKEW").len(), 1);
+        assert_eq!(h.info().double_val("NAV_X"), Some(0.0));
+        assert!(var(&o, "DESIRED_HEADING").len() == 1);
+        // A depth behaviour in a helm without depth: BHV_ERROR, the helm halts before
+        // running the waypoint (later in set order) and all-stops.
+        let text = format!(
+            "Behavior = BHV_ConstantDepth\n{{\n name = d\n duration = no-time-limit\n}}\n{WPT}"
+        );
+        let mut h = Helm::new(cfg(), parse_bhv(&text, "t").unwrap()).unwrap();
+        h.tick(0.0, &m);
+        let o = h.tick(1.0, &[]);
+        assert_eq!(
+            var(&o, "IVPHELM_ALLSTOP"),
+            [&Value::Str("BehaviorError".into())]
+        );
+        assert!(o.decision.is_none());
+        assert_eq!(
+            var(&o, "BHV_ERROR"),
+            [&Value::Str("d: Null IvPDomain given to Behavior".into())]
+        );
+        assert_eq!(o.reports.len(), 1, "the waypoint did not run");
+        assert_eq!(var(&o, "DESIRED_HEADING"), [&Value::Double(0.0)]);
+    }
+
+    #[test]
+    fn map_clear_reposts_deduplicated_values() {
+        let mut h = Helm::new(cfg(), parse_bhv(WPT, "t").unwrap()).unwrap();
+        let mut m = nav(0.0);
+        m.push(Mail::new("MOOS_MANUAL_OVERRIDE", "false", 0.0));
+        h.tick(0.0, &m);
+        let o = h.tick(1.0, &nav(0.9));
+        assert_eq!(var(&o, "WPT_INDEX").len(), 1);
+        let o = h.tick(1.25, &[Mail::new("NAV_X", 0.1, 1.2)]);
+        assert!(var(&o, "WPT_INDEX").is_empty(), "deduplicated");
+        let o = h.tick(
+            1.5,
+            &[
+                Mail::new("HELM_MAP_CLEAR", 1.0, 1.4),
+                Mail::new("NAV_X", 0.2, 1.4),
+            ],
+        );
+        assert_eq!(
+            var(&o, "WPT_INDEX").len(),
+            1,
+            "re-posted after HELM_MAP_CLEAR"
+        );
+        assert_eq!(desired_var("course"), "DESIRED_HEADING");
+        assert_eq!(desired_var("depth"), "DESIRED_DEPTH");
     }
 }
