@@ -321,3 +321,10 @@ fn allstop_reasons() {
         .collect();
     assert_eq!(zeros.len(), 4, "{zeros:?}");
 }
+
+#[test]
+fn determinism_two_runs_identical() {
+    let a = run("spawn.bhv", "spawn.script", 15.0, "spawn");
+    let b = run("spawn.bhv", "spawn.script", 15.0, "spawn");
+    assert_eq!(format!("{a:?}"), format!("{b:?}"));
+}

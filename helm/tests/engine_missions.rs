@@ -114,7 +114,9 @@ fn cfg() -> HelmConfig {
 fn unknown_parameter_is_malconfig() {
     let text = "Behavior = BHV_Waypoint\n{\n name = w\n points = 0,0\n speeed = 2\n}\n";
     let m = parse_bhv(text, "t.bhv").unwrap();
-    let e = Helm::new(cfg(), m).unwrap_err();
+    let e = Helm::new(cfg(), m.clone()).unwrap_err();
+    let h = Helm::new_or_malconfig(cfg(), m);
+    assert_eq!(h.malconfig_reasons(), [e.to_string()]);
     assert!(matches!(e, Error::Behavior { line: 1, .. }), "{e}");
     assert!(e.to_string().contains("speeed"), "{e}");
     let mut h = Helm::malconfigured(cfg(), vec![e.to_string()]);

@@ -1,7 +1,7 @@
 //! Replays the reference pHelmIvP trace of s1_alpha through our helm (acceptance 3)
 //! and checks the match rates. Skips when the shared fixtures are absent.
 
-use backseat_helm::engine::replay::replay_trace;
+use backseat_helm::engine::replay::{replay_trace, replay_trace_auto};
 use std::path::{Path, PathBuf};
 
 fn shared() -> PathBuf {
@@ -21,6 +21,8 @@ fn s1_alpha_trace_matches_reference() {
         return;
     }
     let r = replay_trace(&trace, &moos).expect("replay");
+    let auto = replay_trace_auto(&trace).expect("replay via header");
+    assert_eq!(auto, r);
     println!("{r}");
     assert!(r.deciding > 1000, "{r}");
     assert!(r.heading_rate() >= 0.99, "{r}");

@@ -89,6 +89,10 @@ pub trait Behavior: std::fmt::Debug + Send {
     fn set_param(&mut self, core: &mut BehaviorCore, param: &str, value: &str) -> bool;
     /// Called after configuration and after every successful update.
     fn on_set_param_complete(&mut self, _core: &mut BehaviorCore) {}
+    /// Called once after the initial configuration (also for template trial builds):
+    /// messages pushed to `core.start_msgs` are posted once at helm start (§4.2 step 7,
+    /// e.g. a contact behaviour's `BCM_ALERT_REQUEST`).
+    fn on_helm_start(&mut self, _core: &mut BehaviorCore) {}
     /// The type's default for `duration` when none is configured (§8.4).
     fn default_duration(&self) -> Option<f64> {
         None
@@ -537,6 +541,7 @@ pub fn build_behavior<'a>(
     }
     core.us = us.to_string();
     bhv.on_set_param_complete(&mut core);
+    bhv.on_helm_start(&mut core);
     Ok((bhv, core))
 }
 

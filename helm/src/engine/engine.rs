@@ -60,6 +60,7 @@ pub struct Helm {
     last_updatevars: Option<String>,
     last_summary: BTreeMap<String, String>,
     rejournal: bool,
+    template_start_msgs: Vec<crate::behaviors::BhvPost>,
     map_clear_pending: bool,
     last_map_clear: Option<f64>,
     state: HelmState,
@@ -109,10 +110,12 @@ impl Helm {
                 }
                 h.templates.push((spec.clone(), 0));
             }
+            let (bhv, mut core) = built;
             if spec.templating == Templating::Spawn {
+                // Trial build only; its helm-start messages are still posted (§7.2).
+                h.template_start_msgs.append(&mut core.start_msgs);
                 continue;
             }
-            let (bhv, mut core) = built;
             if names.iter().any(|n| n == &core.name) {
                 return Err(Error::Behavior {
                     line: spec.line,
@@ -146,6 +149,20 @@ impl Helm {
             });
         }
         Ok(h)
+    }
+
+    /// [`Helm::new`], or on error a helm in state MALCONFIG carrying the error text (what
+    /// the reference does with a bad configuration).
+    pub fn new_or_malconfig(config: HelmConfig, mission: MissionSpec) -> Helm {
+        match Helm::new(config.clone(), mission) {
+            Ok(h) => h,
+            Err(e) => Helm::malconfigured(config, vec![e.to_string()]),
+        }
+    }
+
+    /// Why the helm is MALCONFIG (empty otherwise).
+    pub fn malconfig_reasons(&self) -> &[String] {
+        &self.malconfig
     }
 
     /// A helm in state MALCONFIG: it only ever posts `IVPHELM_STATE=MALCONFIG` (§4.2).
@@ -191,6 +208,7 @@ impl Helm {
             last_updatevars: None,
             last_summary: BTreeMap::new(),
             rejournal: true,
+            template_start_msgs: Vec::new(),
             map_clear_pending: false,
             last_map_clear: None,
             state: HelmState::Park,
@@ -305,8 +323,12 @@ impl Helm {
         for v in ["ACTIVE", "IDLE", "RUNNING", "DISABLED"] {
             posts.push(Post::new(&format!("IVPHELM_BHV_{v}_CNT"), 0.0));
         }
+        let mut msgs = std::mem::take(&mut self.template_start_msgs);
         for s in &mut self.slots {
-            for p in std::mem::take(&mut s.core.start_msgs) {
+            msgs.append(&mut s.core.start_msgs);
+        }
+        {
+            for p in msgs {
                 posts.push(Post {
                     var: p.var,
                     value: p.value,

@@ -664,8 +664,44 @@ pub fn replay_trace(trace: &Path, moos: &Path) -> Result<ReplayReport, Error> {
     Ok(replay_events(&mut helm, &events, &late, &vars))
 }
 
+/// The `.moos` file a trace was made from, located beside the traces: the header line
+/// `# mission: ivp/missions/<name>: <file>.moos + ...` names it, and it is looked up as
+/// `<trace dir>/../missions/<name>/<file>.moos` (the layout of `shared/fixtures`).
+pub fn mission_of_trace(trace: &Path, text: &str) -> Option<std::path::PathBuf> {
+    let line = text
+        .lines()
+        .take_while(|l| l.starts_with('#'))
+        .find_map(|l| l.strip_prefix("# mission: "))?;
+    let (dir, files) = line.split_once(": ")?;
+    let name = dir.trim().rsplit('/').next()?;
+    let moos = files
+        .split('+')
+        .map(str::trim)
+        .find(|f| f.ends_with(".moos"))?;
+    let base = trace.parent()?.parent()?;
+    Some(base.join("missions").join(name).join(moos))
+}
+
+/// Replays `trace` against the mission named in its header (see [`mission_of_trace`]):
+/// `backseat replay TRACE`.
+pub fn replay_trace_auto(trace: &Path) -> Result<ReplayReport, Error> {
+    let text = std::fs::read_to_string(trace)
+        .map_err(|e| Error::Config(format!("{}: {e}", trace.display())))?;
+    let moos = mission_of_trace(trace, &text)
+        .ok_or_else(|| Error::Config(format!("{}: no `# mission:` header", trace.display())))?;
+    replay_trace(trace, &moos)
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn finds_mission_from_header() {
+        let text = "# mission: ivp/missions/s1_alpha: alpha.moos + alpha.bhv\n1.0 IN X 1.00000\n";
+        let p = mission_of_trace(Path::new("/x/fixtures/traces/s1_alpha.trace"), text).unwrap();
+        assert_eq!(p, Path::new("/x/fixtures/missions/s1_alpha/alpha.moos"));
+        assert!(mission_of_trace(Path::new("/a/b/t.trace"), "1 IN X 1\n").is_none());
+    }
+
     use super::*;
 
     #[test]
