@@ -675,6 +675,12 @@ impl Behavior for Waypoint {
         let _ = core;
     }
 
+    fn on_helm_start(&mut self, core: &mut BehaviorCore) {
+        // Reproduced: the reference's constructor warns before any parameter is set, so
+        // every waypoint behaviour posts this at its first iteration (s1_alpha trace).
+        core.post_wmessage("No waypts given. Set val to empty if intentional");
+    }
+
     fn on_run_to_idle(&mut self, core: &mut BehaviorCore, _ctx: &BhvCtx) {
         let seg = self.seglist_spec(core, false);
         core.post("VIEW_SEGLIST", seg);

@@ -818,7 +818,12 @@ impl Helm {
             for c in &g.conditions {
                 set.extend(c.cond.vars());
             }
-            for (_, list) in g.all_flags() {
+            // Condition and generic flag variables; the reference leaves configflags
+            // out (s1_alpha: `DEPLOY,INFO,MISSION,RETURN,SPD,SUMMARY`, no CRUISE_SPD).
+            for (kind, list) in g.all_flags() {
+                if kind == "configflag" {
+                    continue;
+                }
                 for f in list {
                     set.insert(f.var.clone());
                 }

@@ -630,6 +630,31 @@ pub fn endflag_vars(mission: &MissionSpec) -> Vec<String> {
     set.into_iter().collect()
 }
 
+/// The variables whose post sequences a trace replay compares: WPT_INDEX, WPT_STAT,
+/// IVPHELM_BHV_ACTIVE, BHV_WARNING, BHV_ERROR, then the endflag variables, then every
+/// other variable the mission writes (flags of all kinds, mode variables, initialize).
+pub fn compared_vars(mission: &MissionSpec) -> Vec<String> {
+    let mut v: Vec<String> = [
+        "WPT_INDEX",
+        "WPT_STAT",
+        "IVPHELM_BHV_ACTIVE",
+        "BHV_WARNING",
+        "BHV_ERROR",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    for x in endflag_vars(mission)
+        .into_iter()
+        .chain(crate::mission::summarize(mission).writes)
+    {
+        if !v.contains(&x) {
+            v.push(x);
+        }
+    }
+    v
+}
+
 /// Loads a mission from its `.moos` file: the pHelmIvP block gives the config (ownship
 /// = `Community`), its `behaviors` files (relative to the `.moos` file) the mission.
 pub fn load_mission(moos_path: &Path) -> Result<(HelmConfig, MissionSpec), Error> {
@@ -653,11 +678,7 @@ pub fn replay_trace(trace: &Path, moos: &Path) -> Result<ReplayReport, Error> {
     let text = std::fs::read_to_string(trace)
         .map_err(|e| Error::Config(format!("{}: {e}", trace.display())))?;
     let (cfg, mission) = load_mission(moos)?;
-    let vars = {
-        let mut v = vec!["WPT_INDEX".to_string(), "WPT_STAT".to_string()];
-        v.extend(endflag_vars(&mission));
-        v
-    };
+    let vars = compared_vars(&mission);
     let mut helm = Helm::new(cfg, mission)?;
     let (events, _) = parse_trace(&text);
     let late = late_events(&text);
