@@ -227,6 +227,8 @@ pub struct Waypoint {
     nextpt_color: String,
     nextpt_lcolor: String,
     nextpt_vsize: f64,
+    /// The speed ZAIC depends only on the cruise speed: kept between builds.
+    spd_cache: Option<(f64, IvpFunction)>,
 }
 
 impl Waypoint {
@@ -267,6 +269,7 @@ impl Waypoint {
             nextpt_color: "yellow".into(),
             nextpt_lcolor: "aqua".into(),
             nextpt_vsize: 5.0,
+            spd_cache: None,
         }
     }
 
@@ -420,17 +423,21 @@ impl Waypoint {
         core.post_flags(&self.wpt_flags, false, ctx.info, &|n| me.macro_value(n));
     }
 
-    fn build_of(&self, core: &BehaviorCore) -> Option<IvpFunction> {
-        let speed = self.cruise_speed().min(
-            core.domain
-                .get("speed")
-                .map(|d| d.high())
-                .unwrap_or(f64::MAX),
-        );
-        let mut sz = ZaicPeak::new(&core.domain, "speed").ok()?;
-        sz.set_params(speed, speed / 2.0, 1.6, 20.0, 0.0, 100.0, 0)
-            .ok()?;
-        let spd = sz.extract(true).ok()?;
+    fn build_of(&mut self, core: &BehaviorCore) -> Option<IvpFunction> {
+        let max = core
+            .domain
+            .get("speed")
+            .map(|d| d.high())
+            .unwrap_or(f64::MAX);
+        let speed = self.cruise_speed().min(max);
+        let cached = matches!(&self.spd_cache, Some((s, _)) if *s == speed);
+        if !cached {
+            let mut sz = ZaicPeak::new(&core.domain, "speed").ok()?;
+            sz.set_params(speed, speed / 2.0, 1.6, 20.0, 0.0, 100.0, 0)
+                .ok()?;
+            self.spd_cache = Some((speed, sz.extract(true).ok()?));
+        }
+        let (_, spd) = self.spd_cache.as_ref()?;
         let bearing = rel_ang(self.osx, self.osy, self.trackpt.0, self.trackpt.1);
         let mut cz = ZaicPeak::new(&core.domain, "course").ok()?;
         cz.set_value_wrap(true);
@@ -440,7 +447,7 @@ impl Waypoint {
         cz.set_params(self.osh, 30.0, 180.0, 5.0, 0.0, 20.0, k)
             .ok()?;
         let crs = cz.extract(false).ok()?;
-        let mut f = couple(&crs, &spd, self.crs_pct, 100.0 - self.crs_pct).ok()?;
+        let mut f = couple(&crs, spd, self.crs_pct, 100.0 - self.crs_pct).ok()?;
         f.set_pwt(core.pwt);
         Some(f)
     }

@@ -57,6 +57,7 @@ pub struct Helm {
     last_lists: [Option<String>; 4],
     last_counts: BTreeMap<&'static str, f64>,
     last_statevars: Option<String>,
+    statevars_slots: usize,
     last_updatevars: Option<String>,
     last_summary: BTreeMap<String, String>,
     rejournal: bool,
@@ -205,6 +206,7 @@ impl Helm {
             last_lists: [None, None, None, None],
             last_counts: BTreeMap::new(),
             last_statevars: None,
+            statevars_slots: 0,
             last_updatevars: None,
             last_summary: BTreeMap::new(),
             rejournal: true,
@@ -677,10 +679,17 @@ impl Helm {
                 }
             }
         }
-        let statevars = self.statevars();
-        if self.last_statevars.as_deref() != Some(statevars.as_str()) {
-            posts.push(Post::new("IVPHELM_STATEVARS", statevars.clone()));
-            self.last_statevars = Some(statevars);
+        // The variable list changes only with the behaviour set or a successful update.
+        let dirty = self.last_statevars.is_none()
+            || self.slots.len() != self.statevars_slots
+            || updates.iter().any(|u| u.result == "success");
+        if dirty {
+            self.statevars_slots = self.slots.len();
+            let statevars = self.statevars();
+            if self.last_statevars.as_deref() != Some(statevars.as_str()) {
+                posts.push(Post::new("IVPHELM_STATEVARS", statevars.clone()));
+                self.last_statevars = Some(statevars);
+            }
         }
         let pending = if completed_now.is_empty() {
             "false"
