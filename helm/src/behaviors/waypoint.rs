@@ -8,18 +8,24 @@
 //! objective: a course ZAIC (bearing to the track point, plus a small keep-your-heading
 //! bonus, components summed) coupled 50/50 (by default) with a speed ZAIC.
 //!
-//! Not built: `ipf_type = roc` (the Reflector variant; falls back to `zaic`),
-//! `zaic_spd`, `end_spd`, efficiency reports (`WPT_EFF_*`), `greedy_tour` (accepted, no
-//! reordering), `lead_condition` (accepted, not evaluated).
+//! Also built: `ipf_type = zaic_spd` (speed by ZAIC_SPD), `end_spd` (slow down over the
+//! last stretch of the path), `greedy_tour` (nearest-neighbour reordering from the
+//! current position at the next run), `lead_condition`, `reset_on_idle`,
+//! `wpt_dist_to_prev` / `wpt_dist_to_next`.
+//!
+//! Not built: `ipf_type = roc` (the Reflector variant; accepted, builds the `zaic`
+//! function), efficiency reports (`WPT_EFF_*`), `eager_prev_index_flag`,
+//! `draw_path_loop` (accepted, no effect).
 
 use super::{parse_bool, parse_num, Behavior, BehaviorCore, BhvCtx};
+use crate::build::ZaicSpd;
 use crate::build::{couple, ZaicPeak};
 use crate::geometry::angle::{project_point, rel_ang};
 use crate::geometry::format::{parse_point, parse_polygon, parse_seglist};
 use crate::geometry::point::{closest_point_on_seg, dist_point_to_point};
 use crate::geometry::{XYPoint, XYSegList};
 use crate::ivp::IvpFunction;
-use crate::logic::{format_double, FlagSpec};
+use crate::logic::{format_double, Condition, FlagSpec};
 
 /// Outcome of one engine step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -229,6 +235,13 @@ pub struct Waypoint {
     nextpt_vsize: f64,
     /// The speed ZAIC depends only on the cruise speed: kept between builds.
     spd_cache: Option<(f64, IvpFunction)>,
+    zaic_spd: bool,
+    end_spd: Option<(f64, f64)>,
+    greedy_pending: bool,
+    lead_conditions: Vec<Condition>,
+    reset_on_idle: bool,
+    var_dist_prev: Option<String>,
+    var_dist_next: Option<String>,
 }
 
 impl Waypoint {
@@ -270,6 +283,13 @@ impl Waypoint {
             nextpt_lcolor: "aqua".into(),
             nextpt_vsize: 5.0,
             spd_cache: None,
+            zaic_spd: false,
+            end_spd: None,
+            greedy_pending: false,
+            lead_conditions: Vec::new(),
+            reset_on_idle: false,
+            var_dist_prev: None,
+            var_dist_next: None,
         }
     }
 
@@ -299,6 +319,16 @@ impl Waypoint {
 
     fn out_var(&self, base: &str) -> Option<String> {
         (base != "silent").then(|| format!("{base}{}", self.var_suffix))
+    }
+
+    /// Path distance left: to the next point, then along the remaining legs.
+    fn remaining_path(&self) -> f64 {
+        let e = &self.engine;
+        let mut d = dist_point_to_point(self.osx, self.osy, self.nextpt.0, self.nextpt.1);
+        for w in e.points.get(e.index..).unwrap_or(&[]).windows(2) {
+            d += dist_point_to_point(w[0].0, w[0].1, w[1].0, w[1].1);
+        }
+        d
     }
 
     fn previous_point(&self) -> (f64, f64) {
@@ -383,9 +413,9 @@ impl Waypoint {
         true
     }
 
-    fn compute_trackpt(&mut self) {
+    fn compute_trackpt(&mut self, lead_ok: bool) {
         self.trackpt = self.nextpt;
-        if self.lead < 0.0 {
+        if self.lead < 0.0 || !lead_ok {
             return;
         }
         let e = &self.engine;
@@ -429,13 +459,29 @@ impl Waypoint {
             .get("speed")
             .map(|d| d.high())
             .unwrap_or(f64::MAX);
-        let speed = self.cruise_speed().min(max);
+        let mut speed = self.cruise_speed().min(max);
+        if let Some((slow, stop)) = self.end_spd {
+            let rem = self.remaining_path();
+            if rem <= stop {
+                speed = 0.0;
+            } else if rem < slow && slow > stop {
+                speed *= (rem - stop) / (slow - stop);
+            }
+        }
         let cached = matches!(&self.spd_cache, Some((s, _)) if *s == speed);
         if !cached {
-            let mut sz = ZaicPeak::new(&core.domain, "speed").ok()?;
-            sz.set_params(speed, speed / 2.0, 1.6, 20.0, 0.0, 100.0, 0)
-                .ok()?;
-            self.spd_cache = Some((speed, sz.extract(true).ok()?));
+            let f = if self.zaic_spd {
+                let mut z = ZaicSpd::new(&core.domain, "speed").ok()?;
+                z.set_params(speed, 0.1, speed + 0.4, 70.0, 20.0, 0.0, 0.0, 100.0)
+                    .ok()?;
+                z.extract().ok()?
+            } else {
+                let mut sz = ZaicPeak::new(&core.domain, "speed").ok()?;
+                sz.set_params(speed, speed / 2.0, 1.6, 20.0, 0.0, 100.0, 0)
+                    .ok()?;
+                sz.extract(true).ok()?
+            };
+            self.spd_cache = Some((speed, f));
         }
         let (_, spd) = self.spd_cache.as_ref()?;
         let bearing = rel_ang(self.osx, self.osy, self.trackpt.0, self.trackpt.1);
@@ -451,6 +497,28 @@ impl Waypoint {
         f.set_pwt(core.pwt);
         Some(f)
     }
+}
+
+/// Nearest-neighbour tour of `pts` starting from `(x, y)`.
+fn greedy_path(pts: &[(f64, f64)], x: f64, y: f64) -> Vec<(f64, f64)> {
+    let mut left: Vec<(f64, f64)> = pts.to_vec();
+    let mut out = Vec::with_capacity(left.len());
+    let (mut cx, mut cy) = (x, y);
+    while !left.is_empty() {
+        let mut best = 0;
+        let mut best_d = f64::INFINITY;
+        for (i, p) in left.iter().enumerate() {
+            let d = dist_point_to_point(cx, cy, p.0, p.1);
+            if d < best_d {
+                best_d = d;
+                best = i;
+            }
+        }
+        let p = left.remove(best);
+        (cx, cy) = p;
+        out.push(p);
+    }
+    out
 }
 
 fn seg_pts(s: &XYSegList) -> Vec<(f64, f64)> {
@@ -602,6 +670,8 @@ impl Behavior for Waypoint {
                 if !matches!(l.as_str(), "zaic" | "zaic_spd" | "roc" | "rate_of_closure") {
                     return false;
                 }
+                self.zaic_spd = l == "zaic_spd";
+                self.spd_cache = None;
             }
             "wptflag" | "wpt_flag" => {
                 if crate::logic::flags::add_flag_spec(&mut self.wpt_flags, v).is_err() {
@@ -657,21 +727,50 @@ impl Behavior for Waypoint {
                     return false;
                 }
             }
-            "greedy_tour"
-            | "shortest_tour"
-            | "reset_on_idle"
-            | "eager_prev_index_flag"
-            | "draw_path_loop" => {
+            "greedy_tour" | "shortest_tour" => match parse_bool(v) {
+                Some(b) => self.greedy_pending = b,
+                None => return false,
+            },
+            "reset_on_idle" => match parse_bool(v) {
+                Some(b) => self.reset_on_idle = b,
+                None => return false,
+            },
+            "eager_prev_index_flag" | "draw_path_loop" => {
                 if parse_bool(v).is_none() {
                     return false;
                 }
             }
-            "lead_condition" => {
-                if crate::logic::Condition::parse(v).is_err() {
-                    return false;
+            "lead_condition" => match Condition::parse(v) {
+                Ok(c) => self.lead_conditions.push(c),
+                Err(_) => return false,
+            },
+            "end_spd" => {
+                let mut slow = None;
+                let mut stop = None;
+                for part in v.split(',') {
+                    let (k, x) = part.split_once('=').unwrap_or((part, ""));
+                    match (k.trim(), parse_num(x)) {
+                        ("slow_dist", Some(d)) if d >= 0.0 => slow = Some(d),
+                        ("stop_dist", Some(d)) if d >= 0.0 => stop = Some(d),
+                        _ => return false,
+                    }
+                }
+                match (slow, stop) {
+                    (Some(a), Some(b)) if b <= a => self.end_spd = Some((a, b)),
+                    _ => return false,
                 }
             }
-            "end_spd" | "wpt_dist_to_prev" | "wpt_dist_to_next" => {}
+            "wpt_dist_to_prev" | "wpt_dist_to_next" => {
+                if v.contains(char::is_whitespace) {
+                    return false;
+                }
+                let var = (!v.is_empty()).then(|| v.to_string());
+                if param == "wpt_dist_to_prev" {
+                    self.var_dist_prev = var;
+                } else {
+                    self.var_dist_next = var;
+                }
+            }
             _ => return false,
         }
         true
@@ -694,6 +793,9 @@ impl Behavior for Waypoint {
         let np = self.nextpt_spec(core, false);
         core.post_keyed("VIEW_POINT", np, "wpt");
         self.engine.cpa = -1.0;
+        if self.reset_on_idle {
+            self.engine.index = 0;
+        }
         self.last_pos = None;
     }
 
@@ -726,6 +828,11 @@ impl Behavior for Waypoint {
         self.odo_last = Some((x, y));
         if self.engine.points.is_empty() {
             return None;
+        }
+        if self.greedy_pending {
+            self.greedy_pending = false;
+            self.engine.points = greedy_path(&self.engine.points, x, y);
+            self.engine.index = 0;
         }
         let before_index = self.engine.index;
         let before = self.nextpt;
@@ -767,7 +874,8 @@ impl Behavior for Waypoint {
             self.nextpt = p;
         }
         self.prevpt = self.previous_point();
-        self.compute_trackpt();
+        let lead_ok = self.lead_conditions.iter().all(|c| c.eval(ctx.info));
+        self.compute_trackpt(lead_ok);
         let changed = self.nextpt != before || !self.first_run_done;
         let start = !self.first_run_done;
         self.first_run_done = true;
@@ -805,6 +913,13 @@ impl Behavior for Waypoint {
         }
         if let Some(var) = self.out_var(&self.var_index) {
             core.post(&var, self.engine.index as f64);
+        }
+        if let Some(var) = self.var_dist_next.clone() {
+            core.post(&var, dist);
+        }
+        if let Some(var) = self.var_dist_prev.clone() {
+            let d = dist_point_to_point(x, y, self.prevpt.0, self.prevpt.1);
+            core.post(&var, d);
         }
         let seg = self.seglist_spec(core, true);
         core.post("VIEW_SEGLIST", seg);
@@ -879,6 +994,26 @@ mod tests {
         assert_eq!(e.step(6.0, 12.0), Step::Advanced); // moving away
         assert_eq!(e.capture_hits, 0);
         assert_eq!(e.total_hits, 1);
+    }
+
+    #[test]
+    fn greedy_tour_orders_by_nearest() {
+        let p = greedy_path(&[(10.0, 0.0), (1.0, 0.0), (5.0, 0.0)], 0.0, 0.0);
+        assert_eq!(p, [(1.0, 0.0), (5.0, 0.0), (10.0, 0.0)]);
+    }
+
+    #[test]
+    fn end_spd_parses_and_rejects() {
+        let mut w = Waypoint::new();
+        let d: crate::ivp::Domain = "course:0:359:360 speed:0:4:41".parse().unwrap();
+        let mut core = BehaviorCore::new("BHV_Waypoint", &d, &["course", "speed"]);
+        assert!(w.set_param(&mut core, "end_spd", "slow_dist=20,stop_dist=5"));
+        assert_eq!(w.end_spd, Some((20.0, 5.0)));
+        assert!(!w.set_param(&mut core, "end_spd", "slow_dist=5,stop_dist=20"));
+        assert!(!w.set_param(&mut core, "end_spd", "bogus=1"));
+        w.engine.set_points(vec![(0.0, 10.0)]);
+        w.nextpt = (0.0, 10.0);
+        assert_eq!(w.remaining_path(), 10.0);
     }
 
     #[test]
