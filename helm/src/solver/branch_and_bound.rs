@@ -97,8 +97,16 @@ pub struct Solver {
     w: Vec<f64>,
     /// Candidate pieces per level.
     cand: Vec<Vec<u32>>,
+    /// Per level, the function whose bound last pruned a node there.
+    killer: Vec<usize>,
     /// Per cell of `F[0]`'s grid: no leaf above the threshold meets it.
     cell_pruned: Vec<bool>,
+    /// Per cell of `F[0]`'s grid: its block in `block_rows`.
+    cell_block: Vec<u32>,
+    /// Per block of `F[0]`'s grid: bounds (row layout) of every function over it.
+    block_rows: Vec<f64>,
+    /// Per level-0 candidate: the block holding the whole piece, or `u32::MAX`.
+    cand_block: Vec<u32>,
     best_lo: Vec<u32>,
     best_hi: Vec<u32>,
     best_w: Vec<f64>,
@@ -123,6 +131,19 @@ impl Solver {
         domain: &Domain,
         functions: &[&IvpFunction],
     ) -> Result<&Solution, SolveError> {
+        self.solve_from(domain, functions, None)
+    }
+
+    /// Like [`solve`](Self::solve), with a point (an index per dimension of `domain`)
+    /// where a good solution is expected, such as the previous helm iteration's
+    /// decision. It only speeds the search up: the result is the same with or without
+    /// it, and a hint of the wrong length is ignored.
+    pub fn solve_from(
+        &mut self,
+        domain: &Domain,
+        functions: &[&IvpFunction],
+        hint: Option<&[u32]>,
+    ) -> Result<&Solution, SolveError> {
         let n = functions.len();
         let dim = domain.len();
         if n == 0 {
@@ -132,7 +153,7 @@ impl Solver {
             return Err(SolveError::BadDomain(dim));
         }
         self.prepare(domain, functions)?;
-        self.seed_threshold(domain, functions);
+        self.seed_threshold(domain, functions, hint);
         let mut search = Search {
             s: self,
             fns: functions,
@@ -199,6 +220,8 @@ impl Solver {
         if self.cand.len() < n {
             self.cand.resize_with(n, Vec::new);
         }
+        self.killer.clear();
+        self.killer.resize(n + 1, 0);
         self.best_lo.resize(dim, 0);
         self.best_hi.resize(dim, 0);
         self.best_w.resize(dim + 1, 0.0);
@@ -207,19 +230,26 @@ impl Solver {
         Ok(())
     }
 
-    /// Sets the pruning threshold: from each function's own argmax, climb over leaf
-    /// boxes (the intersection of the pieces holding the current point, whose summed
-    /// linear function is maximised at one of its corners) until the point stops
-    /// moving, and keep the best value seen.
-    fn seed_threshold(&mut self, domain: &Domain, functions: &[&IvpFunction]) {
-        const MAX_CLIMB: usize = 12;
+    /// Sets the pruning threshold: from each function's own argmax (and from `start`,
+    /// if given), climb over leaf boxes (the intersection of the pieces holding the
+    /// current point, whose summed linear function is maximised at one of its corners)
+    /// until the point stops moving, and keep the best value seen.
+    fn seed_threshold(
+        &mut self,
+        domain: &Domain,
+        functions: &[&IvpFunction],
+        start: Option<&[u32]>,
+    ) {
         let dim = self.dim;
         let mut best = f64::NEG_INFINITY;
         let mut point = [0u32; MAX_DIMS];
         let mut fpoint = [0u32; MAX_DIMS];
-        let mut lo = [0u32; MAX_DIMS];
-        let mut hi = [0u32; MAX_DIMS];
-        let mut w = [0f64; MAX_DIMS + 1];
+        if let Some(start) = start.filter(|s| s.len() == dim) {
+            for pd in 0..dim {
+                point[pd] = start[pd].min(domain.dim(pd).max_index());
+            }
+            best = best.max(self.climb(domain, functions, &mut point[..dim]));
+        }
         for (j, f) in functions.iter().enumerate() {
             f.piece(f.top_piece()).max_pt(&mut fpoint[..f.dim()]);
             for pd in 0..dim {
@@ -228,53 +258,67 @@ impl Solver {
                     fd => fpoint[fd],
                 };
             }
-            'climb: for _ in 0..MAX_CLIMB {
-                for pd in 0..dim {
-                    lo[pd] = 0;
-                    hi[pd] = domain.dim(pd).max_index();
-                }
-                w[..=dim].fill(0.0);
-                for (i, g) in functions.iter().enumerate() {
-                    let map = &self.fdim[i * MAX_DIMS..i * MAX_DIMS + dim];
-                    for pd in 0..dim {
-                        if map[pd] != NONE {
-                            fpoint[map[pd]] = point[pd];
-                        }
-                    }
-                    let Some(pi) = g.piece_index_at(&fpoint[..g.dim()]) else {
-                        break 'climb;
-                    };
-                    let p = g.piece(pi);
-                    let info = self.info[i];
-                    for pd in 0..dim {
-                        let fd = map[pd];
-                        if fd != NONE {
-                            lo[pd] = lo[pd].max(p.lo[fd]);
-                            hi[pd] = hi[pd].min(p.hi[fd]);
-                            w[pd] += p.slopes[fd] * info.scale;
-                        }
-                    }
-                    w[dim] += (p.intercept + info.shift) * info.scale;
-                }
-                let mut v = w[dim];
-                let mut moved = false;
-                for pd in 0..dim {
-                    let to = if w[pd] < 0.0 { lo[pd] } else { hi[pd] };
-                    v += w[pd] * f64::from(to);
-                    moved |= to != point[pd];
-                    point[pd] = to;
-                }
-                best = best.max(v);
-                if !moved {
-                    break;
-                }
-            }
+            best = best.max(self.climb(domain, functions, &mut point[..dim]));
         }
         self.thresh = if best.is_finite() {
             best - 1e-12 * best.abs().max(1.0)
         } else {
             f64::NEG_INFINITY
         };
+    }
+
+    /// Climbs from `point` over leaf boxes; returns the best objective value reached
+    /// (−∞ if some function does not cover the point).
+    fn climb(&self, domain: &Domain, functions: &[&IvpFunction], point: &mut [u32]) -> f64 {
+        const MAX_CLIMB: usize = 12;
+        let dim = self.dim;
+        let mut best = f64::NEG_INFINITY;
+        let mut fpoint = [0u32; MAX_DIMS];
+        let mut lo = [0u32; MAX_DIMS];
+        let mut hi = [0u32; MAX_DIMS];
+        let mut w = [0f64; MAX_DIMS + 1];
+        for _ in 0..MAX_CLIMB {
+            for pd in 0..dim {
+                lo[pd] = 0;
+                hi[pd] = domain.dim(pd).max_index();
+            }
+            w[..=dim].fill(0.0);
+            for (i, g) in functions.iter().enumerate() {
+                let map = &self.fdim[i * MAX_DIMS..i * MAX_DIMS + dim];
+                for pd in 0..dim {
+                    if map[pd] != NONE {
+                        fpoint[map[pd]] = point[pd];
+                    }
+                }
+                let Some(pi) = g.piece_index_at(&fpoint[..g.dim()]) else {
+                    return best;
+                };
+                let p = g.piece(pi);
+                let info = self.info[i];
+                for pd in 0..dim {
+                    let fd = map[pd];
+                    if fd != NONE {
+                        lo[pd] = lo[pd].max(p.lo[fd]);
+                        hi[pd] = hi[pd].min(p.hi[fd]);
+                        w[pd] += p.slopes[fd] * info.scale;
+                    }
+                }
+                w[dim] += (p.intercept + info.shift) * info.scale;
+            }
+            let mut v = w[dim];
+            let mut moved = false;
+            for pd in 0..dim {
+                let to = if w[pd] < 0.0 { lo[pd] } else { hi[pd] };
+                v += w[pd] * f64::from(to);
+                moved |= to != point[pd];
+                point[pd] = to;
+            }
+            best = best.max(v);
+            if !moved {
+                break;
+            }
+        }
+        best
     }
 
     /// Reads the decision out of the best leaf.
@@ -312,6 +356,7 @@ impl Search<'_, '_> {
         self.s.stats.seed = self.s.thresh;
         let mut c = std::mem::take(&mut self.s.cand[0]);
         c.clear();
+        self.s.cand_block.clear();
         if self.fns.len() >= 2 && f0.len() >= BLOCK_MIN_PIECES {
             self.prune_blocks();
             let g = f0.grid();
@@ -327,6 +372,12 @@ impl Search<'_, '_> {
                 });
                 if live {
                     c.push(i as u32);
+                    // The piece's block, if one block holds all its cells.
+                    let first = self.s.cell_block[g.cell_of(p.lo)];
+                    let last = self.s.cell_block[g.cell_of(p.hi)];
+                    self.s
+                        .cand_block
+                        .push(if first == last { first } else { u32::MAX });
                 } else {
                     self.s.stats.pruned += 1;
                 }
@@ -352,6 +403,9 @@ impl Search<'_, '_> {
         let rest: f64 = self.s.info[1..].iter().map(|i| i.gmax).sum();
         self.s.cell_pruned.clear();
         self.s.cell_pruned.resize(g.cell_count(), false);
+        self.s.cell_block.clear();
+        self.s.cell_block.resize(g.cell_count(), u32::MAX);
+        self.s.block_rows.clear();
         let mut bf = [1u32; MAX_DIMS];
         let mut nb = [1u32; MAX_DIMS];
         for d in 0..fdims {
@@ -373,6 +427,13 @@ impl Search<'_, '_> {
             });
             let top = (top + info.shift) * info.scale;
             let mut ub = top + rest;
+            let block = (self.s.block_rows.len() / n) as u32;
+            let row = self.s.block_rows.len();
+            self.s.block_rows.extend(self.s.info.iter().map(|i| i.gmax));
+            {
+                let cell_block = &mut self.s.cell_block;
+                g.for_each_cell(&clo[..fdims], &chi[..fdims], |c| cell_block[c] = block);
+            }
             if ub > self.s.thresh {
                 // The block's box in problem dimensions, into the level-1 scratch.
                 for pd in 0..dim {
@@ -389,7 +450,10 @@ impl Search<'_, '_> {
                 for j in 1..n {
                     self.s.stats.bound_queries += 1;
                     match self.box_max(j, 1) {
-                        Some(m) => ub += m - self.s.info[j].gmax,
+                        Some(m) => {
+                            ub += m - self.s.info[j].gmax;
+                            self.s.block_rows[row + j] = m;
+                        }
                         None => ub = f64::NEG_INFINITY,
                     }
                     if ub <= self.s.thresh {
@@ -425,11 +489,28 @@ impl Search<'_, '_> {
         let info = self.s.info[k];
         let cands = std::mem::take(&mut self.s.cand[k]);
         // The parent's bounds on the functions after the child's level.
-        let rest: f64 = self.s.bound[k * n + k + 1..(k + 1) * n].iter().sum();
+        let mut rest: f64 = self.s.bound[k * n + k + 1..(k + 1) * n].iter().sum();
+        // At level 0 a piece inside a block starts from the block's bounds instead.
+        let blocks = k == 0 && !self.s.cand_block.is_empty();
         // No child can exceed the parent's own maximum plus the piece's maximum plus
         // the rest: a test that costs nothing and discards most candidates.
         let parent_max = if k == 0 { 0.0 } else { self.node_max(k) };
-        for &ci in &cands {
+        for (at, &ci) in cands.iter().enumerate() {
+            if blocks {
+                let b = self.s.cand_block[at];
+                let src = if b == u32::MAX {
+                    None
+                } else {
+                    Some(b as usize * n)
+                };
+                for j in 1..n {
+                    self.s.bound[j] = match src {
+                        Some(r) => self.s.block_rows[r + j],
+                        None => self.s.info[j].gmax,
+                    };
+                }
+                rest = self.s.bound[1..n].iter().sum();
+            }
             let piece_top = (f.piece_max(ci as usize) + info.shift) * info.scale;
             if parent_max + piece_top + rest <= self.s.thresh {
                 self.s.stats.pruned += 1;
@@ -470,7 +551,20 @@ impl Search<'_, '_> {
     /// the intersection is empty.
     #[inline]
     fn make_child(&mut self, k: usize, ci: usize) -> bool {
-        let dim = self.s.dim;
+        match self.s.dim {
+            1 => self.make_child_n::<1>(k, ci),
+            2 => self.make_child_n::<2>(k, ci),
+            3 => self.make_child_n::<3>(k, ci),
+            4 => self.make_child_n::<4>(k, ci),
+            _ => self.make_child_n::<MAX_DIMS>(k, ci),
+        }
+    }
+
+    /// [`make_child`](Self::make_child) for a problem of `D` dimensions.
+    #[inline(always)]
+    fn make_child_n<const D: usize>(&mut self, k: usize, ci: usize) -> bool {
+        // `D == MAX_DIMS` is the catch-all for any dimension count.
+        let dim = if D == MAX_DIMS { self.s.dim } else { D };
         let p = self.fns[k].piece(ci);
         let info = self.s.info[k];
         let (parent, child) = (k * dim, (k + 1) * dim);
@@ -538,16 +632,20 @@ impl Search<'_, '_> {
         {
             return true;
         }
-        for j in level..n {
+        // The function that pruned last at this level goes first: it often does again.
+        let first = self.s.killer[level].clamp(level, n - 1);
+        for j in std::iter::once(first).chain((level..n).filter(|&j| j != first)) {
             let old = self.s.bound[row + j];
             self.s.stats.bound_queries += 1;
             let Some(m) = self.box_max(j, level) else {
+                self.s.killer[level] = j;
                 return false;
             };
             if m < old {
                 ub += m - old;
                 self.s.bound[row + j] = m;
                 if ub <= thresh {
+                    self.s.killer[level] = j;
                     return false;
                 }
             }
@@ -560,13 +658,26 @@ impl Search<'_, '_> {
     /// boundary cells are scanned piece by piece, and cells or pieces whose maximum
     /// cannot raise the value found so far are skipped.
     fn box_max(&self, j: usize, level: usize) -> Option<f64> {
+        match self.fns[j].dim() {
+            1 => self.box_max_n::<1>(j, level),
+            2 => self.box_max_n::<2>(j, level),
+            3 => self.box_max_n::<3>(j, level),
+            4 => self.box_max_n::<4>(j, level),
+            _ => self.box_max_n::<MAX_DIMS>(j, level),
+        }
+    }
+
+    /// [`box_max`](Self::box_max) for a function of `F` dimensions (`MAX_DIMS`: any).
+    #[inline(always)]
+    fn box_max_n<const F: usize>(&self, j: usize, level: usize) -> Option<f64> {
         let f = self.fns[j];
         let g = f.grid();
         let info = self.s.info[j];
-        let fdims = f.dim();
+        // `F == MAX_DIMS` is the catch-all for any dimension count.
+        let fdims = if F == MAX_DIMS { f.dim() } else { F };
         let dim = self.s.dim;
-        let mut qlo = [0u32; MAX_DIMS];
-        let mut qhi = [0u32; MAX_DIMS];
+        let mut qlo = [0u32; F];
+        let mut qhi = [0u32; F];
         let fdim = &self.s.fdim[j * MAX_DIMS..j * MAX_DIMS + dim];
         let (lo, hi) = (
             &self.s.lo[level * dim..(level + 1) * dim],
@@ -580,8 +691,8 @@ impl Search<'_, '_> {
             }
         }
         let (qlo, qhi) = (&qlo[..fdims], &qhi[..fdims]);
-        let mut clo = [0u32; MAX_DIMS];
-        let mut chi = [0u32; MAX_DIMS];
+        let mut clo = [0u32; F];
+        let mut chi = [0u32; F];
         g.cell_span(qlo, qhi, &mut clo[..fdims], &mut chi[..fdims]);
         if clo[..fdims] == chi[..fdims] {
             // One cell (the usual case deep in the tree): its maximum if the box
@@ -599,12 +710,12 @@ impl Search<'_, '_> {
                 cm
             } else {
                 let mut best = f64::NEG_INFINITY;
-                for &i in g.cell_members(c) {
-                    let i = i as usize;
-                    if f.piece_max(i) > best {
-                        if let Some(v) = f.piece(i).max_within(qlo, qhi) {
-                            best = best.max(v);
-                        }
+                for (&i, &mm) in g.cell_members(c).iter().zip(g.cell_member_max(c)) {
+                    if mm <= best {
+                        break;
+                    }
+                    if let Some(v) = f.piece(i as usize).max_within(qlo, qhi) {
+                        best = best.max(v);
                     }
                 }
                 if best == f64::NEG_INFINITY {
@@ -621,8 +732,8 @@ impl Search<'_, '_> {
             };
             return Some((best + info.shift) * info.scale);
         }
-        let mut ilo = [0u32; MAX_DIMS];
-        let mut ihi = [0u32; MAX_DIMS];
+        let mut ilo = [0u32; F];
+        let mut ihi = [0u32; F];
         for d in 0..fdims {
             (ilo[d], ihi[d]) = g.inner_cells(d, qlo[d], qhi[d]);
         }
@@ -642,17 +753,19 @@ impl Search<'_, '_> {
                 any = true;
                 return;
             }
-            for &i in g.cell_members(c) {
-                let i = i as usize;
-                if f.piece_max(i) <= best {
-                    // Cannot raise the maximum; it still proves the box is covered
-                    // if it overlaps, but another piece will show that too.
-                    if !any && f.piece(i).overlaps(qlo, qhi) {
-                        any = true;
+            for (&i, &mm) in g.cell_members(c).iter().zip(g.cell_member_max(c)) {
+                if mm <= best {
+                    // Nothing later in this cell can raise the maximum; what is
+                    // found so far already proves the box is met.
+                    if !any {
+                        any = g
+                            .cell_members(c)
+                            .iter()
+                            .any(|&i| f.piece(i as usize).overlaps(qlo, qhi));
                     }
-                    continue;
+                    break;
                 }
-                if let Some(v) = f.piece(i).max_within(qlo, qhi) {
+                if let Some(v) = f.piece(i as usize).max_within(qlo, qhi) {
                     any = true;
                     best = best.max(v);
                 }
@@ -667,12 +780,25 @@ impl Search<'_, '_> {
     /// Fills `cand[level]` with the pieces of `F[level]` overlapping the node box at
     /// `level`, each once, in ascending piece order.
     fn collect(&mut self, level: usize) {
+        match self.fns[level].dim() {
+            1 => self.collect_n::<1>(level),
+            2 => self.collect_n::<2>(level),
+            3 => self.collect_n::<3>(level),
+            4 => self.collect_n::<4>(level),
+            _ => self.collect_n::<MAX_DIMS>(level),
+        }
+    }
+
+    /// [`collect`](Self::collect) for a function of `F` dimensions.
+    #[inline(always)]
+    fn collect_n<const F: usize>(&mut self, level: usize) {
         let f = self.fns[level];
         let g = f.grid();
-        let fdims = f.dim();
+        // `F == MAX_DIMS` is the catch-all for any dimension count.
+        let fdims = if F == MAX_DIMS { f.dim() } else { F };
         let dim = self.s.dim;
-        let mut qlo = [0u32; MAX_DIMS];
-        let mut qhi = [0u32; MAX_DIMS];
+        let mut qlo = [0u32; F];
+        let mut qhi = [0u32; F];
         for pd in 0..dim {
             let fd = self.s.fdim[level * MAX_DIMS + pd];
             if fd != NONE {
@@ -681,12 +807,12 @@ impl Search<'_, '_> {
             }
         }
         let (qlo, qhi) = (&qlo[..fdims], &qhi[..fdims]);
-        let mut clo = [0u32; MAX_DIMS];
-        let mut chi = [0u32; MAX_DIMS];
+        let mut clo = [0u32; F];
+        let mut chi = [0u32; F];
         g.cell_span(qlo, qhi, &mut clo[..fdims], &mut chi[..fdims]);
         let mut cand = std::mem::take(&mut self.s.cand[level]);
         cand.clear();
-        let mut corner = [0u32; MAX_DIMS];
+        let mut corner = [0u32; F];
         g.for_each_cell(&clo[..fdims], &chi[..fdims], |c| {
             for &i in g.cell_members(c) {
                 let p = f.piece(i as usize);
