@@ -51,6 +51,7 @@ pub struct Helm {
     dedup: Dedup,
     mode_last: Option<String>,
     solver: Solver,
+    last_solution: Option<(Vec<String>, Vec<u32>)>,
     life: Vec<LifeEvent>,
     bhv_cnt_ever: u64,
     completed: Vec<String>,
@@ -200,6 +201,7 @@ impl Helm {
             dedup: Dedup::default(),
             mode_last: None,
             solver: Solver::new(),
+            last_solution: None,
             life: Vec::new(),
             bhv_cnt_ever: 0,
             completed: Vec::new(),
@@ -621,8 +623,23 @@ impl Helm {
             fns.sort_by(|a, b| a.0.cmp(&b.0));
             let refs: Vec<&IvpFunction> = fns.iter().map(|(_, f)| f).collect();
             match problem_domain(&self.domain, &refs) {
-                Ok(pd) => match self.solver.solve(&pd, &refs) {
+                Ok(pd) => match {
+                    // Seed the search with the previous decision when it was over the
+                    // same variables (a speed-up only; the optimum is unchanged).
+                    let hint = match &self.last_solution {
+                        Some((names, idx))
+                            if names.len() == pd.len()
+                                && names.iter().zip(pd.dims()).all(|(n, d)| n == d.name()) =>
+                        {
+                            Some(idx.as_slice())
+                        }
+                        _ => None,
+                    };
+                    self.solver.solve_from(&pd, &refs, hint)
+                } {
                     Ok(sol) => {
+                        let names = pd.dims().iter().map(|d| d.name().to_string()).collect();
+                        self.last_solution = Some((names, sol.indices.clone()));
                         let mut values = Vec::new();
                         for (d, v) in pd.dims().iter().zip(sol.values.iter()) {
                             values.push((d.name().to_string(), *v));
