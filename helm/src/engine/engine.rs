@@ -623,7 +623,7 @@ impl Helm {
             fns.sort_by(|a, b| a.0.cmp(&b.0));
             let refs: Vec<&IvpFunction> = fns.iter().map(|(_, f)| f).collect();
             match problem_domain(&self.domain, &refs) {
-                Ok(pd) => match {
+                Ok(pd) => {
                     // Seed the search with the previous decision when it was over the
                     // same variables (a speed-up only; the optimum is unchanged).
                     let hint = match &self.last_solution {
@@ -635,19 +635,21 @@ impl Helm {
                         }
                         _ => None,
                     };
-                    self.solver.solve_from(&pd, &refs, hint)
-                } {
-                    Ok(sol) => {
-                        let names = pd.dims().iter().map(|d| d.name().to_string()).collect();
-                        self.last_solution = Some((names, sol.indices.clone()));
-                        let mut values = Vec::new();
-                        for (d, v) in pd.dims().iter().zip(sol.values.iter()) {
-                            values.push((d.name().to_string(), *v));
+                    match self.solver.solve_from(&pd, &refs, hint) {
+                        Ok(sol) => {
+                            let names = pd.dims().iter().map(|d| d.name().to_string()).collect();
+                            self.last_solution = Some((names, sol.indices.clone()));
+                            let values = pd
+                                .dims()
+                                .iter()
+                                .zip(sol.values.iter())
+                                .map(|(d, v)| (d.name().to_string(), *v))
+                                .collect();
+                            decision = Some(Decision { values });
                         }
-                        decision = Some(Decision { values });
+                        Err(e) => halted = Some(format!("solver: {e}")),
                     }
-                    Err(e) => halted = Some(format!("solver: {e}")),
-                },
+                }
                 Err(e) => halted = Some(format!("{e}")),
             }
         }
