@@ -328,3 +328,32 @@ fn determinism_two_runs_identical() {
     let b = run("spawn.bhv", "spawn.script", 15.0, "spawn");
     assert_eq!(format!("{a:?}"), format!("{b:?}"));
 }
+
+#[test]
+fn spawn_with_invalid_name_aborts() {
+    let mission = parse_bhv_file(&data("spawn.bhv")).unwrap();
+    let mut helm = Helm::new(config(), mission).unwrap();
+    let mut nav = vec![
+        Mail::new("NAV_X", 0.0, 0.0),
+        Mail::new("NAV_Y", 0.0, 0.0),
+        Mail::new("NAV_HEADING", 0.0, 0.0),
+        Mail::new("NAV_SPEED", 0.0, 0.0),
+        Mail::new("MOOS_MANUAL_OVERRIDE", "false", 0.0),
+    ];
+    helm.tick(0.0, &nav);
+    nav.clear();
+    nav.push(Mail::new("CONTACT_INFO", "name=bad name # heading=3", 1.0));
+    let out = helm.tick(1.5, &nav);
+    let life: Vec<String> = out
+        .posts
+        .iter()
+        .filter(|p| p.var == "IVPHELM_LIFE_EVENT")
+        .map(|p| value_text(&p.value))
+        .collect();
+    assert!(
+        life.iter()
+            .any(|l| l.contains("bname=avoid_bad name") && l.contains("event=abort")),
+        "{life:?}"
+    );
+    assert!(!helm.behavior_names().iter().any(|n| n.contains("bad")));
+}

@@ -363,8 +363,12 @@ pub fn spawn_from_template(
     } else {
         format!("{prefix}{u}")
     };
-    core.name = full.clone();
-    core.params.name = Some(full);
+    // Through the generic handler, so an invalid name aborts the spawn.
+    match core.set_generic("name", &full) {
+        Ok(true) => {}
+        Ok(false) => return Err(format!("bad name `{full}`")),
+        Err(e) => return Err(e),
+    }
     core.spawn_prefix = Some(prefix);
     let parsed = parse_update_string(s);
     for p in &parsed.pairs {
