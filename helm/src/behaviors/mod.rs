@@ -33,6 +33,8 @@ pub struct BhvCtx<'a> {
     pub now: f64,
     /// Helm iteration number.
     pub iteration: u64,
+    /// The contact ledger (other vehicles' latest reports, §4.13).
+    pub contacts: &'a crate::engine::ContactLedger,
 }
 
 /// One buffered behaviour post.

@@ -16,6 +16,7 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use super::behavior_set::{build_from_spec, produce_of, spawn_from_template, Slot, UpdateResult};
 use super::config::HelmConfig;
+use super::ledger::ContactLedger;
 use super::posts::{Dedup, LifeEvent, LifeKind, Post};
 use super::{BehaviorReport, Decision, Error, HelmState, Mail, Output};
 use crate::behaviors::{BhvCtx, RunState};
@@ -51,6 +52,7 @@ pub struct Helm {
     dedup: Dedup,
     mode_last: Option<String>,
     solver: Solver,
+    ledger: ContactLedger,
     last_solution: Option<(Vec<String>, Vec<u32>)>,
     life: Vec<LifeEvent>,
     bhv_cnt_ever: u64,
@@ -201,6 +203,7 @@ impl Helm {
             dedup: Dedup::default(),
             mode_last: None,
             solver: Solver::new(),
+            ledger: ContactLedger::new(),
             last_solution: None,
             life: Vec::new(),
             bhv_cnt_ever: 0,
@@ -398,11 +401,54 @@ impl Helm {
             if m.var == "HELM_MAP_CLEAR" {
                 self.map_clear_pending = true;
             }
+            if matches!(
+                m.var.as_str(),
+                "NODE_REPORT" | "AIS_REPORT" | "AIS_REPORT_LOCAL" | "NODE_REPORT_LOCAL"
+            ) {
+                if let Value::Str(text) = &m.value {
+                    self.node_report(&m.var, text, now);
+                }
+            }
             if m.src_aux == "HELM_VAR_INIT" {
                 continue;
             }
             self.info.set_value(&m.var, &m.value, m.time);
         }
+    }
+
+    /// Records a node report: contacts go to the ledger, and every report sets
+    /// `<VNAME>_NAV_GROUP` / `_NAV_TYPE` (the ownship report also `_NAV_COLOR` and
+    /// `_NAV_LENGTH`) in the InfoBuffer (§4.3).
+    fn node_report(&mut self, var: &str, text: &str, now: f64) {
+        let Ok(r) = crate::geometry::NodeReport::parse(text) else {
+            return;
+        };
+        if r.name.is_empty() {
+            return;
+        }
+        let up = r.name.to_ascii_uppercase();
+        if !r.group.is_empty() {
+            self.info.set_str(&format!("{up}_NAV_GROUP"), &r.group, now);
+        }
+        if !r.vtype.is_empty() {
+            self.info.set_str(&format!("{up}_NAV_TYPE"), &r.vtype, now);
+        }
+        if var == "NODE_REPORT_LOCAL" {
+            if !r.color.is_empty() {
+                self.info.set_str(&format!("{up}_NAV_COLOR"), &r.color, now);
+            }
+            if let Some(l) = r.length {
+                self.info.set_double(&format!("{up}_NAV_LENGTH"), l, now);
+            }
+        } else {
+            // A rejected report is dropped, as in the reference.
+            let _ = self.ledger.process(text, &self.cfg.ownship, now);
+        }
+    }
+
+    /// The contact ledger.
+    pub fn contacts(&self) -> &ContactLedger {
+        &self.ledger
     }
 
     fn post_allstop(&mut self, msg: &str, posts: &mut Vec<Post>) {
@@ -480,6 +526,9 @@ impl Helm {
             }
         }
         self.info.set_time(now);
+        // Step 7: ledger upkeep and summary.
+        self.ledger.clear_stale(now, self.cfg.contact_max_age, &[]);
+        posts.push(Post::new("IVPHELM_LEDGER_SUMMARY", self.ledger.summary()));
         // Step 8: control.
         if !self.has_control {
             self.post_allstop("ManualOverride", posts);
@@ -589,6 +638,7 @@ impl Helm {
                 helm_domain: &self.domain,
                 now,
                 iteration: iter,
+                contacts: &self.ledger,
             };
             let f = produce_of(slot, &ctx, rel, &mut updates);
             match slot.core.state {

@@ -5,17 +5,20 @@
 //! * [`engine`]: [`Helm`] with `new` / `startup` / `tick` (§4.2–§4.12).
 //! * [`behavior_set`]: run-state machine, updates, durations, spawning (§4.7, §7).
 //! * [`posts`]: posts, dedup, life events (§4.8, §4.10).
+//! * [`ledger`]: the contact ledger fed by `NODE_REPORT`s (§4.13).
 //! * [`replay`]: `t VAR=VAL` scripts and reference-trace replay with match rates.
 
 pub mod behavior_set;
 pub mod config;
 #[allow(clippy::module_inception)]
 pub mod engine;
+pub mod ledger;
 pub mod posts;
 pub mod replay;
 
 pub use config::HelmConfig;
 pub use engine::{desired_var, Helm};
+pub use ledger::{ContactLedger, ContactRecord};
 pub use posts::{LifeEvent, LifeKind, Post};
 
 use crate::behaviors::RunState;

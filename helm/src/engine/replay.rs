@@ -631,7 +631,7 @@ pub fn endflag_vars(mission: &MissionSpec) -> Vec<String> {
 }
 
 /// The variables whose post sequences a trace replay compares: WPT_INDEX, WPT_STAT,
-/// IVPHELM_BHV_ACTIVE, BHV_WARNING, BHV_ERROR, then the endflag variables, then every
+/// IVPHELM_BHV_ACTIVE, BHV_WARNING, BHV_ERROR, IVPHELM_LEDGER_SUMMARY, then the endflag variables, then every
 /// other variable the mission writes (flags of all kinds, mode variables, initialize).
 pub fn compared_vars(mission: &MissionSpec) -> Vec<String> {
     let mut v: Vec<String> = [
@@ -640,6 +640,7 @@ pub fn compared_vars(mission: &MissionSpec) -> Vec<String> {
         "IVPHELM_BHV_ACTIVE",
         "BHV_WARNING",
         "BHV_ERROR",
+        "IVPHELM_LEDGER_SUMMARY",
     ]
     .iter()
     .map(|s| s.to_string())
