@@ -95,7 +95,10 @@ fn run(bhv: &str, script: &str, end: f64, golden: &str) -> Vec<(f64, Output)> {
     let mut last_state = String::new();
     for (t, o) in &outs {
         for p in &o.posts {
-            if p.var.starts_with("VIEW_") || p.var == "IVPHELM_SUMMARY" {
+            if p.var.starts_with("VIEW_")
+                || p.var == "IVPHELM_SUMMARY"
+                || p.var == "IVPHELM_LEDGER_SUMMARY"
+            {
                 continue;
             }
             let v = value_text(&p.value);
