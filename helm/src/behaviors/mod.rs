@@ -121,6 +121,16 @@ pub trait Behavior: std::fmt::Debug + Send {
     }
     /// Produces this iteration's objective function, if any.
     fn on_run_state(&mut self, core: &mut BehaviorCore, ctx: &BhvCtx) -> Option<IvpFunction>;
+    /// The contact this behaviour is about (contact behaviours, §5.4 `contact`). A
+    /// dynamically spawned behaviour whose contact has left the ledger completes
+    /// (§4.7), and the ledger keeps named contacts twice as long (§4.13).
+    fn contact_name(&self) -> Option<&str> {
+        None
+    }
+    /// Text for the `post_mortem=` field of the behaviour's death life event (§7.3).
+    fn post_mortem(&self) -> String {
+        String::new()
+    }
     /// Behaviour-specific macro (§5.7), consulted before the generic ones.
     fn macro_value(&self, _name: &str) -> Option<String> {
         None

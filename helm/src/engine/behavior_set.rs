@@ -177,6 +177,14 @@ fn duration_exceeded(core: &mut BehaviorCore, now: f64) -> bool {
 /// `isRunnable()` (§4.7).
 fn is_runnable(slot: &mut Slot, ctx: &BhvCtx) -> RunState {
     let core = &mut slot.core;
+    if core.spawn_prefix.is_some() && !core.completed {
+        if let Some(c) = slot.bhv.contact_name() {
+            if ctx.contacts.get(c).is_none() {
+                let bhv = &slot.bhv;
+                core.set_complete(ctx.info, &|n| bhv.macro_value(n));
+            }
+        }
+    }
     if core.completed {
         return RunState::Completed;
     }

@@ -8,9 +8,16 @@
 //! posts, behaviour posts through the dedup filter (§4.8), removal of completed
 //! behaviours with life events (§7.3–§7.4), reports, all-stop (§4.9) and `DESIRED_*`.
 //!
-//! Not built here: the contact ledger (§4.13) and `NODE_REPORT` handling, standby
-//! helms, `RESTART_HELM`, `hold_on_apps`, `BHV_ABLE_FILTER`, CPU/timing report values
-//! (the helm reads no clock, so `IVPHELM_CPU`/`*_CPU` are not posted).
+//! Contacts: `NODE_REPORT`/`AIS_REPORT` mail feeds the [`ContactLedger`] (§4.13),
+//! cleared of stale contacts and summarised (`IVPHELM_LEDGER_SUMMARY`) every iteration
+//! once nav is known; spawned contact behaviours complete when their contact leaves it.
+//!
+//! Not built here: standby helms (`standby`, `DisabledByStandbyHelm`), `RESTART_HELM`,
+//! `hold_on_apps`, `BHV_ABLE_FILTER`, the platform model (`TURN_RATE`),
+//! `IVPHELM_REGISTER`, the `nav_grace` warning, and CPU/timing report values (the helm
+//! reads no clock, so `IVPHELM_CPU`/`*_CPU` are not posted and the summary has no timing
+//! fields). `goals_mandatory` treats every behaviour as a goal behaviour (no behaviour
+//! here is a constraint).
 
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -527,7 +534,13 @@ impl Helm {
         }
         self.info.set_time(now);
         // Step 7: ledger upkeep and summary.
-        self.ledger.clear_stale(now, self.cfg.contact_max_age, &[]);
+        let keep: Vec<String> = self
+            .slots
+            .iter()
+            .filter_map(|s| s.bhv.contact_name().map(str::to_string))
+            .collect();
+        self.ledger
+            .clear_stale(now, self.cfg.contact_max_age, &keep);
         posts.push(Post::new("IVPHELM_LEDGER_SUMMARY", self.ledger.summary()));
         // Step 8: control.
         if !self.has_control {
@@ -782,7 +795,7 @@ impl Helm {
                 btype: slot.core.kind.clone(),
                 kind: LifeKind::Death,
                 seed: String::new(),
-                post_mortem: String::new(),
+                post_mortem: slot.bhv.post_mortem(),
             });
         }
         // Step 17: life events.
