@@ -397,3 +397,175 @@ pub fn spawn_from_template(
         seed: s.to_string(),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::behaviors::BehaviorCore;
+    use crate::engine::ContactLedger;
+    use crate::ivp::{Domain, Piece};
+
+    /// A behaviour that produces a flat speed function and may name a contact.
+    #[derive(Debug)]
+    struct Probe {
+        contact: Option<String>,
+    }
+
+    impl Behavior for Probe {
+        fn kind(&self) -> &'static str {
+            "BHV_Probe"
+        }
+        fn sub_domain_vars(&self) -> &'static [&'static str] {
+            &["speed"]
+        }
+        fn set_param(&mut self, _c: &mut BehaviorCore, p: &str, v: &str) -> bool {
+            if p == "contact" {
+                self.contact = Some(v.to_string());
+                return true;
+            }
+            false
+        }
+        fn on_run_state(&mut self, core: &mut BehaviorCore, _ctx: &BhvCtx) -> Option<IvpFunction> {
+            let mut f = IvpFunction::new(
+                core.domain.clone(),
+                [Piece::constant(vec![0], vec![4], 1.0)],
+            )
+            .ok()?;
+            f.set_pwt(core.pwt);
+            Some(f)
+        }
+        fn contact_name(&self) -> Option<&str> {
+            self.contact.as_deref()
+        }
+    }
+
+    fn domain() -> Domain {
+        "speed:0:4:5".parse().unwrap()
+    }
+
+    fn slot(lines: &[(&str, &str)]) -> Slot {
+        let d = domain();
+        let mut bhv: Box<dyn Behavior> = Box::new(Probe { contact: None });
+        let mut core = BehaviorCore::new("BHV_Probe", &d, &["speed"]);
+        core.name = "p".into();
+        for (k, v) in lines {
+            apply_param(bhv.as_mut(), &mut core, k, v).unwrap();
+        }
+        Slot {
+            bhv,
+            core,
+            last_fn: None,
+            seed: String::new(),
+        }
+    }
+
+    fn run(
+        s: &mut Slot,
+        info: &InfoBuffer,
+        now: f64,
+    ) -> (Option<IvpFunction>, Vec<(String, Value)>) {
+        let d = domain();
+        let ledger = ContactLedger::new();
+        let ctx = BhvCtx {
+            info,
+            helm_domain: &d,
+            now,
+            iteration: 1,
+            contacts: &ledger,
+        };
+        let mut upd = Vec::new();
+        let f = produce_of(s, &ctx, now, &mut upd);
+        let posts = std::mem::take(&mut s.core.posts)
+            .into_iter()
+            .filter(|p| p.var != "BHV_STATUS")
+            .map(|p| (p.var, p.value))
+            .collect();
+        (f, posts)
+    }
+
+    fn s(v: &str) -> Value {
+        Value::Str(v.into())
+    }
+
+    #[test]
+    fn flags_follow_the_state_machine() {
+        let mut sl = slot(&[
+            ("condition", "GO = true"),
+            ("runflag", "R = 1"),
+            ("idleflag", "I = 1"),
+            ("activeflag", "A = 1"),
+            ("inactiveflag", "N = 1"),
+            ("configflag", "C = 1"),
+            ("spawnxflag", "X = 1"),
+        ]);
+        let mut info = InfoBuffer::new(0.0);
+        let (f, p) = run(&mut sl, &info, 0.0);
+        assert!(f.is_none());
+        assert_eq!(sl.core.state, RunState::Idle);
+        let vars: Vec<&str> = p.iter().map(|(v, _)| v.as_str()).collect();
+        assert_eq!(vars, ["C", "I", "N", "X"]);
+        info.set_str("GO", "true", 1.0);
+        let (f, p) = run(&mut sl, &info, 1.0);
+        assert!(f.is_some());
+        assert_eq!(sl.core.state, RunState::Active);
+        let vars: Vec<&str> = p.iter().map(|(v, _)| v.as_str()).collect();
+        assert_eq!(vars, ["R", "A"]);
+        let (_, p) = run(&mut sl, &info, 2.0);
+        assert!(p.is_empty(), "{p:?}");
+        info.set_str("GO", "false", 3.0);
+        let (_, p) = run(&mut sl, &info, 3.0);
+        let vars: Vec<&str> = p.iter().map(|(v, _)| v.as_str()).collect();
+        assert_eq!(vars, ["I", "N"]);
+    }
+
+    #[test]
+    fn duration_completes_and_reset_restarts() {
+        let mut sl = slot(&[
+            ("duration", "2"),
+            ("endflag", "DONE = $[BHVNAME]"),
+            ("perpetual", "true"),
+            ("duration_reset", "RST = go"),
+            ("duration_status", "LEFT"),
+        ]);
+        let mut info = InfoBuffer::new(0.0);
+        let (f, _) = run(&mut sl, &info, 0.0);
+        assert!(f.is_some());
+        let (_, p) = run(&mut sl, &info, 1.0);
+        assert!(p.contains(&("LEFT".into(), Value::Double(1.0))), "{p:?}");
+        let (_, p) = run(&mut sl, &info, 2.0);
+        assert!(p.contains(&("DONE".into(), s("p"))), "{p:?}");
+        assert!(!sl.core.completed, "perpetual");
+        // The clock restarts at once for a perpetual behaviour.
+        let (f, p) = run(&mut sl, &info, 2.5);
+        assert!(f.is_some());
+        assert!(!p.iter().any(|(v, _)| v == "DONE"), "{p:?}");
+        info.set_time(3.0);
+        info.set_str("RST", "go", 3.0);
+        let (_, _) = run(&mut sl, &info, 3.0);
+        let (_, p) = run(&mut sl, &info, 4.9);
+        assert!(!p.iter().any(|(v, _)| v == "DONE"), "reset at 3.0: {p:?}");
+        let (_, p) = run(&mut sl, &info, 5.0);
+        assert!(p.iter().any(|(v, _)| v == "DONE"), "{p:?}");
+    }
+
+    #[test]
+    fn nostarve_idles_and_spawned_contact_behaviour_completes() {
+        let mut sl = slot(&[("nostarve", "FEED,1")]);
+        let mut info = InfoBuffer::new(0.0);
+        run(&mut sl, &info, 0.0);
+        assert_eq!(sl.core.state, RunState::Idle);
+        info.set_double("FEED", 1.0, 0.0);
+        run(&mut sl, &info, 0.5);
+        assert_eq!(sl.core.state, RunState::Active);
+        info.set_time(2.0);
+        run(&mut sl, &info, 2.0);
+        assert_eq!(sl.core.state, RunState::Idle, "FEED older than 1 s");
+
+        let mut c = slot(&[("contact", "gilda"), ("endflag", "GONE = 1")]);
+        c.core.spawn_prefix = Some("p".into());
+        let (f, p) = run(&mut c, &info, 3.0);
+        assert!(f.is_none());
+        assert_eq!(c.core.state, RunState::Completed);
+        assert!(p.contains(&("GONE".into(), Value::Double(1.0))));
+    }
+}
