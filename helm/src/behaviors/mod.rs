@@ -127,6 +127,11 @@ pub trait Behavior: std::fmt::Debug + Send {
     fn contact_name(&self) -> Option<&str> {
         None
     }
+    /// True if `BHV_ABLE_FILTER` may disable/enable/expunge this behaviour (contact
+    /// behaviours with `can_disable = true`, §8.12).
+    fn can_disable(&self) -> bool {
+        false
+    }
     /// Text for the `post_mortem=` field of the behaviour's death life event (§7.3).
     fn post_mortem(&self) -> String {
         String::new()

@@ -13,7 +13,7 @@
 //! once nav is known; spawned contact behaviours complete when their contact leaves it.
 //!
 //! Not built here: standby helms (`standby`, `DisabledByStandbyHelm`), `RESTART_HELM`,
-//! `hold_on_apps`, `BHV_ABLE_FILTER`, the platform model (`TURN_RATE`),
+//! `hold_on_apps`, disable/enable flags, the platform model (`TURN_RATE`),
 //! `IVPHELM_REGISTER`, the `nav_grace` warning, and CPU/timing report values (the helm
 //! reads no clock, so `IVPHELM_CPU`/`*_CPU` are not posted and the summary has no timing
 //! fields). `goals_mandatory` treats every behaviour as a goal behaviour (no behaviour
@@ -60,6 +60,7 @@ pub struct Helm {
     mode_last: Option<String>,
     solver: Solver,
     ledger: ContactLedger,
+    disabled_contacts: Vec<String>,
     last_solution: Option<(Vec<String>, Vec<u32>)>,
     life: Vec<LifeEvent>,
     bhv_cnt_ever: u64,
@@ -211,6 +212,7 @@ impl Helm {
             mode_last: None,
             solver: Solver::new(),
             ledger: ContactLedger::new(),
+            disabled_contacts: Vec::new(),
             last_solution: None,
             life: Vec::new(),
             bhv_cnt_ever: 0,
@@ -408,6 +410,11 @@ impl Helm {
             if m.var == "HELM_MAP_CLEAR" {
                 self.map_clear_pending = true;
             }
+            if m.var == "BHV_ABLE_FILTER" {
+                if let Value::Str(f) = &m.value {
+                    self.able_filter(f);
+                }
+            }
             if matches!(
                 m.var.as_str(),
                 "NODE_REPORT" | "AIS_REPORT" | "AIS_REPORT_LOCAL" | "NODE_REPORT_LOCAL"
@@ -450,6 +457,67 @@ impl Helm {
         } else {
             // A rejected report is dropped, as in the reference.
             let _ = self.ledger.process(text, &self.cfg.ownship, now);
+        }
+    }
+
+    /// `BHV_ABLE_FILTER = action=disable|enable|expunge, contact=<n> | bhv_type=<t> |
+    /// vsource=<s>` (§8.12), applied to behaviours that allow it. Disabled contact
+    /// names (up to 200) are remembered and applied to later spawns.
+    fn able_filter(&mut self, text: &str) {
+        let mut action = "";
+        let (mut contact, mut btype, mut vsource) = (None, None, None);
+        for part in text.split(',') {
+            let Some((k, v)) = part.split_once('=') else {
+                return;
+            };
+            let v = v.trim();
+            match k.trim().to_ascii_lowercase().as_str() {
+                "action" => action = v,
+                "contact" => contact = Some(v.to_string()),
+                "bhv_type" => btype = Some(v.to_string()),
+                "vsource" => vsource = Some(v.to_string()),
+                _ => return,
+            }
+        }
+        let action = action.to_ascii_lowercase();
+        if !matches!(action.as_str(), "disable" | "enable" | "expunge") {
+            return;
+        }
+        if let Some(c) = &contact {
+            self.disabled_contacts.retain(|x| x != c);
+            if action == "disable" {
+                self.disabled_contacts.push(c.clone());
+                if self.disabled_contacts.len() > 200 {
+                    self.disabled_contacts.remove(0);
+                }
+            }
+        }
+        for slot in &mut self.slots {
+            if !slot.bhv.can_disable() {
+                continue;
+            }
+            let cn = slot.bhv.contact_name().map(str::to_string);
+            let hit = match (&contact, &btype, &vsource) {
+                (Some(c), _, _) => cn.as_deref() == Some(c.as_str()),
+                (_, Some(t), _) => slot.core.kind.eq_ignore_ascii_case(t),
+                (_, _, Some(v)) => cn
+                    .as_deref()
+                    .and_then(|c| self.ledger.get(c))
+                    .is_some_and(|r| r.vsource == *v),
+                _ => false,
+            };
+            if !hit {
+                continue;
+            }
+            match action.as_str() {
+                "disable" => slot.core.disabled = true,
+                "enable" => slot.core.disabled = false,
+                _ => {
+                    let bhv = &slot.bhv;
+                    slot.core.set_complete(&self.info, &|n| bhv.macro_value(n));
+                    slot.core.completed = true;
+                }
+            }
         }
     }
 
@@ -602,6 +670,13 @@ impl Helm {
                             &slot.core.kind,
                             self.bhv_cnt_ever + 1,
                         );
+                        if let Some(c) = slot.bhv.contact_name() {
+                            if slot.bhv.can_disable()
+                                && self.disabled_contacts.iter().any(|d| d == c)
+                            {
+                                slot.core.disabled = true;
+                            }
+                        }
                         self.templates[ti].1 += 1;
                         self.bhv_cnt_ever += 1;
                         self.life.push(LifeEvent {
@@ -1090,6 +1165,82 @@ mod tests {
         );
         assert_eq!(o.reports.len(), 1, "the waypoint did not run");
         assert_eq!(var(&o, "DESIRED_HEADING"), [&Value::Double(0.0)]);
+    }
+
+    /// A contact behaviour stand-in that can be disabled.
+    #[derive(Debug)]
+    struct Contacty;
+
+    impl crate::behaviors::Behavior for Contacty {
+        fn kind(&self) -> &'static str {
+            "BHV_Contacty"
+        }
+        fn sub_domain_vars(&self) -> &'static [&'static str] {
+            &["speed"]
+        }
+        fn set_param(
+            &mut self,
+            _c: &mut crate::behaviors::BehaviorCore,
+            _p: &str,
+            _v: &str,
+        ) -> bool {
+            false
+        }
+        fn on_run_state(
+            &mut self,
+            core: &mut crate::behaviors::BehaviorCore,
+            _ctx: &BhvCtx,
+        ) -> Option<IvpFunction> {
+            crate::behaviors::zaic_peak(
+                &core.domain,
+                "speed",
+                1.0,
+                0.0,
+                1.0,
+                0.0,
+                0.0,
+                100.0,
+                false,
+            )
+        }
+        fn contact_name(&self) -> Option<&str> {
+            Some("gilda")
+        }
+        fn can_disable(&self) -> bool {
+            true
+        }
+    }
+
+    #[test]
+    fn able_filter_disables_enables_and_expunges() {
+        let mut h = Helm::new(cfg(), parse_bhv(WPT, "t").unwrap()).unwrap();
+        let mut core = crate::behaviors::BehaviorCore::new("BHV_Contacty", &h.domain, &["speed"]);
+        core.name = "c".into();
+        h.slots.push(Slot {
+            bhv: Box::new(Contacty),
+            core,
+            last_fn: None,
+            seed: String::new(),
+        });
+        let mut m = nav(0.0);
+        m.push(Mail::new("MOOS_MANUAL_OVERRIDE", "false", 0.0));
+        h.tick(0.0, &m);
+        let state = |o: &Output| o.reports.iter().find(|r| r.name == "c").map(|r| r.state);
+        let o = h.tick(1.0, &[]);
+        assert_eq!(state(&o), Some(RunState::Active));
+        let f = |a: &str| Mail::new("BHV_ABLE_FILTER", format!("action={a},contact=gilda"), 1.0);
+        let o = h.tick(1.25, &[f("disable")]);
+        assert_eq!(state(&o), Some(RunState::Disabled));
+        let o = h.tick(1.5, &[f("enable")]);
+        assert_eq!(state(&o), Some(RunState::Active));
+        let o = h.tick(1.75, &[f("expunge")]);
+        assert_eq!(state(&o), Some(RunState::Completed));
+        assert!(var(&o, "IVPHELM_LIFE_EVENT")
+            .iter()
+            .any(|v| matches!(v, Value::Str(s) if s.contains("bname=c,") && s.contains("death"))));
+        assert_eq!(h.behavior_names(), ["w"]);
+        // Bad filters are ignored.
+        h.tick(2.0, &[Mail::new("BHV_ABLE_FILTER", "action=boom", 2.0)]);
     }
 
     #[test]
