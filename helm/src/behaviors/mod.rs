@@ -667,6 +667,44 @@ mod tests {
     }
 
     #[test]
+    fn offboard_flags_become_node_messages() {
+        let (_, mut core) =
+            build_behavior("BHV_ConstantSpeed", &dom(), "abe", [("name", "cs")]).unwrap();
+        let info = InfoBuffer::new(0.0);
+        let flags = vec![
+            FlagSpec::parse("#all SAY = hi, there").unwrap(),
+            FlagSpec::parse("#all+ N = 2").unwrap(),
+        ];
+        core.post_flags(&flags, true, &info, &|_| None);
+        let v: Vec<(String, Value)> = core
+            .posts
+            .iter()
+            .map(|p| (p.var.clone(), p.value.clone()))
+            .collect();
+        assert_eq!(
+            v,
+            [
+                (
+                    "NODE_MESSAGE_LOCAL".to_string(),
+                    Value::Str(
+                        "src_node=abe,dest_node=all,src_app=pHelmIvP,src_bhv=cs,var_name=SAY,\
+                         string_val=\"hi, there\",string_val_quoted=true"
+                            .into()
+                    )
+                ),
+                (
+                    "NODE_MESSAGE_LOCAL".to_string(),
+                    Value::Str(
+                        "src_node=abe,dest_node=all,src_app=pHelmIvP,src_bhv=cs,var_name=N,double_val=2"
+                            .into()
+                    )
+                ),
+                ("N".to_string(), Value::Double(2.0)),
+            ]
+        );
+    }
+
+    #[test]
     fn flags_expand_macros_and_conditions() {
         let (_, mut core) =
             build_behavior("BHV_ConstantSpeed", &dom(), "alpha", [("name", "cs")]).unwrap();
