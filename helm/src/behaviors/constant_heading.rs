@@ -93,8 +93,7 @@ impl Behavior for ConstantHeading {
         if let Some(h) = nav {
             if self.complete_thresh >= 0.0 && heading_error(self.heading, h) < self.complete_thresh
             {
-                let me = self.clone();
-                core.set_complete(ctx.info, &|n| me.macro_value(n));
+                core.set_complete(ctx.info, &|n| self.macro_value(n));
                 return None;
             }
         }

@@ -449,8 +449,7 @@ impl Waypoint {
     }
 
     fn post_wpt_flags(&self, core: &mut BehaviorCore, ctx: &BhvCtx) {
-        let me = self.clone();
-        core.post_flags(&self.wpt_flags, false, ctx.info, &|n| me.macro_value(n));
+        core.post_flags(&self.wpt_flags, false, ctx.info, &|n| self.macro_value(n));
     }
 
     fn build_of(&mut self, core: &BehaviorCore) -> Option<IvpFunction> {
@@ -848,16 +847,11 @@ impl Behavior for Waypoint {
                     format!("behavior-name={},{}", core.name, step_name(step)),
                 );
             }
-            let me = self.clone();
-            core.post_flags(&self.cycle_flags, true, ctx.info, &|n| me.macro_value(n));
-            if let Some(var) = self.out_var(&self.var_cyindex) {
-                let _ = var;
-            }
+            core.post_flags(&self.cycle_flags, true, ctx.info, &|n| self.macro_value(n));
         }
         if step == Step::Completed {
             self.prevpt = self.previous_point();
-            let me = self.clone();
-            core.set_complete(ctx.info, &|n| me.macro_value(n));
+            core.set_complete(ctx.info, &|n| self.macro_value(n));
             self.mark = None;
             if core.perpetual {
                 self.engine.reset_for_new_traversal();
