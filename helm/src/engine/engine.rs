@@ -1114,6 +1114,13 @@ mod tests {
     }
 
     #[test]
+    fn helm_is_send() {
+        fn send<T: Send>() {}
+        send::<Helm>();
+        send::<Output>();
+    }
+
+    #[test]
     fn gates_nav_control_and_first_second() {
         let mut h = Helm::new(cfg(), parse_bhv(WPT, "t").unwrap()).unwrap();
         let o = h.tick(0.0, &[]);
