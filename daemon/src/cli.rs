@@ -234,11 +234,9 @@ pub enum CliError {
     Sim(#[from] crate::sim::SimError),
 }
 
-/// The helm `backseat sim` uses.
+/// The helm `backseat sim` uses: the helm engine.
 pub fn sim_helm() -> crate::sim::HelmFactory {
-    crate::sim::no_helm(
-        "the helm engine is not part of this build yet (it lands with the engine branch)",
-    )
+    crate::sim::engine_helm::engine_helm()
 }
 
 fn parse_kv(s: &str) -> Result<(String, String), CliError> {

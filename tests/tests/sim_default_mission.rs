@@ -1,6 +1,6 @@
 //! `backseat sim` with no arguments: the bundled mission, with the real helm, finishes
 //! (survey, speed update, loiter lap, return, `MISSION=complete`), and the same mission,
-//! seed and flags give byte-identical logs. Skips where the helm engine is not built in.
+//! seed and flags give byte-identical logs.
 
 use std::path::PathBuf;
 
@@ -9,20 +9,14 @@ use backseat::cli::{sim_options, Cli, Command};
 use backseat::sim;
 use clap::Parser;
 
-fn run_default(out: &std::path::Path) -> Option<sim::SimRun> {
+fn run_default(out: &std::path::Path) -> sim::SimRun {
     let cli = Cli::try_parse_from(["backseat", "sim", "--out", &out.display().to_string()])
         .expect("arguments parse");
     let Command::Sim(args) = cli.command else {
         panic!("not sim");
     };
     let opts = sim_options(&args).expect("options");
-    match sim::run(&opts, |_| {}) {
-        Err(e) if e.to_string().contains("not part of this build") => {
-            println!("skipping: {e}");
-            None
-        }
-        r => Some(r.expect("default mission runs")),
-    }
+    sim::run(&opts, |_| {}).expect("default mission runs")
 }
 
 fn tmp(name: &str) -> PathBuf {
@@ -32,9 +26,7 @@ fn tmp(name: &str) -> PathBuf {
 #[test]
 fn default_mission_completes() {
     let out = tmp("run");
-    let Some(run) = run_default(&out) else {
-        return;
-    };
+    let run = run_default(&out);
     let s = &run.summary;
     let text = s.to_string();
     let v = &s.vehicles[0];
@@ -72,10 +64,8 @@ fn default_mission_completes() {
 #[test]
 fn default_mission_logs_are_deterministic() {
     let (a, b) = (tmp("det_a"), tmp("det_b"));
-    if run_default(&a).is_none() {
-        return;
-    }
-    run_default(&b).unwrap();
+    run_default(&a);
+    run_default(&b);
     for f in ["backseat_demo_bravo.alog", "backseat_demo.svg"] {
         let x = std::fs::read(a.join(f)).unwrap();
         let y = std::fs::read(b.join(f)).unwrap();

@@ -44,13 +44,7 @@ fn s1_alpha_meets_the_acceptance_criteria() {
     );
     o.out_dir = Some(out.clone());
     o.duration = Duration::from_secs(900);
-    let run = match sim::run(&o, |_| {}) {
-        Err(e) if e.to_string().contains("not part of this build") => {
-            println!("skipping s1_alpha acceptance: {e}");
-            return;
-        }
-        r => r.expect("s1_alpha runs"),
-    };
+    let run = sim::run(&o, |_| {}).expect("s1_alpha runs");
     let s = &run.summary;
     let v = &s.vehicles[0];
     let text = s.to_string();

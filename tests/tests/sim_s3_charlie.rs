@@ -43,10 +43,7 @@ fn s3_charlie_modes_loiter_return_station_keep() {
     o.until = Some("MODE = INACTIVE".into());
     o.duration = Duration::from_secs(900);
     let run = match sim::run(&o, |_| {}) {
-        Err(e)
-            if e.to_string().contains("not part of this build")
-                || e.to_string().contains("unknown behavior type") =>
-        {
+        Err(e) if e.to_string().contains("unknown behavior type") => {
             println!("skipping s3_charlie acceptance: {e}");
             return;
         }

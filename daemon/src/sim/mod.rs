@@ -11,6 +11,7 @@
 //! stops when the mission ends; [`plot`](crate::plot) draws the tracks.
 //!
 //! * [`apps`]: the app adapters (and the [`HelmCore`] trait the helm plugs into).
+//! * [`engine_helm`]: the helm engine as a [`HelmCore`].
 //! * [`runner`]: the deterministic scheduler.
 //! * [`summary`]: what happened.
 //! * [`mission`]: the bundled default mission.
@@ -20,6 +21,7 @@
 //! same mission, seed and flags give byte-identical logs.
 
 pub mod apps;
+pub mod engine_helm;
 pub mod mission;
 pub mod runner;
 pub mod summary;
