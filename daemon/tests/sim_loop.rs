@@ -61,6 +61,9 @@ fn scripted_run_moves_the_vehicle_and_logs() {
     assert!(has("DESIRED_HEADING", "pHelmIvP"));
     assert!(has("NODE_REPORT_LOCAL", "pNodeReporter"));
     assert!(has("DEPLOY", "uPokeDB"));
+    let clients = recs.iter().rfind(|r| r.var == "DB_CLIENTS").unwrap();
+    assert_eq!(clients.source, "MOOSDB_bravo");
+    assert!(clients.value.contains("pHelmIvP,") && clients.value.contains("uSimMarineV22,"));
     assert!(has("SURVEY_UPDATE", "uTimerScript") || end_t - deploy < 80.0);
     let nr = recs.iter().rfind(|r| r.var == "NODE_REPORT_LOCAL").unwrap();
     assert!(nr.value.starts_with("NAME=bravo,X="), "{}", nr.value);

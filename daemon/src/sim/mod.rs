@@ -555,7 +555,12 @@ fn add_apps(
                     Err(e) => notes.push(format!("{vname}: {e}; uTimerScript not started")),
                 }
             }
-            "MOOSDB" | "pLogger" => {
+            "MOOSDB" => {
+                let a = apps::DbApp::new(bus.clone(), Duration::from_secs(1));
+                v.add_app(Box::new(a), false, offset);
+                started -= 1;
+            }
+            "pLogger" => {
                 started -= 1;
             }
             other => {
