@@ -345,6 +345,10 @@ impl Runner {
             }
             self.mock.set(now);
             ticks += 1;
+            // Indexing invariant for this loop: every (vi, ai) in the heap was pushed from
+            // `self.vehicles[vi].apps[ai]` / `first_ns[vi][ai]` above, the vehicle list is not
+            // changed while running, and i, j, a, b range over 0..n = self.vehicles.len();
+            // `fired_at` and `done` were sized n at the start of the run.
             let app = &mut self.vehicles[vi].apps[ai];
             app.tick(now);
             let period_ns = i64::try_from(app.period().as_nanos())
