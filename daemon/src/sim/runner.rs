@@ -1,12 +1,12 @@
 //! The app scheduler over simulated time (spec §4.12): every app ticks at its own
-//! `AppTick` on one shared mock [`Clock`], in a fixed order, so a run is deterministic.
+//! `AppTick` on one shared mock [`Clock`](crate::clock::Clock), in a fixed order, so a run is deterministic.
 //!
 //! * Events are `(time_ns, vehicle, app)` in a min-heap; ties go to the lower vehicle and
 //!   app index (registration order). App `k`'s `n`-th tick is at `start + n·period`
 //!   exactly (integer nanoseconds, no drift).
 //! * After every tick the runner drains each vehicle's logger client (a wildcard
 //!   subscriber, like pLogger): every write goes to the `.alog`, the
-//!   [`VehicleRecord`](super::summary::VehicleRecord) and the stop/poke checks, in
+//!   [`VehicleRecord`] and the stop/poke checks, in
 //!   arrival order. `NODE_REPORT_LOCAL` writes are relayed to the other vehicles' buses as
 //!   `NODE_REPORT` (what a shoreside with pShare/uFldNodeBroker does).
 //! * Pokes (as uPokeDB): the deploy pokes go out once every vehicle's helm has reported a
