@@ -6,7 +6,8 @@
 //! arms of [`execute`]; the MOOS flags are a reusable [`MoosArgs`] group.
 //! `backseat sim` runs a mission in simulated time ([`crate::sim`], spec §13),
 //! `backseat nsplug IN OUT VAR=VAL...` expands a mission file (spec §5.8) and
-//! `backseat check FILE` parses a `.bhv`, `.moos` or `.toml` file and reports.
+//! `backseat check FILE` parses a `.bhv`, `.moos` or `.toml` file and reports, and
+//! `backseat replay TRACE` replays a reference helm trace (the helm's replay harness).
 
 use std::future::Future;
 use std::path::PathBuf;
@@ -46,6 +47,18 @@ pub enum Command {
     Nsplug(NsplugArgs),
     /// Parse a .bhv, .moos or .toml file and report what it declares.
     Check(CheckArgs),
+    /// Replay a reference pHelmIvP trace through the helm and report match rates.
+    Replay(ReplayArgs),
+}
+
+/// `backseat replay`.
+#[derive(Debug, Args)]
+pub struct ReplayArgs {
+    /// The trace (format of shared/fixtures/traces/README.md).
+    pub trace: PathBuf,
+    /// The mission's .moos file (default: the one the trace header names).
+    #[arg(long)]
+    pub mission: Option<PathBuf>,
 }
 
 /// `backseat sim`.
@@ -232,6 +245,9 @@ pub enum CliError {
     /// The simulation.
     #[error(transparent)]
     Sim(#[from] crate::sim::SimError),
+    /// The helm (replay).
+    #[error(transparent)]
+    Helm(#[from] backseat_helm::engine::Error),
 }
 
 /// The helm `backseat sim` uses: the helm engine.
@@ -509,6 +525,15 @@ pub async fn execute(cli: Cli, shutdown: impl Future<Output = ()>) -> Result<(),
         Command::Sim(args) => run_sim(args, shutdown).await,
         Command::Nsplug(args) => run_nsplug(args),
         Command::Check(args) => run_check(args),
+        Command::Replay(args) => {
+            use backseat_helm::engine::replay::{replay_trace, replay_trace_auto};
+            let report = match &args.mission {
+                Some(m) => replay_trace(&args.trace, m)?,
+                None => replay_trace_auto(&args.trace)?,
+            };
+            print!("{report}");
+            Ok(())
+        }
     }
 }
 
@@ -535,6 +560,9 @@ mod tests {
         let c = Cli::try_parse_from(["backseat", "poke", "127.0.0.1:9000", "DEPLOY=true"]).unwrap();
         assert!(matches!(c.command, Command::Poke(p) if p.assignments == ["DEPLOY=true"]));
         assert!(Cli::try_parse_from(["backseat", "poke", "127.0.0.1:9000"]).is_err());
+        let c =
+            Cli::try_parse_from(["backseat", "replay", "t.trace", "--mission", "m.moos"]).unwrap();
+        assert!(matches!(c.command, Command::Replay(r) if r.mission.is_some()));
         let c = Cli::try_parse_from(["backseat", "scope", "h:1", "--all", "--once"]).unwrap();
         assert!(matches!(c.command, Command::Scope(s) if s.all && s.once));
         let c = Cli::try_parse_from(["backseat", "run", "--moos-connect", "h:9000"]).unwrap();
