@@ -9,7 +9,8 @@
 //! side costs little. Latency = receive time − the message's `time` field,
 //! which the publisher sets when it builds the packet (one clock, one process).
 //!
-//! Run: `cargo run --release -p backseat --example moos-bench [-- --quick]`
+//! Run: `cargo run --release -p backseat --example moos-bench [-- --quick] [--server-threads N]
+//! [--scenario I]` (I = row index, 0-based, to run one row only).
 
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpStream};
@@ -285,8 +286,13 @@ fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     let scale = if quick { 0.2 } else { 1.0 };
     let _ = now();
+    let workers: usize = std::env::args()
+        .skip_while(|a| a != "--server-threads")
+        .nth(1)
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(2);
     let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
+        .worker_threads(workers)
         .enable_all()
         .build()
         .expect("runtime");
@@ -304,13 +310,26 @@ fn main() {
     rt.spawn(async move { server::serve(listener, server_bus, cfg, std::future::pending()).await });
 
     let n = |x: f64| (x * scale) as u64;
-    let rows = vec![
-        scenario(addr, "1 pub → 1 sub", 1, n(2_000.0), Some(1_000.0)),
-        scenario(addr, "1 pub → 1 sub", 1, n(30_000.0), Some(10_000.0)),
-        scenario(addr, "1 pub → 10 subs", 10, n(30_000.0), Some(10_000.0)),
-        scenario(addr, "1 pub → 1 sub", 1, n(2_000_000.0), None),
-        scenario(addr, "1 pub → 10 subs", 10, n(300_000.0), None),
+    let only: Option<usize> = std::env::args()
+        .skip_while(|a| a != "--scenario")
+        .nth(1)
+        .and_then(|v| v.parse().ok());
+    let plan: Vec<(&str, usize, u64, Option<f64>)> = vec![
+        ("1 pub → 1 sub", 1, n(2_000.0), Some(1_000.0)),
+        ("1 pub → 1 sub", 1, n(30_000.0), Some(10_000.0)),
+        ("1 pub → 10 subs", 10, n(30_000.0), Some(10_000.0)),
+        ("1 pub → 1 sub", 1, n(1_000_000.0), Some(100_000.0)),
+        ("1 pub → 1 sub", 1, n(2_500_000.0), Some(500_000.0)),
+        ("1 pub → 10 subs", 10, n(500_000.0), Some(50_000.0)),
+        ("1 pub → 1 sub", 1, n(2_000_000.0), None),
+        ("1 pub → 10 subs", 10, n(300_000.0), None),
     ];
+    let rows: Vec<Row> = plan
+        .into_iter()
+        .enumerate()
+        .filter(|(i, _)| only.is_none_or(|o| o == *i))
+        .map(|(_, (name, subs, total, rate))| scenario(addr, name, subs, total, rate))
+        .collect();
     let st = bus.stats();
     println!("| scenario | offered | delivered msg/s | loss | latency ms p10/median/p90/p99 |");
     println!("|---|---|---|---|---|");
