@@ -293,6 +293,20 @@ mod tests {
         assert!(e.to_string().contains("port"), "{e}");
     }
 
+    proptest::proptest! {
+        #[test]
+        fn arbitrary_text_never_panics(s in "(\\[moos\\]\n)?[a-z_ =\"0-9.:\n]{0,80}") {
+            if let Ok(raw) = RawConfig::from_toml(&s) {
+                let _ = raw.validate();
+            }
+        }
+
+        #[test]
+        fn host_port_never_panics(s in ".{0,30}") {
+            let _ = parse_host_port(&s);
+        }
+    }
+
     #[test]
     fn host_port() {
         assert_eq!(parse_host_port("a:1"), Some(("a".into(), 1)));

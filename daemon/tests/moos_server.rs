@@ -595,3 +595,51 @@ async fn poke_tool_writes_and_reports() {
     assert_eq!(r[0].value.as_deref(), Some("2"));
     s.stop().await;
 }
+
+/// A client whose bytes arrive one at a time (handshake included) is framed
+/// exactly like one that sends whole packets.
+#[tokio::test]
+async fn byte_at_a_time_client() {
+    let s = start(cfg()).await;
+    let (mut tx_w, mut rx_w, _) = join(s.addr, "watcher").await;
+    tx_w.send(&mut [client::register("TRICKLE", 0.0)])
+        .await
+        .unwrap();
+    let mut raw = TcpStream::connect(s.addr).await.unwrap();
+    raw.set_nodelay(true).unwrap();
+    let mut b = BytesMut::new();
+    b.extend_from_slice(&handshake::preamble());
+    let hello = ClientHello {
+        name: "slowpoke".into(),
+        asynchronous: true,
+        time: 0.0,
+    };
+    encode_packet(&[hello.to_message()], &mut b);
+    for byte in b.iter() {
+        raw.write_all(&[*byte]).await.unwrap();
+        raw.flush().await.unwrap();
+    }
+    let mut framer = PacketFramer::new();
+    let w = read_packet(&mut raw, &mut framer).await;
+    assert_eq!(w[0].kind, MsgType::Welcome);
+    b.clear();
+    let msgs: Vec<Message> = (0..3)
+        .map(|i| {
+            let mut m = Message::notify_double("TRICKLE", i as f64, 0.0);
+            m.source = "slowpoke".into();
+            m
+        })
+        .collect();
+    encode_packet(&msgs[..1], &mut b);
+    encode_packet(&msgs[1..], &mut b);
+    for byte in b.iter() {
+        raw.write_all(&[*byte]).await.unwrap();
+        tokio::task::yield_now().await;
+    }
+    let got = collect(&mut rx_w, "TRICKLE", 3).await;
+    assert_eq!(
+        got.iter().map(|m| m.dval).collect::<Vec<_>>(),
+        vec![0.0, 1.0, 2.0]
+    );
+    s.stop().await;
+}

@@ -339,6 +339,22 @@ mod tests {
         );
     }
 
+    proptest::proptest! {
+        #[test]
+        fn parse_never_panics(arg in ".{0,40}") {
+            if let Ok(a) = Assignment::parse(&arg) {
+                proptest::prop_assert!(!a.name.is_empty());
+            }
+        }
+
+        #[test]
+        fn one_line_never_panics(s in ".{0,80}", max in 3usize..70) {
+            let l = one_line(&s, max);
+            proptest::prop_assert!(!l.contains('\n'));
+            proptest::prop_assert!(l.chars().count() <= max);
+        }
+    }
+
     #[test]
     fn render_rows() {
         let mut rows = BTreeMap::new();

@@ -874,6 +874,18 @@ pub(crate) mod tests {
         }
 
         #[test]
+        fn wildcard_spec_never_panics(s in ".{0,60}") {
+            let w = WildcardSpec::parse(&s);
+            let _ = w.matches("a", "b");
+        }
+
+        #[test]
+        fn wildcard_spec_roundtrip(app in "[A-Za-z_*?]{0,10}", var in "[A-Za-z_*?]{0,10}", iv in 0.0f64..100.0) {
+            let w = WildcardSpec { app_pattern: app, var_pattern: var, interval: iv };
+            prop_assert_eq!(WildcardSpec::parse(&w.to_sval()), w);
+        }
+
+        #[test]
         fn glob_never_panics(p in "[a*?]{0,12}", t in "[ab]{0,12}") {
             let _ = glob_match(&p, &t);
         }
