@@ -186,10 +186,15 @@ async fn many_clients_and_wildcards() {
     })])
     .await
     .unwrap();
-    let (mut tx_o, _rx_o, _) = join(s.addr, "other").await;
-    tx_o.send(&mut [Message::notify_double("VEH_0_X", -1.0, 0.0)])
-        .await
-        .unwrap();
+    let (mut tx_o, mut rx_o, _) = join(s.addr, "other").await;
+    // Write, then wait for a server-request reply so the write is known done.
+    tx_o.send(&mut [
+        Message::notify_double("VEH_0_X", -1.0, 0.0),
+        client::server_request("VAR_SUMMARY"),
+    ])
+    .await
+    .unwrap();
+    collect(&mut rx_o, "VAR_SUMMARY", 1).await;
     let mut senders = Vec::new();
     for i in 0..8 {
         let (tx, rx, _) = join(s.addr, &format!("veh{i}")).await;

@@ -191,6 +191,7 @@ struct Reply {
     replies: Vec<Message>,
 }
 
+#[tracing::instrument(name = "moos_conn", skip_all, fields(%peer))]
 async fn handle(
     stream: TcpStream,
     peer: SocketAddr,
