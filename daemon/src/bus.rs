@@ -1405,6 +1405,95 @@ mod tests {
         assert_eq!(bus.proc_summary()[0].1, vec!["Y".to_string()]);
     }
 
+    #[derive(Debug, Clone)]
+    enum Op {
+        Publish {
+            client: usize,
+            var: usize,
+            double: bool,
+        },
+        Subscribe {
+            client: usize,
+            var: usize,
+        },
+        Unsubscribe {
+            client: usize,
+            var: usize,
+        },
+    }
+
+    fn op() -> impl proptest::strategy::Strategy<Value = Op> {
+        use proptest::prelude::*;
+        prop_oneof![
+            (0..3usize, 0..3usize, any::<bool>()).prop_map(|(client, var, double)| Op::Publish {
+                client,
+                var,
+                double
+            }),
+            (0..3usize, 0..3usize).prop_map(|(client, var)| Op::Subscribe { client, var }),
+            (0..3usize, 0..3usize).prop_map(|(client, var)| Op::Unsubscribe { client, var }),
+        ]
+    }
+
+    proptest::proptest! {
+        /// The bus against a plain model: first write fixes the type, every
+        /// accepted write reaches every current subscriber (interval 0, echo
+        /// on), subscribing delivers the current value.
+        #[test]
+        fn matches_model(ops in proptest::collection::vec(op(), 0..60)) {
+            let (bus, _m) = bus();
+            let clients: Vec<Client> = (0..3)
+                .map(|i| bus.connect(&format!("c{i}"), ClientOptions::default()).unwrap())
+                .collect();
+            let mut types: [Option<bool>; 3] = [None; 3];
+            let mut last: [Option<String>; 3] = [None, None, None];
+            let mut subs = [[false; 3]; 3];
+            let mut want: Vec<Vec<String>> = vec![Vec::new(); 3];
+            for (n, op) in ops.into_iter().enumerate() {
+                match op {
+                    Op::Publish { client, var, double } => {
+                        let name = format!("V{var}");
+                        let text = format!("{n}");
+                        let value = if double {
+                            Value::Double(n as f64)
+                        } else {
+                            Value::String(text.clone())
+                        };
+                        let r = clients[client].publish(Var::new(&name, value, "", Timestamp::ZERO));
+                        let ok = types[var].is_none_or(|t| t == double);
+                        proptest::prop_assert_eq!(r.is_ok(), ok);
+                        if ok {
+                            types[var] = Some(double);
+                            last[var] = Some(text.clone());
+                            for (c, w) in want.iter_mut().enumerate() {
+                                if subs[c][var] {
+                                    w.push(format!("{name}={text}"));
+                                }
+                            }
+                        }
+                    }
+                    Op::Subscribe { client, var } => {
+                        clients[client].subscribe(&format!("V{var}"), Duration::ZERO);
+                        subs[client][var] = true;
+                        if let Some(t) = &last[var] {
+                            want[client].push(format!("V{var}={t}"));
+                        }
+                    }
+                    Op::Unsubscribe { client, var } => {
+                        clients[client].unsubscribe(&format!("V{var}"));
+                        subs[client][var] = false;
+                    }
+                }
+            }
+            for (c, w) in want.iter().enumerate() {
+                let mut out = Vec::new();
+                clients[c].try_recv_many(&mut out, usize::MAX);
+                let got: Vec<String> = out.iter().map(|v| format!("{}={}", v.name, v.value)).collect();
+                proptest::prop_assert_eq!(&got, w);
+            }
+        }
+    }
+
     #[tokio::test]
     async fn recv_wakes_up() {
         let (bus, _m) = bus();
