@@ -132,7 +132,8 @@ impl Clock {
                     Timestamp(dur_ns(d))
                 } else {
                     let run = d.saturating_sub(*origin).as_secs_f64() * warp;
-                    Timestamp(dur_ns(*origin)) + Duration::from_secs_f64(run)
+                    Timestamp(dur_ns(*origin))
+                        + Duration::try_from_secs_f64(run).unwrap_or(Duration::MAX)
                 }
             }
             Source::Mock(t) => Timestamp(t.load(Ordering::Acquire)),

@@ -186,7 +186,7 @@ impl RawMoosConfig {
         }
         let server = ServerConfig {
             client_timeout: (self.client_timeout > 0.0)
-                .then(|| Duration::from_secs_f64(self.client_timeout)),
+                .then(|| Duration::try_from_secs_f64(self.client_timeout).unwrap_or(Duration::MAX)),
             queue_capacity: self.queue_capacity,
             ..ServerConfig::default()
         };
@@ -289,6 +289,13 @@ mod tests {
             let e = RawConfig::from_toml(toml).unwrap().validate().unwrap_err();
             assert!(e.to_string().contains(key), "{e}");
         }
+        // Huge but finite numbers are accepted without panicking.
+        let c = RawConfig::from_toml("[moos]\nclient_timeout = 1e300\ntime_warp = 1e300\n")
+            .unwrap()
+            .validate()
+            .unwrap();
+        assert_eq!(c.moos.server.client_timeout, Some(Duration::MAX));
+        let _ = crate::clock::Clock::wall_warped(c.moos.time_warp).now();
         let e = RawConfig::from_toml("[moos]\nport = 70000\n").unwrap_err();
         assert!(e.to_string().contains("port"), "{e}");
     }
