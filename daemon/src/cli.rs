@@ -235,6 +235,16 @@ pub async fn execute(cli: Cli, shutdown: impl Future<Output = ()>) -> Result<(),
 mod tests {
     use super::*;
 
+    #[tokio::test]
+    async fn run_serves_and_stops_on_shutdown() {
+        let cli = Cli::try_parse_from(["backseat", "run", "--moos-port", "0"]).unwrap();
+        let r = tokio::time::timeout(Duration::from_secs(10), execute(cli, async {})).await;
+        assert!(matches!(r, Ok(Ok(()))), "{r:?}");
+        let bad = Cli::try_parse_from(["backseat", "run", "--moos-host", "not-an-ip"]).unwrap();
+        let e = execute(bad, async {}).await.unwrap_err();
+        assert!(e.to_string().contains("moos.host"), "{e}");
+    }
+
     #[test]
     fn parses_subcommands() {
         let c = Cli::try_parse_from([
