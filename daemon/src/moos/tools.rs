@@ -184,7 +184,10 @@ pub struct ScopeOptions {
 fn one_line(s: &str, max: usize) -> String {
     let flat = s.replace('\n', "\\n");
     if flat.chars().count() > max {
-        format!("{}...", flat.chars().take(max.saturating_sub(3)).collect::<String>())
+        format!(
+            "{}...",
+            flat.chars().take(max.saturating_sub(3)).collect::<String>()
+        )
     } else {
         flat
     }
