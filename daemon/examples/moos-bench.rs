@@ -217,6 +217,48 @@ fn run_publisher(
     (t0, now())
 }
 
+/// Several paced publishers driven by one thread (so that the load generator
+/// does not need one wake-up per message per publisher): every ~50 µs each
+/// connection gets the messages due on it, as one packet.
+fn run_publishers_multiplexed(addr: SocketAddr, names: &[String], per_pub: u64, hz: f64) {
+    let mut socks: Vec<TcpStream> = names.iter().map(|n| connect(addr, n).0).collect();
+    let payload = "p".repeat(100);
+    let mut buf = BytesMut::with_capacity(1 << 16);
+    let mut sent = vec![0u64; names.len()];
+    let t0 = now();
+    while sent.iter().any(|&s| s < per_pub) {
+        let due_total = (((now() - t0) * hz) as u64 + 1).min(per_pub);
+        for (i, s) in socks.iter_mut().enumerate() {
+            let due = due_total.saturating_sub(sent[i]);
+            if due == 0 {
+                continue;
+            }
+            buf.clear();
+            let mut b = PacketBuilder::new(&mut buf);
+            let t = now();
+            for k in 0..due {
+                b.push(MessageRef {
+                    id: (sent[i] + k) as i32,
+                    kind: MsgType::Notify,
+                    data_type: DataType::String,
+                    source: &names[i],
+                    source_aux: "",
+                    community: "",
+                    key: "BENCH",
+                    time: t,
+                    dval: -1.0,
+                    dval2: -1.0,
+                    sval: payload.as_bytes(),
+                });
+            }
+            b.finish();
+            s.write_all(&buf).expect("publish");
+            sent[i] += due;
+        }
+        thread::sleep(Duration::from_micros(50));
+    }
+}
+
 fn pct(sorted: &[f64], p: f64) -> f64 {
     if sorted.is_empty() {
         return f64::NAN;
@@ -234,7 +276,16 @@ struct Row {
     lat: [f64; 4],
 }
 
-fn scenario(addr: SocketAddr, name: &str, subs: usize, total: u64, rate: Option<f64>) -> Row {
+/// One row: `pubs` publishers each sending `total / pubs` messages at `rate`
+/// Hz each (or unthrottled), `subs` subscribers each expecting all of them.
+fn scenario(
+    addr: SocketAddr,
+    name: &str,
+    pubs: usize,
+    subs: usize,
+    total: u64,
+    rate: Option<f64>,
+) -> Row {
     let run = RUN.fetch_add(1, Ordering::Relaxed);
     let done = Arc::new(AtomicBool::new(false));
     let barrier = Arc::new(Barrier::new(subs + 1));
@@ -246,11 +297,18 @@ fn scenario(addr: SocketAddr, name: &str, subs: usize, total: u64, rate: Option<
         handles.push(thread::spawn(move || {
             let (s, f) = subscribe(addr, &sub_name);
             barrier.wait();
-            run_subscriber(s, f, total, done)
+            run_subscriber(s, f, total / pubs as u64 * pubs as u64, done)
         }));
     }
     barrier.wait();
-    let (t0, _t1) = run_publisher(addr, &format!("bench{run}_pub"), total, rate, 100);
+    let t0 = now();
+    let per_pub = total / pubs as u64;
+    if pubs == 1 {
+        run_publisher(addr, &format!("bench{run}_pub0"), per_pub, rate, 100);
+    } else {
+        let names: Vec<String> = (0..pubs).map(|p| format!("bench{run}_pub{p}")).collect();
+        run_publishers_multiplexed(addr, &names, per_pub, rate.unwrap_or(10_000.0));
+    }
     done.store(true, Ordering::Release);
     let results: Vec<SubResult> = handles
         .into_iter()
@@ -263,12 +321,13 @@ fn scenario(addr: SocketAddr, name: &str, subs: usize, total: u64, rate: Option<
         .flat_map(|r| r.latencies.iter().copied())
         .collect();
     lat.sort_by(f64::total_cmp);
-    let expected = total * subs as u64;
+    let expected = per_pub * pubs as u64 * subs as u64;
     Row {
         name: name.into(),
-        offered: match rate {
-            Some(hz) => format!("{:.0} Hz", hz),
-            None => "unthrottled".into(),
+        offered: match (rate, pubs) {
+            (Some(hz), 1) => format!("{:.0} Hz", hz),
+            (Some(hz), n) => format!("{n} × {:.0} Hz", hz),
+            (None, _) => "unthrottled".into(),
         },
         delivered_per_s: received as f64 / (last - t0).max(1e-9),
         loss: expected - received,
@@ -314,21 +373,23 @@ fn main() {
         .skip_while(|a| a != "--scenario")
         .nth(1)
         .and_then(|v| v.parse().ok());
-    let plan: Vec<(&str, usize, u64, Option<f64>)> = vec![
-        ("1 pub → 1 sub", 1, n(2_000.0), Some(1_000.0)),
-        ("1 pub → 1 sub", 1, n(30_000.0), Some(10_000.0)),
-        ("1 pub → 10 subs", 10, n(30_000.0), Some(10_000.0)),
-        ("1 pub → 1 sub", 1, n(1_000_000.0), Some(100_000.0)),
-        ("1 pub → 1 sub", 1, n(2_500_000.0), Some(500_000.0)),
-        ("1 pub → 10 subs", 10, n(500_000.0), Some(50_000.0)),
-        ("1 pub → 1 sub", 1, n(2_000_000.0), None),
-        ("1 pub → 10 subs", 10, n(300_000.0), None),
+    let plan: Vec<(&str, usize, usize, u64, Option<f64>)> = vec![
+        ("1 pub → 1 sub", 1, 1, n(2_000.0), Some(1_000.0)),
+        ("1 pub → 1 sub", 1, 1, n(30_000.0), Some(10_000.0)),
+        ("1 pub → 10 subs", 1, 10, n(30_000.0), Some(10_000.0)),
+        ("1 pub → 1 sub", 1, 1, n(1_000_000.0), Some(100_000.0)),
+        ("1 pub → 1 sub", 1, 1, n(2_500_000.0), Some(500_000.0)),
+        ("1 pub → 10 subs", 1, 10, n(500_000.0), Some(50_000.0)),
+        ("1 pub → 1 sub", 1, 1, n(2_000_000.0), None),
+        ("1 pub → 10 subs", 1, 10, n(300_000.0), None),
+        ("4 pubs → 1 sub", 4, 1, n(120_000.0), Some(10_000.0)),
+        ("8 pubs → 1 sub", 8, 1, n(480_000.0), Some(20_000.0)),
     ];
     let rows: Vec<Row> = plan
         .into_iter()
         .enumerate()
         .filter(|(i, _)| only.is_none_or(|o| o == *i))
-        .map(|(_, (name, subs, total, rate))| scenario(addr, name, subs, total, rate))
+        .map(|(_, (name, pubs, subs, total, rate))| scenario(addr, name, pubs, subs, total, rate))
         .collect();
     let st = bus.stats();
     println!("| scenario | offered | delivered msg/s | loss | latency ms p10/median/p90/p99 |");

@@ -804,7 +804,9 @@ impl Bus {
             });
         }
         e.written_at = now;
-        e.writers.insert(var.source.clone());
+        if !e.writers.contains(&var.source) {
+            e.writers.insert(var.source.clone());
+        }
         e.write_count += 1;
         // Write frequency, smoothed as the MOOSDB does (IIR over >0.5 s windows).
         let dt = now.saturating_since(e.stats_time).as_secs_f64();

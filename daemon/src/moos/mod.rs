@@ -84,6 +84,25 @@ pub fn message_to_var(m: Message) -> Option<Var> {
     })
 }
 
+/// The bus variable written by a borrowed `N` message (one copy of each
+/// field, no intermediate owned message); `None` without a value.
+pub fn message_ref_to_var(m: &MessageRef<'_>) -> Option<Var> {
+    let value = match m.data_type {
+        DataType::Double => Value::Double(m.dval),
+        DataType::String => Value::String(String::from_utf8_lossy(m.sval).into_owned()),
+        DataType::Binary => Value::Binary(Bytes::copy_from_slice(m.sval)),
+        DataType::NotSet => return None,
+    };
+    Some(Var {
+        name: m.key.to_owned(),
+        value,
+        source: m.source.to_owned(),
+        source_aux: m.source_aux.to_owned(),
+        community: m.community.to_owned(),
+        time: Timestamp::from_secs_f64(m.time),
+    })
+}
+
 /// This host's name, for the welcome's `hostname=` (Linux `/proc`, else
 /// `/etc/hostname`, else `localhost`).
 pub fn hostname() -> String {
@@ -115,6 +134,7 @@ mod tests {
             let mut buf2 = Vec::new();
             m.encode(&mut buf2);
             assert_eq!(buf, buf2);
+            assert_eq!(message_ref_to_var(&m.as_ref()), Some(v.clone()));
             assert_eq!(message_to_var(m), Some(v));
         }
         let mut n = Message::new(MsgType::Notify, "X");

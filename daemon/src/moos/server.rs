@@ -28,7 +28,9 @@ use std::time::Duration;
 
 use backseat_protocols::moos::handshake::{self, ClientHello, Welcome, PREAMBLE_LEN};
 use backseat_protocols::moos::wire::{PacketBuilder, DEFAULT_MAX_PACKET_LEN};
-use backseat_protocols::moos::{DataType, Frame, Message, MsgType, PacketFramer, WildcardSpec};
+use backseat_protocols::moos::{
+    DataType, Frame, Message, MessageRef, MsgType, PacketFramer, WildcardSpec,
+};
 use bytes::BytesMut;
 use thiserror::Error;
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
@@ -38,7 +40,7 @@ use tokio::sync::{mpsc, watch};
 use tokio::task::JoinSet;
 use tracing::{debug, info, warn};
 
-use super::{hostname, message_to_var, var_as_message};
+use super::{hostname, message_ref_to_var, var_as_message};
 use crate::bus::{Bus, BusError, Client, ClientOptions, Overflow, ValueType, Var};
 
 /// Server settings (from `[moos]`, see config.rs).
@@ -265,10 +267,11 @@ async fn read_loop(
 ) -> Result<(), ConnError> {
     let mut pending: Vec<Var> = Vec::new();
     loop {
-        while let Some(frame) = framer.next_frame() {
-            match frame {
-                Frame::Packet(p) => {
-                    let reply = process_packet(p.messages, client, bus, &mut pending);
+        while let Some(r) =
+            framer.next_packet_with(|msgs| process_packet(msgs, client, bus, &mut pending))
+        {
+            match r {
+                Ok(reply) => {
                     let send = if asynchronous {
                         reply.lead.is_some() || !reply.replies.is_empty()
                     } else {
@@ -278,9 +281,10 @@ async fn read_loop(
                         return Ok(());
                     }
                 }
-                Frame::Rejected { reason, raw } => {
+                Err(Frame::Rejected { reason, raw }) => {
                     warn!(client = client.name(), %reason, len = raw.len(), "malformed packet skipped");
                 }
+                Err(Frame::Packet(_)) => {}
             }
         }
         let n = match cfg.client_timeout {
@@ -314,34 +318,39 @@ fn interval(secs: f64) -> Duration {
 
 /// Apply one packet from a client (spec §12.6 steps 1–2) and build its reply.
 fn process_packet(
-    mut msgs: Vec<Message>,
+    msgs: &[MessageRef<'_>],
     client: &Client,
     bus: &Bus,
     pending: &mut Vec<Var>,
 ) -> Reply {
     let now = bus.now().as_secs_f64();
     let mut lead = None;
-    if msgs.first().is_some_and(|m| m.kind == MsgType::Timing) {
-        let mut t = msgs.remove(0);
-        t.dval = now;
-        t.dval2 = 0.0;
-        t.data_type = DataType::Double;
-        lead = Some(t);
+    let mut rest = msgs;
+    if let Some((first, tail)) = msgs.split_first() {
+        if first.kind == MsgType::Timing {
+            let mut t = first.to_owned_message();
+            t.dval = now;
+            t.dval2 = 0.0;
+            t.data_type = DataType::Double;
+            lead = Some(t);
+            rest = tail;
+        }
     }
     let mut replies = Vec::new();
-    for m in msgs {
+    for m in rest {
         if m.kind == MsgType::Notify {
-            if let Some(v) = message_to_var(m) {
+            if let Some(v) = message_ref_to_var(m) {
                 pending.push(v);
             }
             continue;
         }
         flush(client, pending);
+        let sval = std::str::from_utf8(m.sval).unwrap_or("");
         match m.kind {
-            MsgType::Register => client.subscribe(&m.key, interval(m.dval)),
-            MsgType::Unregister => client.unsubscribe(&m.key),
+            MsgType::Register => client.subscribe(m.key, interval(m.dval)),
+            MsgType::Unregister => client.unsubscribe(m.key),
             MsgType::WildcardRegister => {
-                let spec = WildcardSpec::parse(m.sval_str().unwrap_or(""));
+                let spec = WildcardSpec::parse(sval);
                 client.subscribe_pattern(
                     &spec.app_pattern,
                     &spec.var_pattern,
@@ -349,10 +358,10 @@ fn process_packet(
                 );
             }
             MsgType::WildcardUnregister => {
-                let spec = WildcardSpec::parse(m.sval_str().unwrap_or(""));
+                let spec = WildcardSpec::parse(sval);
                 client.unsubscribe_pattern(&spec.app_pattern, &spec.var_pattern);
             }
-            MsgType::ServerRequest => server_request(&m, bus, now, &mut replies),
+            MsgType::ServerRequest => server_request(m, bus, now, &mut replies),
             _ => {}
         }
     }
@@ -361,7 +370,7 @@ fn process_packet(
 }
 
 /// Answer a `Q` message (`CMOOSDB::DoServerRequest`).
-fn server_request(q: &Message, bus: &Bus, now: f64, out: &mut Vec<Message>) {
+fn server_request(q: &MessageRef<'_>, bus: &Bus, now: f64, out: &mut Vec<Message>) {
     let db = bus.db_name().to_owned();
     if q.key == "ALL" {
         let start = bus.start_time();

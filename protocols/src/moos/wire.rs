@@ -227,6 +227,23 @@ fn decode_body(packet: &[u8], count: usize) -> Result<Packet, DecodeError> {
     Ok(Packet { messages })
 }
 
+fn decode_refs(packet: &[u8], count: usize) -> Result<Vec<MessageRef<'_>>, DecodeError> {
+    let mut messages = Vec::with_capacity(count);
+    let mut at = HEADER_LEN;
+    for _ in 0..count {
+        let (m, used) = MessageRef::decode(&packet[at..], at)?;
+        messages.push(m);
+        at += used;
+    }
+    if at != packet.len() {
+        return Err(DecodeError::TrailingBytes {
+            offset: at,
+            count: packet.len() - at,
+        });
+    }
+    Ok(messages)
+}
+
 /// The sans-IO packet framer: feed bytes, take frames.
 #[derive(Debug)]
 pub struct PacketFramer {
@@ -309,6 +326,48 @@ impl PacketFramer {
                     self.rejected += 1;
                     self.skip_one();
                     Some(Frame::Rejected { reason, raw })
+                }
+            };
+        }
+    }
+
+    /// Like [`Self::next_frame`] but without copying: the next packet's
+    /// messages are decoded as borrowed [`MessageRef`]s (all of them checked
+    /// first, so `f` only sees a well-formed packet) and handed to `f`; its
+    /// result is returned. A malformed candidate comes back as
+    /// `Err(Frame::Rejected { .. })` and resyncing continues as in
+    /// [`Self::next_frame`]. `None` when more bytes are needed.
+    pub fn next_packet_with<R>(
+        &mut self,
+        f: impl FnOnce(&[MessageRef<'_>]) -> R,
+    ) -> Option<Result<R, Frame>> {
+        loop {
+            let (len, count) = match candidate(&self.buf, self.max_len) {
+                Candidate::Implausible => {
+                    self.skip_one();
+                    continue;
+                }
+                Candidate::NeedMore => return None,
+                Candidate::Header { len, count } => (len, count),
+            };
+            if self.buf.len() < len {
+                self.buf.reserve(len - self.buf.len());
+                return None;
+            }
+            let result = match decode_refs(&self.buf[..len], count) {
+                Ok(refs) => Ok(f(&refs)),
+                Err(reason) => Err(reason),
+            };
+            return match result {
+                Ok(r) => {
+                    self.buf.advance(len);
+                    Some(Ok(r))
+                }
+                Err(reason) => {
+                    let raw = Bytes::copy_from_slice(&self.buf[..len]);
+                    self.rejected += 1;
+                    self.skip_one();
+                    Some(Err(Frame::Rejected { reason, raw }))
                 }
             };
         }
@@ -515,6 +574,23 @@ mod tests {
                 if let Some(fr) = f.next_frame() { got = Some(fr); }
             }
             prop_assert_eq!(got, Some(Frame::Packet(Packet { messages: msgs })));
+        }
+
+        #[test]
+        fn borrowed_path_agrees(prefix in prop::collection::vec(any::<u8>(), 0..20), msgs in prop::collection::vec(arb_message(), 0..4), chunk in 1usize..40) {
+            let mut stream = prefix;
+            stream.extend(packet_bytes(&msgs));
+            let (mut a, mut b) = (PacketFramer::with_max_len(4096), PacketFramer::with_max_len(4096));
+            let (mut fa, mut fb) = (Vec::new(), Vec::new());
+            for c in stream.chunks(chunk) {
+                a.push(c);
+                b.push(c);
+                while let Some(f) = a.next_frame() { fa.push(f); }
+                while let Some(r) = b.next_packet_with(|m| m.iter().map(|x| x.to_owned_message()).collect::<Vec<_>>()) {
+                    fb.push(match r { Ok(messages) => Frame::Packet(Packet { messages }), Err(f) => f });
+                }
+            }
+            prop_assert_eq!(fa, fb);
         }
 
         #[test]
