@@ -73,11 +73,12 @@ fn send(s: &mut TcpStream, msgs: &[Message]) {
     s.write_all(&b).expect("send");
 }
 
-/// Register for BENCH and wait until the server has processed it (a server
-/// request after it on the same connection is answered after it).
-fn subscribe(addr: SocketAddr, name: &str) -> (TcpStream, PacketFramer) {
+/// Register for `key` and wait until the server has processed it (a server
+/// request after it on the same connection is answered after it). Every row
+/// uses its own key, so no row sees another's messages or a current value.
+fn subscribe(addr: SocketAddr, name: &str, key: &str) -> (TcpStream, PacketFramer) {
     let (mut s, mut f) = connect(addr, name);
-    let mut r = Message::new(MsgType::Register, "BENCH");
+    let mut r = Message::new(MsgType::Register, key);
     r.dval = 0.0;
     r.source = name.into();
     let mut q = Message::new(MsgType::ServerRequest, "VAR_SUMMARY");
@@ -102,6 +103,7 @@ struct SubResult {
 fn run_subscriber(
     mut s: TcpStream,
     f: PacketFramer,
+    key: &str,
     expected: u64,
     done: Arc<AtomicBool>,
 ) -> SubResult {
@@ -132,7 +134,7 @@ fn run_subscriber(
             for _ in 0..count {
                 let (m, used) = MessageRef::decode(&pkt[off..], off).expect("valid message");
                 off += used;
-                if m.key == "BENCH" {
+                if m.key == key {
                     if r.received == 0 {
                         r.first = t;
                     }
@@ -170,6 +172,7 @@ fn run_subscriber(
 fn run_publisher(
     addr: SocketAddr,
     name: &str,
+    key: &str,
     total: u64,
     rate: Option<f64>,
     batch: usize,
@@ -203,7 +206,7 @@ fn run_publisher(
                 source: name,
                 source_aux: "",
                 community: "",
-                key: "BENCH",
+                key,
                 time: t,
                 dval: -1.0,
                 dval2: -1.0,
@@ -220,7 +223,13 @@ fn run_publisher(
 /// Several paced publishers driven by one thread (so that the load generator
 /// does not need one wake-up per message per publisher): every ~50 µs each
 /// connection gets the messages due on it, as one packet.
-fn run_publishers_multiplexed(addr: SocketAddr, names: &[String], per_pub: u64, hz: f64) {
+fn run_publishers_multiplexed(
+    addr: SocketAddr,
+    names: &[String],
+    key: &str,
+    per_pub: u64,
+    hz: f64,
+) {
     let mut socks: Vec<TcpStream> = names.iter().map(|n| connect(addr, n).0).collect();
     let payload = "p".repeat(100);
     let mut buf = BytesMut::with_capacity(1 << 16);
@@ -244,7 +253,7 @@ fn run_publishers_multiplexed(addr: SocketAddr, names: &[String], per_pub: u64, 
                     source: &names[i],
                     source_aux: "",
                     community: "",
-                    key: "BENCH",
+                    key,
                     time: t,
                     dval: -1.0,
                     dval2: -1.0,
@@ -272,6 +281,7 @@ struct Row {
     offered: String,
     delivered_per_s: f64,
     loss: u64,
+    extra: u64,
     expected: u64,
     lat: [f64; 4],
 }
@@ -294,20 +304,22 @@ fn scenario(
         let done = done.clone();
         let barrier = barrier.clone();
         let sub_name = format!("bench{run}_sub{i}");
+        let key = format!("BENCH_{run}");
         handles.push(thread::spawn(move || {
-            let (s, f) = subscribe(addr, &sub_name);
+            let (s, f) = subscribe(addr, &sub_name, &key);
             barrier.wait();
-            run_subscriber(s, f, total / pubs as u64 * pubs as u64, done)
+            run_subscriber(s, f, &key, total / pubs as u64 * pubs as u64, done)
         }));
     }
     barrier.wait();
     let t0 = now();
+    let key = format!("BENCH_{run}");
     let per_pub = total / pubs as u64;
     if pubs == 1 {
-        run_publisher(addr, &format!("bench{run}_pub0"), per_pub, rate, 100);
+        run_publisher(addr, &format!("bench{run}_pub0"), &key, per_pub, rate, 100);
     } else {
         let names: Vec<String> = (0..pubs).map(|p| format!("bench{run}_pub{p}")).collect();
-        run_publishers_multiplexed(addr, &names, per_pub, rate.unwrap_or(10_000.0));
+        run_publishers_multiplexed(addr, &names, &key, per_pub, rate.unwrap_or(10_000.0));
     }
     done.store(true, Ordering::Release);
     let results: Vec<SubResult> = handles
@@ -330,7 +342,8 @@ fn scenario(
             (None, _) => "unthrottled".into(),
         },
         delivered_per_s: received as f64 / (last - t0).max(1e-9),
-        loss: expected - received,
+        loss: expected.saturating_sub(received),
+        extra: received.saturating_sub(expected),
         expected,
         lat: [
             pct(&lat, 0.10),
@@ -396,12 +409,17 @@ fn main() {
     println!("|---|---|---|---|---|");
     for r in &rows {
         println!(
-            "| {} | {} | {:.0} | {} of {} | {:.3}/{:.3}/{:.3}/{:.3} |",
+            "| {} | {} | {:.0} | {} of {}{} | {:.3}/{:.3}/{:.3}/{:.3} |",
             r.name,
             r.offered,
             r.delivered_per_s,
             r.loss,
             r.expected,
+            if r.extra > 0 {
+                format!(" ({} unexpected extra)", r.extra)
+            } else {
+                String::new()
+            },
             r.lat[0],
             r.lat[1],
             r.lat[2],
