@@ -1,6 +1,7 @@
 //! Fuzz target for the MOOS wire decoders (spec §12.2–12.4): arbitrary bytes
 //! through the resyncing packet framer (fed in two chunks), the one-packet
-//! decoder, the borrowed message decoder and the handshake preamble check.
+//! decoder, the borrowed message decoder and packet path, and the handshake
+//! preamble check.
 //! None may panic; every packet that decodes must re-encode to the same bytes.
 #![no_main]
 
@@ -22,6 +23,21 @@ fuzz_target!(|data: &[u8]| {
             encode_packet(&p.messages, &mut out);
             let again = decode_packet(&out, 1 << 16).expect("re-encoded packet decodes");
             assert_eq!(again.messages.len(), p.messages.len());
+        }
+    }
+    // The borrowed path sees the same packets as the owned one.
+    let mut owned = PacketFramer::with_max_len(1 << 16);
+    let mut borrowed = PacketFramer::with_max_len(1 << 16);
+    owned.push(data);
+    borrowed.push(data);
+    loop {
+        let a = owned.next_frame();
+        let b = borrowed.next_packet_with(|m| m.iter().map(|x| x.to_owned_message()).collect::<Vec<_>>());
+        match (a, b) {
+            (None, None) => break,
+            (Some(Frame::Packet(p)), Some(Ok(msgs))) => assert_eq!(p.messages.len(), msgs.len()),
+            (Some(Frame::Rejected { .. }), Some(Err(Frame::Rejected { .. }))) => {}
+            _ => panic!("owned and borrowed framers disagree"),
         }
     }
     if let Ok(p) = decode_packet(data, 1 << 16) {
