@@ -1,6 +1,7 @@
 //! Times the solver on the reference dumps (`shared/fixtures/ivp-problems`): for each
 //! configuration, the median over problems of the median of 7 solves.
-//! `cargo run --release -p backseat-helm --example solve-dumps [DIR]`
+//! `cargo run --release -p backseat-helm --example solve-dumps [DIR]`; `CONFIG=NAME` keeps
+//! only matching configurations, `VERBOSE=1` prints per-problem search statistics.
 
 use std::time::Instant;
 
