@@ -9,7 +9,8 @@
 //! side costs little. Latency = receive time − the message's `time` field,
 //! which the publisher sets when it builds the packet (one clock, one process).
 //!
-//! Run: `cargo run --release -p backseat --example moos-bench [-- --quick]`
+//! Run: `cargo run --release -p backseat --example moos-bench [-- --quick] [--server-threads N]
+//! [--scenario I]` (I = row index, 0-based, to run one row only).
 
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpStream};
@@ -72,11 +73,12 @@ fn send(s: &mut TcpStream, msgs: &[Message]) {
     s.write_all(&b).expect("send");
 }
 
-/// Register for BENCH and wait until the server has processed it (a server
-/// request after it on the same connection is answered after it).
-fn subscribe(addr: SocketAddr, name: &str) -> (TcpStream, PacketFramer) {
+/// Register for `key` and wait until the server has processed it (a server
+/// request after it on the same connection is answered after it). Every row
+/// uses its own key, so no row sees another's messages or a current value.
+fn subscribe(addr: SocketAddr, name: &str, key: &str) -> (TcpStream, PacketFramer) {
     let (mut s, mut f) = connect(addr, name);
-    let mut r = Message::new(MsgType::Register, "BENCH");
+    let mut r = Message::new(MsgType::Register, key);
     r.dval = 0.0;
     r.source = name.into();
     let mut q = Message::new(MsgType::ServerRequest, "VAR_SUMMARY");
@@ -101,6 +103,7 @@ struct SubResult {
 fn run_subscriber(
     mut s: TcpStream,
     f: PacketFramer,
+    key: &str,
     expected: u64,
     done: Arc<AtomicBool>,
 ) -> SubResult {
@@ -131,7 +134,7 @@ fn run_subscriber(
             for _ in 0..count {
                 let (m, used) = MessageRef::decode(&pkt[off..], off).expect("valid message");
                 off += used;
-                if m.key == "BENCH" {
+                if m.key == key {
                     if r.received == 0 {
                         r.first = t;
                     }
@@ -169,6 +172,7 @@ fn run_subscriber(
 fn run_publisher(
     addr: SocketAddr,
     name: &str,
+    key: &str,
     total: u64,
     rate: Option<f64>,
     batch: usize,
@@ -202,7 +206,7 @@ fn run_publisher(
                 source: name,
                 source_aux: "",
                 community: "",
-                key: "BENCH",
+                key,
                 time: t,
                 dval: -1.0,
                 dval2: -1.0,
@@ -214,6 +218,54 @@ fn run_publisher(
         sent += due;
     }
     (t0, now())
+}
+
+/// Several paced publishers driven by one thread (so that the load generator
+/// does not need one wake-up per message per publisher): every ~50 µs each
+/// connection gets the messages due on it, as one packet.
+fn run_publishers_multiplexed(
+    addr: SocketAddr,
+    names: &[String],
+    key: &str,
+    per_pub: u64,
+    hz: f64,
+) {
+    let mut socks: Vec<TcpStream> = names.iter().map(|n| connect(addr, n).0).collect();
+    let payload = "p".repeat(100);
+    let mut buf = BytesMut::with_capacity(1 << 16);
+    let mut sent = vec![0u64; names.len()];
+    let t0 = now();
+    while sent.iter().any(|&s| s < per_pub) {
+        let due_total = (((now() - t0) * hz) as u64 + 1).min(per_pub);
+        for (i, s) in socks.iter_mut().enumerate() {
+            let due = due_total.saturating_sub(sent[i]);
+            if due == 0 {
+                continue;
+            }
+            buf.clear();
+            let mut b = PacketBuilder::new(&mut buf);
+            let t = now();
+            for k in 0..due {
+                b.push(MessageRef {
+                    id: (sent[i] + k) as i32,
+                    kind: MsgType::Notify,
+                    data_type: DataType::String,
+                    source: &names[i],
+                    source_aux: "",
+                    community: "",
+                    key,
+                    time: t,
+                    dval: -1.0,
+                    dval2: -1.0,
+                    sval: payload.as_bytes(),
+                });
+            }
+            b.finish();
+            s.write_all(&buf).expect("publish");
+            sent[i] += due;
+        }
+        thread::sleep(Duration::from_micros(50));
+    }
 }
 
 fn pct(sorted: &[f64], p: f64) -> f64 {
@@ -229,11 +281,21 @@ struct Row {
     offered: String,
     delivered_per_s: f64,
     loss: u64,
+    extra: u64,
     expected: u64,
     lat: [f64; 4],
 }
 
-fn scenario(addr: SocketAddr, name: &str, subs: usize, total: u64, rate: Option<f64>) -> Row {
+/// One row: `pubs` publishers each sending `total / pubs` messages at `rate`
+/// Hz each (or unthrottled), `subs` subscribers each expecting all of them.
+fn scenario(
+    addr: SocketAddr,
+    name: &str,
+    pubs: usize,
+    subs: usize,
+    total: u64,
+    rate: Option<f64>,
+) -> Row {
     let run = RUN.fetch_add(1, Ordering::Relaxed);
     let done = Arc::new(AtomicBool::new(false));
     let barrier = Arc::new(Barrier::new(subs + 1));
@@ -242,14 +304,23 @@ fn scenario(addr: SocketAddr, name: &str, subs: usize, total: u64, rate: Option<
         let done = done.clone();
         let barrier = barrier.clone();
         let sub_name = format!("bench{run}_sub{i}");
+        let key = format!("BENCH_{run}");
         handles.push(thread::spawn(move || {
-            let (s, f) = subscribe(addr, &sub_name);
+            let (s, f) = subscribe(addr, &sub_name, &key);
             barrier.wait();
-            run_subscriber(s, f, total, done)
+            run_subscriber(s, f, &key, total / pubs as u64 * pubs as u64, done)
         }));
     }
     barrier.wait();
-    let (t0, _t1) = run_publisher(addr, &format!("bench{run}_pub"), total, rate, 100);
+    let t0 = now();
+    let key = format!("BENCH_{run}");
+    let per_pub = total / pubs as u64;
+    if pubs == 1 {
+        run_publisher(addr, &format!("bench{run}_pub0"), &key, per_pub, rate, 100);
+    } else {
+        let names: Vec<String> = (0..pubs).map(|p| format!("bench{run}_pub{p}")).collect();
+        run_publishers_multiplexed(addr, &names, &key, per_pub, rate.unwrap_or(10_000.0));
+    }
     done.store(true, Ordering::Release);
     let results: Vec<SubResult> = handles
         .into_iter()
@@ -262,15 +333,17 @@ fn scenario(addr: SocketAddr, name: &str, subs: usize, total: u64, rate: Option<
         .flat_map(|r| r.latencies.iter().copied())
         .collect();
     lat.sort_by(f64::total_cmp);
-    let expected = total * subs as u64;
+    let expected = per_pub * pubs as u64 * subs as u64;
     Row {
         name: name.into(),
-        offered: match rate {
-            Some(hz) => format!("{:.0} Hz", hz),
-            None => "unthrottled".into(),
+        offered: match (rate, pubs) {
+            (Some(hz), 1) => format!("{:.0} Hz", hz),
+            (Some(hz), n) => format!("{n} × {:.0} Hz", hz),
+            (None, _) => "unthrottled".into(),
         },
         delivered_per_s: received as f64 / (last - t0).max(1e-9),
-        loss: expected - received,
+        loss: expected.saturating_sub(received),
+        extra: received.saturating_sub(expected),
         expected,
         lat: [
             pct(&lat, 0.10),
@@ -285,8 +358,13 @@ fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     let scale = if quick { 0.2 } else { 1.0 };
     let _ = now();
+    let workers: usize = std::env::args()
+        .skip_while(|a| a != "--server-threads")
+        .nth(1)
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(2);
     let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
+        .worker_threads(workers)
         .enable_all()
         .build()
         .expect("runtime");
@@ -304,24 +382,44 @@ fn main() {
     rt.spawn(async move { server::serve(listener, server_bus, cfg, std::future::pending()).await });
 
     let n = |x: f64| (x * scale) as u64;
-    let rows = vec![
-        scenario(addr, "1 pub → 1 sub", 1, n(2_000.0), Some(1_000.0)),
-        scenario(addr, "1 pub → 1 sub", 1, n(30_000.0), Some(10_000.0)),
-        scenario(addr, "1 pub → 10 subs", 10, n(30_000.0), Some(10_000.0)),
-        scenario(addr, "1 pub → 1 sub", 1, n(2_000_000.0), None),
-        scenario(addr, "1 pub → 10 subs", 10, n(300_000.0), None),
+    let only: Option<usize> = std::env::args()
+        .skip_while(|a| a != "--scenario")
+        .nth(1)
+        .and_then(|v| v.parse().ok());
+    let plan: Vec<(&str, usize, usize, u64, Option<f64>)> = vec![
+        ("1 pub → 1 sub", 1, 1, n(2_000.0), Some(1_000.0)),
+        ("1 pub → 1 sub", 1, 1, n(30_000.0), Some(10_000.0)),
+        ("1 pub → 10 subs", 1, 10, n(30_000.0), Some(10_000.0)),
+        ("1 pub → 1 sub", 1, 1, n(1_000_000.0), Some(100_000.0)),
+        ("1 pub → 1 sub", 1, 1, n(2_500_000.0), Some(500_000.0)),
+        ("1 pub → 10 subs", 1, 10, n(500_000.0), Some(50_000.0)),
+        ("1 pub → 1 sub", 1, 1, n(2_000_000.0), None),
+        ("1 pub → 10 subs", 1, 10, n(300_000.0), None),
+        ("4 pubs → 1 sub", 4, 1, n(120_000.0), Some(10_000.0)),
+        ("8 pubs → 1 sub", 8, 1, n(480_000.0), Some(20_000.0)),
     ];
+    let rows: Vec<Row> = plan
+        .into_iter()
+        .enumerate()
+        .filter(|(i, _)| only.is_none_or(|o| o == *i))
+        .map(|(_, (name, pubs, subs, total, rate))| scenario(addr, name, pubs, subs, total, rate))
+        .collect();
     let st = bus.stats();
     println!("| scenario | offered | delivered msg/s | loss | latency ms p10/median/p90/p99 |");
     println!("|---|---|---|---|---|");
     for r in &rows {
         println!(
-            "| {} | {} | {:.0} | {} of {} | {:.3}/{:.3}/{:.3}/{:.3} |",
+            "| {} | {} | {:.0} | {} of {}{} | {:.3}/{:.3}/{:.3}/{:.3} |",
             r.name,
             r.offered,
             r.delivered_per_s,
             r.loss,
             r.expected,
+            if r.extra > 0 {
+                format!(" ({} unexpected extra)", r.extra)
+            } else {
+                String::new()
+            },
             r.lat[0],
             r.lat[1],
             r.lat[2],

@@ -184,7 +184,10 @@ pub struct ScopeOptions {
 fn one_line(s: &str, max: usize) -> String {
     let flat = s.replace('\n', "\\n");
     if flat.chars().count() > max {
-        format!("{}...", flat.chars().take(max - 3).collect::<String>())
+        format!(
+            "{}...",
+            flat.chars().take(max.saturating_sub(3)).collect::<String>()
+        )
     } else {
         flat
     }
@@ -337,6 +340,22 @@ mod tests {
             Assignment::parse("E=").unwrap().value,
             PokeValue::String(String::new())
         );
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn parse_never_panics(arg in ".{0,40}") {
+            if let Ok(a) = Assignment::parse(&arg) {
+                proptest::prop_assert!(!a.name.is_empty());
+            }
+        }
+
+        #[test]
+        fn one_line_never_panics(s in ".{0,80}", max in 3usize..70) {
+            let l = one_line(&s, max);
+            proptest::prop_assert!(!l.contains('\n'));
+            proptest::prop_assert!(l.chars().count() <= max);
+        }
     }
 
     #[test]
