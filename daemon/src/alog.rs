@@ -167,6 +167,10 @@ fn pad_to(line: &mut String, width: usize) {
 }
 
 fn push_one_line(line: &mut String, s: &str) {
+    if !s.contains(['\n', '\r']) {
+        line.push_str(s);
+        return;
+    }
     for c in s.chars() {
         match c {
             '\n' => line.push_str("\\n"),
@@ -278,6 +282,16 @@ mod tests {
         assert_eq!(r.value, "false");
         assert_eq!(parse_record(lines[5]).unwrap().as_f64(), Some(17.5));
         assert!(parse_record(lines[0]).is_none());
+    }
+
+    #[test]
+    fn line_breaks_are_escaped() {
+        let mut w = AlogWriter::new(Vec::new(), "x.alog", 0.0).unwrap();
+        w.record(&var("A", Value::String("one\ntwo\r".into()), "s", "", 1.0))
+            .unwrap();
+        let text = String::from_utf8(w.into_inner().unwrap()).unwrap();
+        let r = parse_record(text.lines().last().unwrap()).unwrap();
+        assert_eq!(r.value, "one\\ntwo\\r");
     }
 
     #[test]
