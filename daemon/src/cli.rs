@@ -79,8 +79,8 @@ pub struct SimArgs {
     /// Simulated-time limit, seconds.
     #[arg(long, value_name = "S", default_value_t = 3600.0)]
     pub duration: f64,
-    /// A vehicle: NAME[:MACRO=VAL;MACRO=VAL...] (repeat for several vehicles; VNAME=NAME
-    /// is defined for nsplug).
+    /// A vehicle: NAME[:MACRO=VAL;MACRO=VAL...] or NAME=MACRO=VAL;... (repeat for several
+    /// vehicles; VNAME=NAME is defined for nsplug).
     #[arg(long = "vehicle", value_name = "NAME=...")]
     pub vehicles: Vec<String>,
     /// An nsplug macro for every vehicle, MACRO=VAL (repeatable).

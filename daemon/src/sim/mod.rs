@@ -103,10 +103,13 @@ pub struct VehicleSpec {
 }
 
 impl VehicleSpec {
-    /// Parse `NAME[:K=V[;K=V...]]` (semicolons separate macros, since values such as
-    /// `START_POS=x=0,y=0` contain commas).
+    /// Parse `NAME[:K=V[;K=V...]]` or `NAME=K=V[;K=V...]` (semicolons separate macros,
+    /// since values such as `START_POS=x=0,y=0` contain commas).
     pub fn parse(s: &str) -> Result<VehicleSpec, SimError> {
-        let (name, rest) = s.split_once(':').unwrap_or((s, ""));
+        let (name, rest) = match s.find([':', '=']) {
+            Some(i) => (&s[..i], &s[i + 1..]),
+            None => (s, ""),
+        };
         let name = name.trim();
         if name.is_empty() || name.contains(char::is_whitespace) {
             return Err(SimError::Usage(format!("--vehicle {s}: bad vehicle name")));
@@ -608,6 +611,10 @@ mod tests {
         );
         assert_eq!(v.macros[2], ("LOITER_POS".into(), "x=0,y=-75".into()));
         assert!(VehicleSpec::parse("a b").is_err());
+        let w = VehicleSpec::parse("ben=START_POS=x=180,y=0;MAX_SPD=2").unwrap();
+        assert_eq!(w.name, "ben");
+        assert_eq!(w.macros[1], ("START_POS".into(), "x=180,y=0".into()));
+        assert_eq!(w.macros[2], ("MAX_SPD".into(), "2".into()));
         assert!(VehicleSpec::parse("abe:NOVALUE").is_err());
         let p = Poke::parse("WPT_UPDATE=speed=1.5", PokeWhen::Deploy).unwrap();
         assert_eq!(p.var, "WPT_UPDATE");
