@@ -92,6 +92,10 @@ pub struct SimArgs {
     /// A later poke, SECS:VAR=VAL, SECS after the deploy (repeatable).
     #[arg(long = "poke-at", value_name = "SECS:VAR=VAL")]
     pub poke_at: Vec<String>,
+    /// Behaviour file to use instead of the helm block's `behaviors` (repeatable; nsplug
+    /// is applied with each vehicle's macros), e.g. a mission's meta_vehicle.bhv.
+    #[arg(long = "bhv", value_name = "FILE")]
+    pub bhv: Vec<PathBuf>,
     /// Random seed.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -304,6 +308,7 @@ pub fn sim_options(args: &SimArgs) -> Result<crate::sim::SimOptions, CliError> {
         o.pokes.push(poke);
     }
     o.seed = args.seed;
+    o.bhv_files.clone_from(&args.bhv);
     o.out_dir = (!args.no_log).then(|| args.out.clone());
     Ok(o)
 }

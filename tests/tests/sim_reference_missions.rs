@@ -49,3 +49,51 @@ fn s3_charlie_legacy_apps_and_dual_state() {
     let (x, y) = s.vehicles[0].position.unwrap();
     assert!(x > 10.0 && y < -20.0, "({x},{y})");
 }
+
+#[test]
+fn m2_berta_two_vehicles_from_the_meta_files() {
+    let Some(shared) = shared_dir("m2_berta meta files") else {
+        return;
+    };
+    let dir = shared.join("fixtures/missions/m2_berta");
+    let helm = sim::scripted_helm(vec![(0.0, 180.0, 2.0), (1000.0, 0.0, 0.0)]);
+    let mut o = SimOptions::new(MissionSource::File(dir.join("meta_vehicle.moos")), helm);
+    o.bhv_files = vec![dir.join("meta_vehicle.bhv")];
+    for (k, v) in [
+        ("WARP", "10"),
+        ("IP_ADDR", "localhost"),
+        ("SHORE_IP", "localhost"),
+        ("SHORE_PSHARE", "9200"),
+        ("XMODE", "SIM"),
+        ("STOCK_SPD", "2"),
+        ("MAX_SPD", "2"),
+    ] {
+        o.macros.push((k.into(), v.into()));
+    }
+    o.vehicles = vec![
+        sim::VehicleSpec::parse(
+            "abe:START_POS=x=0,y=0,heading=180;LOITER_POS=x=0,y=-75;MOOS_PORT=9001;PSHARE_PORT=9201",
+        )
+        .unwrap(),
+        sim::VehicleSpec::parse(
+            "ben:START_POS=x=180,y=0,heading=180;LOITER_POS=x=125,y=-50;MOOS_PORT=9002;PSHARE_PORT=9202",
+        )
+        .unwrap(),
+    ];
+    o.duration = Duration::from_secs(40);
+    let run = sim::run(&o, |_| {}).expect("m2_berta runs");
+    let s = &run.summary;
+    let names: Vec<&str> = s.vehicles.iter().map(|v| v.name.as_str()).collect();
+    assert_eq!(names, ["abe", "ben"]);
+    // Both head south from their start points, 180 m apart.
+    let (a, b) = (
+        s.vehicles[0].position.unwrap(),
+        s.vehicles[1].position.unwrap(),
+    );
+    assert!(a.1 < -30.0 && b.1 < -30.0, "{a:?} {b:?}");
+    assert!((b.0 - a.0 - 180.0).abs() < 1.0, "{a:?} {b:?}");
+    let (_, _, d, _) = s.closest.clone().unwrap();
+    assert!((d - 180.0).abs() < 1.0, "{d}");
+    let notes = s.notes.join("\n");
+    assert!(notes.contains("pContactMgrV20"), "{notes}");
+}

@@ -173,6 +173,10 @@ pub struct SimOptions {
     pub helm: HelmFactory,
     /// The simulated start time, Unix seconds (fixed so logs are reproducible).
     pub start_epoch: f64,
+    /// Behaviour file(s) to use instead of the pHelmIvP block's `behaviors` (e.g. a
+    /// mission's `meta_vehicle.bhv`, expanded with each vehicle's macros, where its
+    /// launch script would have written `targ_<vehicle>.bhv`).
+    pub bhv_files: Vec<PathBuf>,
 }
 
 impl std::fmt::Debug for SimOptions {
@@ -206,6 +210,7 @@ impl SimOptions {
             out_dir: None,
             helm,
             start_epoch: 1_750_000_000.0,
+            bhv_files: Vec::new(),
         }
     }
 }
@@ -283,8 +288,20 @@ fn load_vehicle(opts: &SimOptions, v: Option<&VehicleSpec>) -> Result<Loaded, Si
     let moos = parse_moos(&expanded, &file)?;
     let mut bhv = MissionSpec::default();
     if let Some(helm) = moos.block("pHelmIvP") {
-        for b in helm.values("behaviors") {
-            let b = b.trim();
+        let named: Vec<String> = if opts.bhv_files.is_empty() {
+            helm.values("behaviors")
+                .map(|b| b.trim().to_string())
+                .collect()
+        } else {
+            Vec::new()
+        };
+        for p in &opts.bhv_files {
+            let name = p.display().to_string();
+            let expanded = nsplug::expand(&read(p)?, &name, &macros, &nopts, &src)?;
+            bhv.extend(parse_bhv(&expanded, &name)?);
+        }
+        for b in &named {
+            let b = b.as_str();
             let (btext, bname) = match (&src, &dir) {
                 (Source::Bundled(m), _) => (
                     m.get(b).cloned().ok_or_else(|| {
