@@ -111,6 +111,11 @@ pub struct SimArgs {
     /// Write the bundled mission (.moos + .bhv) into DIR and exit.
     #[arg(long, value_name = "DIR")]
     pub write_example: Option<PathBuf>,
+    /// Serve each vehicle's bus over the MOOS protocol on 127.0.0.1, vehicle i on PORT+i
+    /// (0 = any free port), so MOOS tools can watch or poke a `--warp` run. Writes from
+    /// such clients make the log depend on them.
+    #[arg(long = "moos-port", value_name = "PORT")]
+    pub moos_port: Option<u16>,
 }
 
 /// `backseat nsplug`.
@@ -325,6 +330,32 @@ async fn run_sim(args: SimArgs, shutdown: impl Future<Output = ()>) -> Result<()
     let opts = sim_options(&args)?;
     let (mut runner, base) = crate::sim::build(&opts)?;
     let cancel = runner.cancel_flag();
+    let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
+    let mut servers = Vec::new();
+    if let Some(port) = args.moos_port {
+        for (i, v) in runner.vehicles.iter().enumerate() {
+            let p = if port == 0 {
+                0
+            } else {
+                port.saturating_add(u16::try_from(i).unwrap_or(u16::MAX))
+            };
+            let listener = tokio::net::TcpListener::bind(("127.0.0.1", p)).await?;
+            eprintln!(
+                "serving {}'s bus over MOOS on {}",
+                v.name,
+                listener.local_addr()?
+            );
+            let mut rx = stop_rx.clone();
+            servers.push(tokio::spawn(server::serve(
+                listener,
+                v.bus.clone(),
+                server::ServerConfig::default(),
+                async move {
+                    let _ = rx.wait_for(|s| *s).await;
+                },
+            )));
+        }
+    }
     let quiet = args.quiet;
     let task = tokio::task::spawn_blocking(move || {
         let tty = std::io::stderr().is_terminal();
@@ -377,6 +408,10 @@ async fn run_sim(args: SimArgs, shutdown: impl Future<Output = ()>) -> Result<()
             task.await
         }
     };
+    let _ = stop_tx.send(true);
+    for s in servers {
+        let _ = s.await;
+    }
     let run = run.map_err(|e| CliError::Usage(format!("simulation task failed: {e}")))??;
     print!("{}", run.summary);
     Ok(())
