@@ -70,9 +70,9 @@ pub enum SimError {
         /// What is wrong.
         msg: String,
     },
-    /// The mission starts no helm, simulator, ... that the sim can run.
+    /// The mission cannot be set up (a missing bundled file, no app the sim runs).
     #[error("{0}")]
-    Mission2(String),
+    Setup(String),
     /// A bad option value.
     #[error("{0}")]
     Usage(String),
@@ -305,7 +305,7 @@ fn load_vehicle(opts: &SimOptions, v: Option<&VehicleSpec>) -> Result<Loaded, Si
             let (btext, bname) = match (&src, &dir) {
                 (Source::Bundled(m), _) => (
                     m.get(b).cloned().ok_or_else(|| {
-                        SimError::Mission2(format!("bundled mission has no file {b}"))
+                        SimError::Setup(format!("bundled mission has no file {b}"))
                     })?,
                     b.to_string(),
                 ),
@@ -594,7 +594,7 @@ fn add_apps(
         notes.push(format!("{}: not simulated: {}", l.name, skipped.join(", ")));
     }
     if started == 0 {
-        return Err(SimError::Mission2(format!(
+        return Err(SimError::Setup(format!(
             "{}: the mission starts none of the apps backseat sim runs",
             l.name
         )));
