@@ -70,7 +70,9 @@ pub struct Helm {
     last_statevars: Option<String>,
     statevars_slots: usize,
     last_updatevars: Option<String>,
-    last_summary: BTreeMap<String, String>,
+    last_summary: Vec<String>,
+    summary_keys: Vec<String>,
+    summary_domain: String,
     rejournal: bool,
     template_start_msgs: Vec<crate::behaviors::BhvPost>,
     map_clear_pending: bool,
@@ -222,7 +224,9 @@ impl Helm {
             last_statevars: None,
             statevars_slots: 0,
             last_updatevars: None,
-            last_summary: BTreeMap::new(),
+            last_summary: Vec::new(),
+            summary_keys: Vec::new(),
+            summary_domain: String::new(),
             rejournal: true,
             template_start_msgs: Vec::new(),
             map_clear_pending: false,
@@ -609,7 +613,10 @@ impl Helm {
             .collect();
         self.ledger
             .clear_stale(now, self.cfg.contact_max_age, &keep);
-        posts.push(Post::new("IVPHELM_LEDGER_SUMMARY", self.ledger.summary()));
+        posts.push(Post::new(
+            "IVPHELM_LEDGER_SUMMARY",
+            self.ledger.summary_cached(),
+        ));
         // Step 8: control.
         if !self.has_control {
             self.post_allstop("ManualOverride", posts);
@@ -949,7 +956,11 @@ impl Helm {
                 out.decision = decision;
             }
         }
-        // Step 22: update-variable map.
+        // Step 22: update-variable map (recomputed with the state variables).
+        if !dirty && completed_now.is_empty() {
+            out.iteration = Some(iter);
+            return;
+        }
         let mut uv: Vec<String> = self
             .slots
             .iter()
@@ -998,6 +1009,33 @@ impl Helm {
         set.into_iter().collect::<Vec<_>>().join(",")
     }
 
+    fn summary_keys(&self) -> Vec<String> {
+        let mut k = vec!["ofnum".to_string()];
+        k.extend(
+            self.domain
+                .dims()
+                .iter()
+                .map(|d| format!("var={}", d.name())),
+        );
+        for x in [
+            "halted",
+            "active_goal",
+            "modes",
+            "active_bhvs",
+            "running_bhvs",
+            "idle_bhvs",
+            "disabled_bhvs",
+            "completed_bhvs",
+            "ivpdomain",
+            "halt_msg",
+        ] {
+            k.push(x.to_string());
+        }
+        k
+    }
+
+    /// `IVPHELM_SUMMARY` (§4.10): `iter`, `utc_time`, then the fields that changed since
+    /// the previous report (all of them in a full report). Timing fields are omitted.
     #[allow(clippy::too_many_arguments)]
     fn post_summary(
         &mut self,
@@ -1010,71 +1048,68 @@ impl Helm {
         lists: &[Vec<String>; 4],
         posts: &mut Vec<Post>,
     ) {
-        let mut fields: Vec<(String, String)> = Vec::new();
-        fields.push(("ofnum".into(), ofnum.to_string()));
+        if self.summary_keys.is_empty() {
+            self.summary_keys = self.summary_keys();
+            let dom: Vec<String> = self.domain.dims().iter().map(|d| d.to_string()).collect();
+            self.summary_domain = format!("\"{}\"", dom.join(":"));
+        }
+        let mut values: Vec<String> = Vec::with_capacity(self.summary_keys.len());
+        values.push(ofnum.to_string());
         for d in self.domain.dims() {
             let v = decision
                 .as_ref()
                 .and_then(|dec| dec.values.iter().find(|(n, _)| n == d.name()))
                 .map(|(_, v)| crate::logic::format_double(*v))
                 .unwrap_or_else(|| "varbalk".into());
-            fields.push((format!("var={}", d.name()), v));
+            values.push(v);
         }
-        fields.push(("halted".into(), halted.is_some().to_string()));
-        fields.push(("active_goal".into(), (ofnum > 0).to_string()));
-        let m = if modes.is_empty() {
+        values.push(halted.is_some().to_string());
+        values.push((ofnum > 0).to_string());
+        values.push(if modes.is_empty() {
             "none".to_string()
         } else {
             ModeSet::summary_string(modes)
-        };
-        fields.push(("modes".into(), m));
-        let keys = ["active_bhvs", "running_bhvs", "idle_bhvs", "disabled_bhvs"];
-        for (i, k) in keys.iter().enumerate() {
-            let entries: Vec<String> = lists[i]
-                .iter()
-                .filter_map(|n| self.slots.iter().find(|s| &s.core.name == n))
-                .map(|s| {
-                    format!(
+        });
+        for list in lists {
+            let mut v = String::new();
+            for n in list {
+                if let Some(s) = self.slots.iter().find(|s| &s.core.name == n) {
+                    if !v.is_empty() {
+                        v.push(':');
+                    }
+                    v.push_str(&format!(
                         "{}${:.2}${}",
                         s.core.name,
                         s.core.state_time_entered,
                         s.core.update_summary()
-                    )
-                })
-                .collect();
-            let v = if entries.is_empty() {
-                "none".into()
-            } else {
-                entries.join(":")
-            };
-            fields.push(((*k).into(), v));
+                    ));
+                }
+            }
+            if v.is_empty() {
+                v.push_str("none");
+            }
+            values.push(v);
         }
-        let comp = if self.completed.is_empty() {
+        values.push(if self.completed.is_empty() {
             "none".into()
         } else {
             self.completed.join(":")
-        };
-        fields.push(("completed_bhvs".into(), comp));
-        let dom: Vec<String> = self.domain.dims().iter().map(|d| d.to_string()).collect();
-        fields.push(("ivpdomain".into(), format!("\"{}\"", dom.join(":"))));
-        fields.push((
-            "halt_msg".into(),
-            halted.clone().unwrap_or_else(|| "none".into()),
-        ));
+        });
+        values.push(self.summary_domain.clone());
+        values.push(halted.clone().unwrap_or_else(|| "none".into()));
         let mut s = format!("iter={iter},utc_time={now:.2}");
-        let full = self.rejournal;
+        let full = self.rejournal || self.last_summary.len() != values.len();
         self.rejournal = false;
-        for (k, v) in fields {
-            let changed = self.last_summary.get(&k) != Some(&v);
-            if full || changed {
-                if k.starts_with("var=") {
-                    s.push_str(&format!(",{k}:{v}"));
-                } else {
-                    s.push_str(&format!(",{k}={v}"));
-                }
+        for (i, v) in values.iter().enumerate() {
+            if full || self.last_summary[i] != *v {
+                let k = &self.summary_keys[i];
+                s.push(',');
+                s.push_str(k);
+                s.push(if k.starts_with("var=") { ':' } else { '=' });
+                s.push_str(v);
             }
-            self.last_summary.insert(k, v);
         }
+        self.last_summary = values;
         posts.push(Post::new("IVPHELM_SUMMARY", s));
     }
 }

@@ -55,6 +55,8 @@ pub struct ContactRecord {
 pub struct ContactLedger {
     records: BTreeMap<String, ContactRecord>,
     reports: u64,
+    /// `(contacts, reports)` and the summary text for them.
+    summary: Option<(usize, u64, String)>,
 }
 
 fn default_length(vtype: &str) -> f64 {
@@ -161,6 +163,15 @@ impl ContactLedger {
 
     /// `IVPHELM_LEDGER_SUMMARY`: `now:<contacts>, reps:<reports>, who:<names>`.
     pub fn summary(&self) -> String {
+        if let Some((n, r, s)) = &self.summary {
+            if *n == self.records.len() && *r == self.reports {
+                return s.clone();
+            }
+        }
+        self.render_summary()
+    }
+
+    fn render_summary(&self) -> String {
         let who: Vec<&str> = self.names().collect();
         format!(
             "now:{}, reps:{}, who:{}",
@@ -168,6 +179,18 @@ impl ContactLedger {
             self.reports,
             who.join(",")
         )
+    }
+
+    /// As [`summary`](Self::summary), caching the text until the ledger changes.
+    pub fn summary_cached(&mut self) -> String {
+        let fresh = matches!(&self.summary, Some((n, r, _)) if *n == self.records.len() && *r == self.reports);
+        if !fresh {
+            self.summary = Some((self.records.len(), self.reports, self.render_summary()));
+        }
+        self.summary
+            .as_ref()
+            .map(|(_, _, s)| s.clone())
+            .unwrap_or_default()
     }
 }
 
