@@ -13,7 +13,7 @@
 //! once nav is known; spawned contact behaviours complete when their contact leaves it.
 //!
 //! Not built here: standby helms (`standby`, `DisabledByStandbyHelm`), `RESTART_HELM`,
-//! `hold_on_apps`, disable/enable flags, the platform model (`TURN_RATE`),
+//! disable/enable flags, the platform model (`TURN_RATE`),
 //! `IVPHELM_REGISTER`, the `nav_grace` warning, and CPU/timing report values (the helm
 //! reads no clock, so `IVPHELM_CPU`/`*_CPU` are not posted and the summary has no timing
 //! fields). `goals_mandatory` treats every behaviour as a goal behaviour (no behaviour
@@ -61,6 +61,7 @@ pub struct Helm {
     solver: Solver,
     ledger: ContactLedger,
     disabled_contacts: Vec<String>,
+    apps_seen: Vec<String>,
     last_solution: Option<(Vec<String>, Vec<u32>)>,
     life: Vec<LifeEvent>,
     bhv_cnt_ever: u64,
@@ -215,6 +216,7 @@ impl Helm {
             solver: Solver::new(),
             ledger: ContactLedger::new(),
             disabled_contacts: Vec::new(),
+            apps_seen: Vec::new(),
             last_solution: None,
             life: Vec::new(),
             bhv_cnt_ever: 0,
@@ -343,20 +345,34 @@ impl Helm {
         for v in ["ACTIVE", "IDLE", "RUNNING", "DISABLED"] {
             posts.push(Post::new(&format!("IVPHELM_BHV_{v}_CNT"), 0.0));
         }
-        let mut msgs = std::mem::take(&mut self.template_start_msgs);
         for s in &mut self.slots {
-            msgs.append(&mut s.core.start_msgs);
+            self.template_start_msgs.append(&mut s.core.start_msgs);
         }
-        {
-            for p in msgs {
-                posts.push(Post {
-                    var: p.var,
-                    value: p.value,
-                    src_aux: "HELM_STARTUP_MSG".into(),
-                });
-            }
-        }
+        self.post_start_msgs(&mut posts);
         posts
+    }
+
+    /// Posts the behaviours' helm-start messages once every `hold_on_apps` app has
+    /// appeared in `DB_CLIENTS` (§4.2 step 7, §4.5 step 1).
+    fn post_start_msgs(&mut self, posts: &mut Vec<Post>) {
+        if self.template_start_msgs.is_empty() {
+            return;
+        }
+        let ready = self
+            .cfg
+            .hold_on_apps
+            .iter()
+            .all(|a| self.apps_seen.iter().any(|s| s == a));
+        if !ready {
+            return;
+        }
+        for p in std::mem::take(&mut self.template_start_msgs) {
+            posts.push(Post {
+                var: p.var,
+                value: p.value,
+                src_aux: "HELM_STARTUP_MSG".into(),
+            });
+        }
     }
 
     /// One helm cycle: handle `mail` (OnNewMail), then Iterate at time `now` (seconds).
@@ -366,6 +382,7 @@ impl Helm {
             out.posts = self.startup(now);
         }
         self.on_new_mail(now, mail, &mut out.posts);
+        self.post_start_msgs(&mut out.posts);
         self.iterate(now, &mut out);
         out.state = self.state;
         out.allstop = match self.allstop_msg.as_str() {
@@ -413,6 +430,15 @@ impl Helm {
             }
             if m.var == "HELM_MAP_CLEAR" {
                 self.map_clear_pending = true;
+            }
+            if m.var == "DB_CLIENTS" {
+                if let Value::Str(list) = &m.value {
+                    for a in list.split(',').map(str::trim).filter(|a| !a.is_empty()) {
+                        if !self.apps_seen.iter().any(|s| s == a) {
+                            self.apps_seen.push(a.to_string());
+                        }
+                    }
+                }
             }
             if m.var == "BHV_ABLE_FILTER" {
                 if let Value::Str(f) = &m.value {
@@ -1283,6 +1309,27 @@ mod tests {
         assert_eq!(h.behavior_names(), ["w"]);
         // Bad filters are ignored.
         h.tick(2.0, &[Mail::new("BHV_ABLE_FILTER", "action=boom", 2.0)]);
+    }
+
+    #[test]
+    fn start_messages_wait_for_hold_on_apps() {
+        let mut c = cfg();
+        c.hold_on_apps = vec!["pContactMgr".into()];
+        let mut h = Helm::new(c, parse_bhv(WPT, "t").unwrap()).unwrap();
+        h.slots[0].core.start_msgs.push(crate::behaviors::BhvPost {
+            var: "BCM_ALERT_REQUEST".into(),
+            value: Value::Str("id=a".into()),
+            key: None,
+        });
+        let o = h.tick(0.0, &[Mail::new("DB_CLIENTS", "pLogger,", 0.0)]);
+        assert!(var(&o, "BCM_ALERT_REQUEST").is_empty());
+        let o = h.tick(
+            0.25,
+            &[Mail::new("DB_CLIENTS", "pLogger,pContactMgr,", 0.2)],
+        );
+        assert_eq!(var(&o, "BCM_ALERT_REQUEST"), [&Value::Str("id=a".into())]);
+        let o = h.tick(0.5, &[]);
+        assert!(var(&o, "BCM_ALERT_REQUEST").is_empty(), "posted once");
     }
 
     #[test]
