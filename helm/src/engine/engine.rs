@@ -401,7 +401,10 @@ impl Helm {
         for m in mail {
             let own = m.src == "pHelmIvP";
             if let Some(ok) = self.cfg.ok_skew {
-                let skew = (now - m.time).abs();
+                // As the reference: the skew is at most the time since we registered
+                // for the variable (here: helm start), so registration re-sends of old
+                // values are accepted.
+                let skew = (now - m.time).abs().min(now - self.start_time);
                 if skew > ok && !own && m.var != "HELM_MAP_CLEAR" {
                     posts.push(Post::new(
                         "IVPHELM_SKEW",
