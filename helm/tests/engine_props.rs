@@ -78,7 +78,11 @@ fn mail() -> impl Strategy<Value = (usize, Value, f64)> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+    // 48 cases by default; PROPTEST_CASES overrides (e.g. for a long soak).
+    #![proptest_config(ProptestConfig {
+        cases: std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(48),
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn random_mail_never_panics(
@@ -86,6 +90,20 @@ proptest! {
         weird_time in any::<f64>(),
     ) {
         let mut helm = Helm::new(config(), mission()).unwrap();
+        // Start deciding at once so the random mail reaches the behaviours.
+        let start: Vec<Mail> = [
+            ("NAV_X", Value::Double(0.0)),
+            ("NAV_Y", Value::Double(0.0)),
+            ("NAV_HEADING", Value::Double(0.0)),
+            ("NAV_SPEED", Value::Double(0.0)),
+            ("NAV_DEPTH", Value::Double(0.0)),
+            ("MOOS_MANUAL_OVERRIDE", Value::Str("false".into())),
+            ("DEPLOY", Value::Str("true".into())),
+        ]
+        .into_iter()
+        .map(|(v, x)| Mail::new(v, x, 0.0))
+        .collect();
+        helm.tick(-2.0, &start);
         let mut now = 0.0;
         for (i, (batch, dt)) in steps.iter().enumerate() {
             now += dt;
