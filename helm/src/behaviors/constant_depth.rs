@@ -52,10 +52,10 @@ impl Behavior for ConstantDepth {
     fn set_param(&mut self, _core: &mut BehaviorCore, param: &str, value: &str) -> bool {
         let n = parse_num(value);
         match (param, n) {
-            ("depth", Some(v)) if v >= 0.0 => self.depth = v,
-            ("peakwidth", Some(v)) if v >= 0.0 => self.peakwidth = v,
-            ("basewidth", Some(v)) if v >= 0.0 => self.basewidth = v,
-            ("summitdelta", Some(v)) if v >= 0.0 => self.summitdelta = v,
+            ("depth", Some(v)) => self.depth = v.max(0.0),
+            ("peakwidth", Some(v)) => self.peakwidth = v.max(0.0),
+            ("basewidth", Some(v)) => self.basewidth = v.max(0.0),
+            ("summitdelta", Some(v)) => self.summitdelta = v.clamp(0.0, 100.0),
             ("depth_mismatch_var", _) if !value.trim().is_empty() => {
                 self.mismatch_var = Some(value.trim().to_string())
             }

@@ -73,9 +73,9 @@ impl Behavior for ConstantHeading {
                     None => v,
                 };
             }
-            ("peakwidth", Some(v)) if v >= 0.0 => self.peakwidth = v,
-            ("basewidth", Some(v)) if v >= 0.0 => self.basewidth = v,
-            ("summitdelta", Some(v)) if v >= 0.0 => self.summitdelta = v,
+            ("peakwidth", Some(v)) => self.peakwidth = v.max(0.0),
+            ("basewidth", Some(v)) => self.basewidth = v.max(0.0),
+            ("summitdelta", Some(v)) => self.summitdelta = v.clamp(0.0, 100.0),
             ("complete_thresh", Some(v)) => self.complete_thresh = v,
             ("heading_mismatch_var", _) if !value.trim().is_empty() => {
                 self.mismatch_var = Some(value.trim().to_string())

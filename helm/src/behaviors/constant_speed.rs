@@ -54,13 +54,13 @@ impl Behavior for ConstantSpeed {
     fn set_param(&mut self, core: &mut BehaviorCore, param: &str, value: &str) -> bool {
         let n = parse_num(value);
         match (param, n) {
-            ("speed", Some(v)) if v >= 0.0 => {
+            ("speed", Some(v)) => {
                 let max = core.domain.get("speed").map(|d| d.high()).unwrap_or(v);
-                self.speed = v.min(max);
+                self.speed = v.max(0.0).min(max);
             }
-            ("peakwidth", Some(v)) if v >= 0.0 => self.peakwidth = v,
-            ("basewidth", Some(v)) if v >= 0.0 => self.basewidth = v,
-            ("summitdelta", Some(v)) if v >= 0.0 => self.summitdelta = v,
+            ("peakwidth", Some(v)) => self.peakwidth = v.max(0.0),
+            ("basewidth", Some(v)) => self.basewidth = v.max(0.0),
+            ("summitdelta", Some(v)) => self.summitdelta = v.clamp(0.0, 100.0),
             ("speed_mismatch_var", _) if !value.trim().is_empty() => {
                 self.mismatch_var = Some(value.trim().to_string())
             }
