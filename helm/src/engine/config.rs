@@ -205,6 +205,15 @@ mod tests {
     use super::*;
     use crate::mission::parse_moos;
 
+    proptest::proptest! {
+        #[test]
+        fn config_lines_never_panic(lines in proptest::collection::vec(("[a-zA-Z_ ]{0,20}", "\\PC{0,30}"), 0..10)) {
+            let params: Vec<(String, String)> = lines;
+            let c = HelmConfig::from_params("x", &params);
+            let _ = c.warnings.len();
+        }
+    }
+
     #[test]
     fn domain_is_reversed_and_unknown_params_warn() {
         let text = "ProcessConfig = pHelmIvP\n{\n  AppTick = 4\n  behaviors = a.bhv\n  \

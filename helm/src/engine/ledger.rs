@@ -230,6 +230,18 @@ mod tests {
         assert_eq!(l.get("ben").unwrap().vtype, "ship");
     }
 
+    proptest::proptest! {
+        #[test]
+        fn reports_never_panic(text in "\\PC{0,200}", kv in proptest::collection::vec(("[A-Z]{1,5}", "[ -~]{0,10}"), 0..10)) {
+            let mut l = ContactLedger::new();
+            let _ = l.process(&text, "abe", 0.0);
+            let joined: Vec<String> = kv.iter().map(|(k, v)| format!("{k}={v}")).collect();
+            let _ = l.process(&joined.join(","), "abe", 0.0);
+            l.clear_stale(f64::NAN, 45.0, &[]);
+            let _ = l.summary();
+        }
+    }
+
     #[test]
     fn stale_contacts_are_dropped() {
         let mut l = ContactLedger::new();

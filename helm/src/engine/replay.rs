@@ -749,6 +749,44 @@ mod tests {
         assert_eq!(ev[2].value, Value::Str(String::new()));
     }
 
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn text_decoders_never_panic(text in "\\PC{0,300}", lines in prop::collection::vec("[ -~]{0,60}", 0..8)) {
+            let joined = lines.join("\n");
+            for t in [text.as_str(), joined.as_str()] {
+                let _ = parse_script(t);
+                let _ = parse_trace(t);
+                let _ = late_events(t);
+                let _ = mission_of_trace(Path::new("/a/b/c.trace"), t);
+                let _ = trace_value(t);
+            }
+        }
+
+        #[test]
+        fn script_round_trip(
+            ev in prop::collection::vec(("[A-Z][A-Z_]{0,8}", -1000i32..1000, "[a-z]{1,6}", any::<bool>()), 1..10)
+        ) {
+            let mut text = String::new();
+            let mut want = Vec::new();
+            for (i, (var, n, s, numeric)) in ev.iter().enumerate() {
+                let value = if *numeric {
+                    Value::Double(f64::from(*n) / 4.0)
+                } else {
+                    Value::Str(s.clone())
+                };
+                let t = i as f64 * 0.25;
+                format_posts(t, &[Post::new(var, value.clone())], &mut text);
+                want.push((var.clone(), value, t));
+            }
+            let got = parse_script(&text).unwrap();
+            let got: Vec<(String, Value, f64)> =
+                got.into_iter().map(|e| (e.mail.var, e.mail.value, e.t)).collect();
+            prop_assert_eq!(got, want);
+        }
+    }
+
     #[test]
     fn angle_tolerance_wraps() {
         assert!(angle_close(359.5, 0.2, 1.0));
