@@ -334,7 +334,7 @@ impl Waypoint {
     fn previous_point(&self) -> (f64, f64) {
         let e = &self.engine;
         if e.index > 0 {
-            e.points[e.index - 1]
+            e.points.get(e.index - 1).copied().unwrap_or(self.nextpt)
         } else if e.cycles > 0 {
             e.points.last().copied().unwrap_or(self.nextpt)
         } else {
@@ -420,7 +420,7 @@ impl Waypoint {
         }
         let e = &self.engine;
         let anchor = if e.index > 0 {
-            Some(e.points[e.index - 1])
+            e.points.get(e.index - 1).copied()
         } else if e.cycles > 0 {
             e.points.last().copied()
         } else if self.lead_to_start {
