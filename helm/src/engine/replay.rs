@@ -137,9 +137,16 @@ pub fn run_script(
     feedback: &mut dyn FnMut(f64, &Output) -> Vec<Mail>,
 ) -> Vec<(f64, Output)> {
     let mut outs = Vec::new();
+    if !start.is_finite() || !end.is_finite() {
+        return outs;
+    }
     let mut next = 0;
     let mut extra: Vec<Mail> = Vec::new();
-    let period = if period > 0.0 { period } else { 0.25 };
+    let period = if period.is_finite() && period > 0.0 {
+        period
+    } else {
+        0.25
+    };
     let mut k: u64 = 0;
     loop {
         let t = start + period * k as f64;
