@@ -13,7 +13,7 @@
 //! once nav is known; spawned contact behaviours complete when their contact leaves it.
 //!
 //! Not built here: standby helms (`standby`, `DisabledByStandbyHelm`), `RESTART_HELM`,
-//! `hold_on_apps`, disable/enable flags, the platform model (`TURN_RATE`),
+//! disable/enable flags, the platform model (`TURN_RATE`),
 //! `IVPHELM_REGISTER`, the `nav_grace` warning, and CPU/timing report values (the helm
 //! reads no clock, so `IVPHELM_CPU`/`*_CPU` are not posted and the summary has no timing
 //! fields). `goals_mandatory` treats every behaviour as a goal behaviour (no behaviour
@@ -61,6 +61,7 @@ pub struct Helm {
     solver: Solver,
     ledger: ContactLedger,
     disabled_contacts: Vec<String>,
+    apps_seen: Vec<String>,
     last_solution: Option<(Vec<String>, Vec<u32>)>,
     life: Vec<LifeEvent>,
     bhv_cnt_ever: u64,
@@ -70,7 +71,9 @@ pub struct Helm {
     last_statevars: Option<String>,
     statevars_slots: usize,
     last_updatevars: Option<String>,
-    last_summary: BTreeMap<String, String>,
+    last_summary: Vec<String>,
+    summary_keys: Vec<String>,
+    summary_domain: String,
     rejournal: bool,
     template_start_msgs: Vec<crate::behaviors::BhvPost>,
     map_clear_pending: bool,
@@ -213,6 +216,7 @@ impl Helm {
             solver: Solver::new(),
             ledger: ContactLedger::new(),
             disabled_contacts: Vec::new(),
+            apps_seen: Vec::new(),
             last_solution: None,
             life: Vec::new(),
             bhv_cnt_ever: 0,
@@ -222,7 +226,9 @@ impl Helm {
             last_statevars: None,
             statevars_slots: 0,
             last_updatevars: None,
-            last_summary: BTreeMap::new(),
+            last_summary: Vec::new(),
+            summary_keys: Vec::new(),
+            summary_domain: String::new(),
             rejournal: true,
             template_start_msgs: Vec::new(),
             map_clear_pending: false,
@@ -339,20 +345,34 @@ impl Helm {
         for v in ["ACTIVE", "IDLE", "RUNNING", "DISABLED"] {
             posts.push(Post::new(&format!("IVPHELM_BHV_{v}_CNT"), 0.0));
         }
-        let mut msgs = std::mem::take(&mut self.template_start_msgs);
         for s in &mut self.slots {
-            msgs.append(&mut s.core.start_msgs);
+            self.template_start_msgs.append(&mut s.core.start_msgs);
         }
-        {
-            for p in msgs {
-                posts.push(Post {
-                    var: p.var,
-                    value: p.value,
-                    src_aux: "HELM_STARTUP_MSG".into(),
-                });
-            }
-        }
+        self.post_start_msgs(&mut posts);
         posts
+    }
+
+    /// Posts the behaviours' helm-start messages once every `hold_on_apps` app has
+    /// appeared in `DB_CLIENTS` (§4.2 step 7, §4.5 step 1).
+    fn post_start_msgs(&mut self, posts: &mut Vec<Post>) {
+        if self.template_start_msgs.is_empty() {
+            return;
+        }
+        let ready = self
+            .cfg
+            .hold_on_apps
+            .iter()
+            .all(|a| self.apps_seen.iter().any(|s| s == a));
+        if !ready {
+            return;
+        }
+        for p in std::mem::take(&mut self.template_start_msgs) {
+            posts.push(Post {
+                var: p.var,
+                value: p.value,
+                src_aux: "HELM_STARTUP_MSG".into(),
+            });
+        }
     }
 
     /// One helm cycle: handle `mail` (OnNewMail), then Iterate at time `now` (seconds).
@@ -362,6 +382,7 @@ impl Helm {
             out.posts = self.startup(now);
         }
         self.on_new_mail(now, mail, &mut out.posts);
+        self.post_start_msgs(&mut out.posts);
         self.iterate(now, &mut out);
         out.state = self.state;
         out.allstop = match self.allstop_msg.as_str() {
@@ -380,7 +401,10 @@ impl Helm {
         for m in mail {
             let own = m.src == "pHelmIvP";
             if let Some(ok) = self.cfg.ok_skew {
-                let skew = (now - m.time).abs();
+                // As the reference: the skew is at most the time since we registered
+                // for the variable (here: helm start), so registration re-sends of old
+                // values are accepted.
+                let skew = (now - m.time).abs().min(now - self.start_time);
                 if skew > ok && !own && m.var != "HELM_MAP_CLEAR" {
                     posts.push(Post::new(
                         "IVPHELM_SKEW",
@@ -409,6 +433,15 @@ impl Helm {
             }
             if m.var == "HELM_MAP_CLEAR" {
                 self.map_clear_pending = true;
+            }
+            if m.var == "DB_CLIENTS" {
+                if let Value::Str(list) = &m.value {
+                    for a in list.split(',').map(str::trim).filter(|a| !a.is_empty()) {
+                        if !self.apps_seen.iter().any(|s| s == a) {
+                            self.apps_seen.push(a.to_string());
+                        }
+                    }
+                }
             }
             if m.var == "BHV_ABLE_FILTER" {
                 if let Value::Str(f) = &m.value {
@@ -609,7 +642,10 @@ impl Helm {
             .collect();
         self.ledger
             .clear_stale(now, self.cfg.contact_max_age, &keep);
-        posts.push(Post::new("IVPHELM_LEDGER_SUMMARY", self.ledger.summary()));
+        posts.push(Post::new(
+            "IVPHELM_LEDGER_SUMMARY",
+            self.ledger.summary_cached(),
+        ));
         // Step 8: control.
         if !self.has_control {
             self.post_allstop("ManualOverride", posts);
@@ -949,7 +985,11 @@ impl Helm {
                 out.decision = decision;
             }
         }
-        // Step 22: update-variable map.
+        // Step 22: update-variable map (recomputed with the state variables).
+        if !dirty && completed_now.is_empty() {
+            out.iteration = Some(iter);
+            return;
+        }
         let mut uv: Vec<String> = self
             .slots
             .iter()
@@ -998,6 +1038,33 @@ impl Helm {
         set.into_iter().collect::<Vec<_>>().join(",")
     }
 
+    fn summary_keys(&self) -> Vec<String> {
+        let mut k = vec!["ofnum".to_string()];
+        k.extend(
+            self.domain
+                .dims()
+                .iter()
+                .map(|d| format!("var={}", d.name())),
+        );
+        for x in [
+            "halted",
+            "active_goal",
+            "modes",
+            "active_bhvs",
+            "running_bhvs",
+            "idle_bhvs",
+            "disabled_bhvs",
+            "completed_bhvs",
+            "ivpdomain",
+            "halt_msg",
+        ] {
+            k.push(x.to_string());
+        }
+        k
+    }
+
+    /// `IVPHELM_SUMMARY` (§4.10): `iter`, `utc_time`, then the fields that changed since
+    /// the previous report (all of them in a full report). Timing fields are omitted.
     #[allow(clippy::too_many_arguments)]
     fn post_summary(
         &mut self,
@@ -1010,71 +1077,68 @@ impl Helm {
         lists: &[Vec<String>; 4],
         posts: &mut Vec<Post>,
     ) {
-        let mut fields: Vec<(String, String)> = Vec::new();
-        fields.push(("ofnum".into(), ofnum.to_string()));
+        if self.summary_keys.is_empty() {
+            self.summary_keys = self.summary_keys();
+            let dom: Vec<String> = self.domain.dims().iter().map(|d| d.to_string()).collect();
+            self.summary_domain = format!("\"{}\"", dom.join(":"));
+        }
+        let mut values: Vec<String> = Vec::with_capacity(self.summary_keys.len());
+        values.push(ofnum.to_string());
         for d in self.domain.dims() {
             let v = decision
                 .as_ref()
                 .and_then(|dec| dec.values.iter().find(|(n, _)| n == d.name()))
                 .map(|(_, v)| crate::logic::format_double(*v))
                 .unwrap_or_else(|| "varbalk".into());
-            fields.push((format!("var={}", d.name()), v));
+            values.push(v);
         }
-        fields.push(("halted".into(), halted.is_some().to_string()));
-        fields.push(("active_goal".into(), (ofnum > 0).to_string()));
-        let m = if modes.is_empty() {
+        values.push(halted.is_some().to_string());
+        values.push((ofnum > 0).to_string());
+        values.push(if modes.is_empty() {
             "none".to_string()
         } else {
             ModeSet::summary_string(modes)
-        };
-        fields.push(("modes".into(), m));
-        let keys = ["active_bhvs", "running_bhvs", "idle_bhvs", "disabled_bhvs"];
-        for (i, k) in keys.iter().enumerate() {
-            let entries: Vec<String> = lists[i]
-                .iter()
-                .filter_map(|n| self.slots.iter().find(|s| &s.core.name == n))
-                .map(|s| {
-                    format!(
+        });
+        for list in lists {
+            let mut v = String::new();
+            for n in list {
+                if let Some(s) = self.slots.iter().find(|s| &s.core.name == n) {
+                    if !v.is_empty() {
+                        v.push(':');
+                    }
+                    v.push_str(&format!(
                         "{}${:.2}${}",
                         s.core.name,
                         s.core.state_time_entered,
                         s.core.update_summary()
-                    )
-                })
-                .collect();
-            let v = if entries.is_empty() {
-                "none".into()
-            } else {
-                entries.join(":")
-            };
-            fields.push(((*k).into(), v));
+                    ));
+                }
+            }
+            if v.is_empty() {
+                v.push_str("none");
+            }
+            values.push(v);
         }
-        let comp = if self.completed.is_empty() {
+        values.push(if self.completed.is_empty() {
             "none".into()
         } else {
             self.completed.join(":")
-        };
-        fields.push(("completed_bhvs".into(), comp));
-        let dom: Vec<String> = self.domain.dims().iter().map(|d| d.to_string()).collect();
-        fields.push(("ivpdomain".into(), format!("\"{}\"", dom.join(":"))));
-        fields.push((
-            "halt_msg".into(),
-            halted.clone().unwrap_or_else(|| "none".into()),
-        ));
+        });
+        values.push(self.summary_domain.clone());
+        values.push(halted.clone().unwrap_or_else(|| "none".into()));
         let mut s = format!("iter={iter},utc_time={now:.2}");
-        let full = self.rejournal;
+        let full = self.rejournal || self.last_summary.len() != values.len();
         self.rejournal = false;
-        for (k, v) in fields {
-            let changed = self.last_summary.get(&k) != Some(&v);
-            if full || changed {
-                if k.starts_with("var=") {
-                    s.push_str(&format!(",{k}:{v}"));
-                } else {
-                    s.push_str(&format!(",{k}={v}"));
-                }
+        for (i, v) in values.iter().enumerate() {
+            if full || self.last_summary[i] != *v {
+                let k = &self.summary_keys[i];
+                s.push(',');
+                s.push_str(k);
+                s.push(if k.starts_with("var=") { ':' } else { '=' });
+                s.push_str(v);
             }
-            self.last_summary.insert(k, v);
         }
+        self.last_summary = values;
         posts.push(Post::new("IVPHELM_SUMMARY", s));
     }
 }
@@ -1248,6 +1312,27 @@ mod tests {
         assert_eq!(h.behavior_names(), ["w"]);
         // Bad filters are ignored.
         h.tick(2.0, &[Mail::new("BHV_ABLE_FILTER", "action=boom", 2.0)]);
+    }
+
+    #[test]
+    fn start_messages_wait_for_hold_on_apps() {
+        let mut c = cfg();
+        c.hold_on_apps = vec!["pContactMgr".into()];
+        let mut h = Helm::new(c, parse_bhv(WPT, "t").unwrap()).unwrap();
+        h.slots[0].core.start_msgs.push(crate::behaviors::BhvPost {
+            var: "BCM_ALERT_REQUEST".into(),
+            value: Value::Str("id=a".into()),
+            key: None,
+        });
+        let o = h.tick(0.0, &[Mail::new("DB_CLIENTS", "pLogger,", 0.0)]);
+        assert!(var(&o, "BCM_ALERT_REQUEST").is_empty());
+        let o = h.tick(
+            0.25,
+            &[Mail::new("DB_CLIENTS", "pLogger,pContactMgr,", 0.2)],
+        );
+        assert_eq!(var(&o, "BCM_ALERT_REQUEST"), [&Value::Str("id=a".into())]);
+        let o = h.tick(0.5, &[]);
+        assert!(var(&o, "BCM_ALERT_REQUEST").is_empty(), "posted once");
     }
 
     #[test]
