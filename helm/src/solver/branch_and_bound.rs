@@ -40,8 +40,11 @@ use super::SolveError;
 
 const NONE: usize = usize::MAX;
 
-/// `F[0]` needs at least this many pieces before level 0 is pruned block by block.
-const BLOCK_MIN_PIECES: usize = 64;
+/// Level 0 is pruned block by block only with at least this many pieces in `F[0]` and
+/// this many functions: below that, the per-piece tests are cheaper than the blocks'
+/// (measured on the benchmark problems).
+const BLOCK_MIN_PIECES: usize = 200;
+const BLOCK_MIN_FUNCTIONS: usize = 3;
 
 /// Search statistics of one solve.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -357,7 +360,7 @@ impl Search<'_, '_> {
         let mut c = std::mem::take(&mut self.s.cand[0]);
         c.clear();
         self.s.cand_block.clear();
-        if self.fns.len() >= 2 && f0.len() >= BLOCK_MIN_PIECES {
+        if self.fns.len() >= BLOCK_MIN_FUNCTIONS && f0.len() >= BLOCK_MIN_PIECES {
             self.prune_blocks();
             let g = f0.grid();
             let fdims = f0.dim();
