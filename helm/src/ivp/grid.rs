@@ -261,6 +261,15 @@ impl Grid {
         self.cell_max[c]
     }
 
+    /// The linear index of the cell with coordinates `k`.
+    #[inline]
+    pub(crate) fn cell_index(&self, k: &[u32]) -> usize {
+        k.iter()
+            .zip(&self.stride)
+            .map(|(&k, &s)| k as usize * s)
+            .sum()
+    }
+
     /// The linear index of the cell holding point `p`.
     #[inline]
     pub fn cell_of(&self, p: &[u32]) -> usize {

@@ -253,7 +253,20 @@ impl Solver {
             }
             best = best.max(self.climb(domain, functions, &mut point[..dim]));
         }
+        // Start from the argmax of the few functions that weigh most: the others' peaks
+        // rarely lead higher, and every climb costs a lookup per function per step.
+        const MAX_STARTS: usize = 3;
         for (j, f) in functions.iter().enumerate() {
+            let g = self.info[j].gmax;
+            let heavier = self
+                .info
+                .iter()
+                .enumerate()
+                .filter(|&(i, o)| o.gmax > g || (o.gmax == g && i < j))
+                .count();
+            if heavier >= MAX_STARTS {
+                continue;
+            }
             f.piece(f.top_piece()).max_pt(&mut fpoint[..f.dim()]);
             for pd in 0..dim {
                 point[pd] = match self.fdim[j * MAX_DIMS + pd] {
@@ -700,7 +713,7 @@ impl Search<'_, '_> {
         if clo[..fdims] == chi[..fdims] {
             // One cell (the usual case deep in the tree): its maximum if the box
             // covers it, otherwise a scan of its pieces.
-            let c = g.cell_of(qlo);
+            let c = g.cell_index(&clo[..fdims]);
             let cm = g.cell_max(c);
             if cm == f64::NEG_INFINITY {
                 return None;
@@ -815,19 +828,17 @@ impl Search<'_, '_> {
         g.cell_span(qlo, qhi, &mut clo[..fdims], &mut chi[..fdims]);
         let mut cand = std::mem::take(&mut self.s.cand[level]);
         cand.clear();
-        let mut corner = [0u32; F];
-        g.for_each_cell(&clo[..fdims], &chi[..fdims], |c| {
+        g.for_each_cell_at(&clo[..fdims], &chi[..fdims], |c, k| {
             for &i in g.cell_members(c) {
                 let p = f.piece(i as usize);
                 if !p.overlaps(qlo, qhi) {
                     continue;
                 }
                 // A piece spanning several cells is taken only in the cell holding the
-                // low corner of its overlap with the query.
-                for d in 0..fdims {
-                    corner[d] = p.lo[d].max(qlo[d]);
-                }
-                if g.cell_of(&corner[..fdims]) == c {
+                // low corner of its overlap with the query. That corner cannot lie
+                // above this cell (piece and query both reach into it), so it is here
+                // unless it lies below the cell's start in some dimension.
+                if (0..fdims).all(|d| p.lo[d].max(qlo[d]) >= g.cell_extent(d, k[d]).0) {
                     cand.push(i);
                 }
             }
