@@ -226,8 +226,21 @@ impl<'a, A: Aof + ?Sized> Regressor<'a, A> {
     /// Fits box `lo..=hi`: writes the slopes, returns `(intercept, fit error)` where
     /// the error is `sqrt(Σ residual²)` over the samples divided by their count.
     pub(crate) fn fit(&mut self, lo: &[u32], hi: &[u32], slopes: &mut [f64]) -> (f64, f64) {
+        self.fit_with(lo, hi, slopes, true)
+    }
+
+    /// [`fit`](Self::fit), computing the fit error only when `want_error` (it is 0
+    /// otherwise): the uniform and directed stages never look at it.
+    pub(crate) fn fit_with(
+        &mut self,
+        lo: &[u32],
+        hi: &[u32],
+        slopes: &mut [f64],
+        want_error: bool,
+    ) -> (f64, f64) {
         let dim = lo.len();
         let corners = 1usize << dim;
+        // Dimensions of zero width: corners differing only there share a value.
         let mut emask = 0usize;
         for d in 0..dim {
             if lo[d] == hi[d] {
@@ -235,77 +248,71 @@ impl<'a, A: Aof + ?Sized> Regressor<'a, A> {
             }
         }
         for i in 0..corners {
+            let pt = &mut self.corner_pt[i * dim..(i + 1) * dim];
             for d in 0..dim {
-                self.corner_pt[i * dim + d] = if i & (1 << d) != 0 { hi[d] } else { lo[d] };
+                pt[d] = if i & (1 << d) != 0 { hi[d] } else { lo[d] };
             }
-            if i > 0 && i & emask != 0 {
-                self.corner_val[i] = self.corner_val[i & !emask];
+            self.corner_val[i] = if i & emask != 0 {
+                self.corner_val[i & !emask]
             } else {
                 self.pt
                     .copy_from_slice(&self.corner_pt[i * dim..(i + 1) * dim]);
-                self.corner_val[i] = self.eval_at();
-            }
+                self.eval_at()
+            };
         }
         let mut center = false;
         for d in 0..dim {
             let diff = hi[d] - lo[d];
-            if diff > 1 {
-                center = true;
-            }
+            center |= diff > 1;
             self.pt[d] = lo[d] + diff / 2;
         }
         let center_val = if center { self.eval_at() } else { 0.0 };
 
         let cv = &self.corner_val[..corners];
-        let mut high = cv[0];
-        let mut low = cv[0];
+        let (mut low, mut high) = (cv[0], cv[0]);
         for &v in &cv[1..] {
-            if v > high {
-                high = v;
-            }
-            if v < low {
-                low = v;
-            }
+            low = low.min(v);
+            high = high.max(v);
         }
         if center {
             high = high.max(center_val);
             low = low.min(center_val);
         }
+        // Slope along d: the mean rise over the corner pairs that differ only in d.
+        let pairs = (corners / 2) as f64;
         for d in 0..dim {
             let run = f64::from(hi[d] - lo[d]);
             slopes[d] = if run == 0.0 {
                 0.0
             } else {
                 let mask = 1usize << d;
-                let mut rise = 0.0;
-                for i in (0..corners).filter(|i| i & mask != 0) {
-                    rise += cv[i] - cv[i - mask];
-                }
-                rise /= corners as f64 / 2.0;
-                rise / run
+                let rise: f64 = (0..corners)
+                    .filter(|i| i & mask != 0)
+                    .map(|i| cv[i] - cv[i ^ mask])
+                    .sum();
+                rise / pairs / run
             };
         }
         let plane = |p: &[u32]| -> f64 {
-            let mut s = 0.0;
-            for d in 0..dim {
-                s += slopes[d] * f64::from(p[d]);
-            }
-            s
+            p.iter()
+                .zip(slopes.iter())
+                .map(|(&x, &s)| s * f64::from(x))
+                .sum::<f64>()
         };
         let mut total = 0.0;
         let mut max_i = f64::INFINITY;
         let mut min_i = f64::NEG_INFINITY;
-        for (pt, &v) in self.corner_pt.chunks_exact(dim.max(1)).zip(cv) {
-            let pv = plane(pt);
+        let center_plane = if center { plane(&self.pt) } else { 0.0 };
+        for (i, &v) in cv.iter().enumerate() {
+            let pv = plane(&self.corner_pt[i * dim..(i + 1) * dim]);
             total += v - pv;
             max_i = max_i.min(high - pv);
             min_i = min_i.max(low - pv);
         }
         if center {
-            let pv = plane(&self.pt);
-            total += center_val - pv;
-            max_i = max_i.min(high - pv);
-            min_i = min_i.max(low - pv);
+            total += center_val - center_plane;
+            max_i = max_i.min(high - center_plane);
+            min_i = min_i.max(low - center_plane);
         }
         let count = corners + usize::from(center);
         let mut intercept = total / count as f64;
@@ -317,20 +324,16 @@ impl<'a, A: Aof + ?Sized> Regressor<'a, A> {
                 intercept = min_i;
             }
         }
-        let lin = |p: &[u32]| -> f64 {
-            let mut s = intercept;
-            for d in 0..dim {
-                s += slopes[d] * f64::from(p[d]);
-            }
-            s
-        };
+        if !want_error {
+            return (intercept, 0.0);
+        }
         let mut err = 0.0;
-        for (pt, &v) in self.corner_pt.chunks_exact(dim.max(1)).zip(cv) {
-            let r = lin(pt) - v;
+        for (i, &v) in cv.iter().enumerate() {
+            let r = intercept + plane(&self.corner_pt[i * dim..(i + 1) * dim]) - v;
             err += r * r;
         }
         if center {
-            let r = lin(&self.pt) - center_val;
+            let r = intercept + center_plane - center_val;
             err += r * r;
         }
         (intercept, err.sqrt() / count as f64)
@@ -820,7 +823,7 @@ impl<'a, A: Aof + ?Sized> Reflector<'a, A> {
                 rest[0] = v;
             }
             None => {
-                let (b, err) = reg.fit(lo, hi, slopes);
+                let (b, err) = reg.fit_with(lo, hi, slopes, queue.is_some());
                 rest[0] = b;
                 if let Some(q) = queue {
                     q.insert(i, err);
