@@ -14,6 +14,9 @@
 pub mod constant_depth;
 pub mod constant_heading;
 pub mod constant_speed;
+pub mod loiter;
+pub mod loiter_engine;
+pub mod station_keep;
 pub mod waypoint;
 
 use crate::ivp::{Domain, IvpFunction};
@@ -498,6 +501,8 @@ pub const KNOWN_TYPES: &[&str] = &[
     "BHV_ConstantHeading",
     "BHV_ConstantSpeed",
     "BHV_ConstantDepth",
+    "BHV_Loiter",
+    "BHV_StationKeep",
 ];
 
 /// A default-configured behaviour of registered type `kind` (case-sensitive, as the
@@ -508,6 +513,8 @@ pub fn new_behavior(kind: &str) -> Option<Box<dyn Behavior>> {
         "BHV_ConstantHeading" => Some(Box::new(constant_heading::ConstantHeading::new())),
         "BHV_ConstantSpeed" => Some(Box::new(constant_speed::ConstantSpeed::new())),
         "BHV_ConstantDepth" => Some(Box::new(constant_depth::ConstantDepth::new())),
+        "BHV_Loiter" => Some(Box::new(loiter::Loiter::new())),
+        "BHV_StationKeep" => Some(Box::new(station_keep::StationKeep::new())),
         _ => None,
     }
 }
