@@ -31,3 +31,24 @@ fn s1_alpha_trace_matches_reference() {
         assert!(e.rate() >= 0.99, "{}: {r}", e.var);
     }
 }
+
+/// s3_charlie: deploy, loiter (BHV_Loiter), return (BHV_Waypoint), station keeping
+/// (BHV_StationKeep with center_activate and swing_time), deploy off.
+#[test]
+fn s3_charlie_trace_matches_reference() {
+    let root = shared().join("fixtures");
+    let trace = root.join("traces/s3_charlie.trace");
+    let moos = root.join("missions/s3_charlie/charlie.moos");
+    if !trace.exists() || !moos.exists() {
+        eprintln!("skipping: {} not found", trace.display());
+        return;
+    }
+    let r = replay_trace_auto(&trace).expect("replay via header");
+    println!("{r}");
+    assert!(r.deciding > 2000, "{r}");
+    assert!(r.heading_rate() >= 0.99, "{r}");
+    assert!(r.speed_rate() >= 0.99, "{r}");
+    for e in &r.events {
+        assert!(e.rate() >= 0.99, "{}: {r}", e.var);
+    }
+}

@@ -432,6 +432,26 @@ fn match_seq(
     }
 }
 
+/// Variables posted only from inside an `Iterate()` call (never at startup).
+const ITERATE_VARS: &[&str] = &[
+    "PHELMIVP_STATUS",
+    "MOOS_DEBUG",
+    "IVPHELM_ALLSTOP",
+    "DESIRED_SPEED",
+    "DESIRED_HEADING",
+    "APPCAST",
+];
+
+/// When pLogger connected after the helm (s3_charlie), the helm's first `Iterate()`
+/// call has no logged IVPHELM_CPU line, but its posts are in the trace before the first
+/// one. Returns the index of that call's first post, which then opens a call of its own.
+fn unlogged_first_call(events: &[TraceEvent], first_open: Option<usize>) -> Option<usize> {
+    let end = first_open.unwrap_or(events.len());
+    events[..end]
+        .iter()
+        .position(|e| e.kind == TraceKind::Out && ITERATE_VARS.contains(&e.var.as_str()))
+}
+
 /// Replays a parsed trace through `helm`. `event_vars` are the variables whose post
 /// sequences are compared (besides IVPHELM_STATE changes and IVPHELM_LIFE_EVENT).
 pub fn replay_events(
@@ -446,6 +466,10 @@ pub fn replay_events(
         .filter(|(_, e)| e.kind == TraceKind::Out && e.var == "IVPHELM_CPU")
         .map(|(i, _)| i)
         .collect();
+    let mut opens = opens;
+    if let Some(i) = unlogged_first_call(events, opens.first().copied()) {
+        opens.insert(0, i);
+    }
     let mut report = ReplayReport::default();
     // Startup at the helm's first static post.
     let start_t = events
