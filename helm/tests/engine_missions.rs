@@ -62,7 +62,7 @@ fn s3_charlie_known_types_instantiate() {
     let m = parse_bhv_file(&bhv).unwrap();
     let missing = instantiate_all(&m);
     println!("not registered (other helpers' behaviours): {missing:?}");
-    assert_eq!(missing, ["BHV_Loiter", "BHV_StationKeep"]);
+    assert!(missing.is_empty(), "{missing:?}");
 }
 
 #[test]
@@ -94,9 +94,10 @@ fn m2_berta_known_types_instantiate() {
     let m = parse_bhv(&text, "targ_abe.bhv").unwrap();
     let missing = instantiate_all(&m);
     println!("not registered (other helpers' behaviours): {missing:?}");
-    assert_eq!(
-        missing,
-        ["BHV_Loiter", "BHV_AvdColregsV22", "BHV_StationKeep"]
+    // BHV_Loiter and BHV_StationKeep are registered now.
+    assert!(
+        missing.iter().all(|k| k == "BHV_AvdColregsV22"),
+        "{missing:?}"
     );
 }
 
