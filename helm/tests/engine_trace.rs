@@ -47,10 +47,13 @@ fn s3_charlie_trace_matches_reference() {
     println!("{r}");
     assert!(r.deciding > 2000, "{r}");
     assert!(r.heading_rate() >= 0.99, "{r}");
-    // Known gap (below the 99 % target): in the return leg BHV_Waypoint's speed ZAIC
-    // (summit 1.3 between the 1.2 and 1.4 grid points) ties, and the reference breaks
-    // the tie by floating-point rounding differently from ours (~124 iterations).
-    // Loiter and station-keeping iterations all match.
+    // Known gap (below the 99 % target): in the return leg (BHV_Waypoint, speed 1.3 on a
+    // 0.2 m/s grid) the coupled pieces holding speed 1.2 and 1.4 have the same maximum
+    // (e.g. 92.8155 both in the reference's BHV_IPF at t=375.53); the reference picks one
+    // by last-bit rounding of sums that include the course coefficients, which come from
+    // NAV values the trace keeps to 5 decimals only, so the choice cannot be reproduced
+    // (124 of 340 return iterations; headings there match exactly). Every loiter and
+    // station-keeping iteration matches.
     assert!(r.speed_rate() >= 0.93, "{r}");
     for e in &r.events {
         assert!(e.rate() >= 0.99, "{}: {r}", e.var);
