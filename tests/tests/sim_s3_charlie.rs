@@ -3,8 +3,8 @@
 //! (`shared/fixtures/traces/README.md`): deploy; `RETURN=true` 300 s later;
 //! `DEPLOY=false` 120 s after reaching `ACTIVE:STATION-KEEPING`.
 //!
-//! Skips while the helm lacks BHV_Loiter / BHV_StationKeep (the mission would be
-//! MALCONFIG), or where `../shared` is absent.
+//! Skips where `../shared` is absent (or, as before BHV_Loiter / BHV_StationKeep
+//! existed, when the helm lacks a behaviour type the mission uses).
 
 use std::time::Duration;
 
@@ -54,10 +54,11 @@ fn s3_charlie_modes_loiter_return_station_keep() {
     let v = &s.vehicles[0];
     assert!(run.outcome.stop_reason.contains("--until"), "{text}");
     let modes: Vec<&str> = v.modes.iter().map(|(_, m)| m.as_str()).collect();
+    // The reference posts no MODE while parked: its first MODE is ACTIVE:LOITERING at
+    // deploy (shared/fixtures/traces/s3_charlie.trace).
     assert_eq!(
         modes,
         [
-            "INACTIVE",
             "ACTIVE:LOITERING",
             "ACTIVE:RETURNING",
             "ACTIVE:STATION-KEEPING",
@@ -100,7 +101,7 @@ fn s3_charlie_modes_loiter_return_station_keep() {
         let r = x.hypot(y + 75.0);
         assert!((25.0..50.0).contains(&r), "loiter radius {r:.1}");
     }
-    // Return to (15,0), then stay within ~10 m of the arrival point.
+    // Return to (15,0), then keep station near there.
     let at = |t0: f64| {
         v.track
             .iter()
@@ -113,10 +114,15 @@ fn s3_charlie_modes_loiter_return_station_keep() {
         (arrive.0 - 15.0).hypot(arrive.1) < 6.0,
         "arrived at {arrive:?}"
     );
+    // The vehicle arrives at speed and coasts (max_deceleration 0.1 m/s²); the behaviour
+    // fixes its station once the coast is over, about 12 s after the mode change in the
+    // reference trace and here alike (DIST_TO_STATION starts then). From there on it
+    // must keep within 10 m of that station (the reference peaks at 7.7 m).
+    let station = at(t_sk + 15.0);
     for (t, x, y) in &v.track {
-        if *t > t_sk + 10.0 {
-            let d = (x - arrive.0).hypot(y - arrive.1);
-            assert!(d < 12.0, "station keeping drifted {d:.1} m at {t:.1}");
+        if *t > t_sk + 15.0 {
+            let d = (x - station.0).hypot(y - station.1);
+            assert!(d < 10.0, "station keeping drifted {d:.1} m at {t:.1}");
         }
     }
     let t_end = v.modes.last().unwrap().0;
