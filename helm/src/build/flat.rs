@@ -26,6 +26,12 @@ impl FlatPieces {
         }
     }
 
+    /// Makes room for `n` more pieces.
+    pub(crate) fn reserve(&mut self, n: usize) {
+        self.bounds.reserve(n * 2 * self.dim);
+        self.coefs.reserve(n * (self.dim + 1));
+    }
+
     /// The dimension count.
     pub(crate) fn dim(&self) -> usize {
         self.dim

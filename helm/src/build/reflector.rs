@@ -492,6 +492,7 @@ fn tile_reversed(outer: &IndexBox, edge: &[u32], out: &mut FlatPieces) {
         tiles.push((e, n));
         count = count.saturating_mul(n as usize);
     }
+    out.reserve(count);
     let mut lo = vec![0u32; dim];
     let mut hi = vec![0u32; dim];
     // Tile number t (dimension 0 fastest) in reverse: from count-1 down to 0.

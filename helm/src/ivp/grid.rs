@@ -101,10 +101,17 @@ impl Grid {
         // need no division.
         let longest = points.iter().copied().max().unwrap_or(1).max(1) as usize;
         let mut coord = vec![0u32; longest * dim];
-        for p in 0..longest {
-            for d in 0..dim {
-                let q = (p as u32).min(points[d].max(1) - 1);
-                coord[p * dim + d] = q / cell_size[d];
+        for d in 0..dim {
+            // Count through the cells instead of dividing at every point.
+            let (mut cell, mut run) = (0u32, 0u32);
+            let last = points[d].max(1) as usize - 1;
+            for p in 0..longest {
+                coord[p * dim + d] = cell;
+                run += 1;
+                if run == cell_size[d] && p < last {
+                    cell += 1;
+                    run = 0;
+                }
             }
         }
         let mut stride = vec![1usize; dim];
