@@ -229,6 +229,14 @@ impl Grid {
         }
     }
 
+    /// `true` when `other` cuts the same index space into the same cells, so a cell
+    /// index means the same box in both.
+    pub fn same_layout(&self, other: &Grid) -> bool {
+        self.cell_size == other.cell_size
+            && self.cells == other.cells
+            && self.max_index == other.max_index
+    }
+
     /// The number of dimensions.
     pub fn dim(&self) -> usize {
         self.cells.len()

@@ -102,6 +102,12 @@ pub struct Solver {
     cand: Vec<Vec<u32>>,
     /// Per level, the function whose bound last pruned a node there.
     killer: Vec<usize>,
+    /// Per function: the first function with the same grid layout and dimension map
+    /// (so the same cell index denotes the same box for both).
+    layout: Vec<usize>,
+    /// Per layout, during one bound computation: the cell the node box covers exactly,
+    /// if a function of that layout found one.
+    layout_cell: Vec<usize>,
     /// Per cell of `F[0]`'s grid: no leaf above the threshold meets it.
     cell_pruned: Vec<bool>,
     /// Per cell of `F[0]`'s grid: its block in `block_rows`.
@@ -225,6 +231,17 @@ impl Solver {
         }
         self.killer.clear();
         self.killer.resize(n + 1, 0);
+        self.layout.clear();
+        for (j, f) in functions.iter().enumerate() {
+            let row = &self.fdim[j * MAX_DIMS..(j + 1) * MAX_DIMS];
+            let same = (0..j).find(|&i| {
+                self.fdim[i * MAX_DIMS..(i + 1) * MAX_DIMS] == *row
+                    && functions[i].grid().same_layout(f.grid())
+            });
+            self.layout.push(same.map_or(j, |i| self.layout[i]));
+        }
+        self.layout_cell.clear();
+        self.layout_cell.resize(n, NONE);
         self.best_lo.resize(dim, 0);
         self.best_hi.resize(dim, 0);
         self.best_w.resize(dim + 1, 0.0);
@@ -465,7 +482,7 @@ impl Search<'_, '_> {
                 }
                 for j in 1..n {
                     self.s.stats.bound_queries += 1;
-                    match self.box_max(j, 1) {
+                    match self.box_max(j, 1).0 {
                         Some(m) => {
                             ub += m - self.s.info[j].gmax;
                             self.s.block_rows[row + j] = m;
@@ -648,12 +665,26 @@ impl Search<'_, '_> {
         {
             return true;
         }
+        self.s.layout_cell.fill(NONE);
         // The function that pruned last at this level goes first: it often does again.
         let first = self.s.killer[level].clamp(level, n - 1);
         for j in std::iter::once(first).chain((level..n).filter(|&j| j != first)) {
             let old = self.s.bound[row + j];
             self.s.stats.bound_queries += 1;
-            let Some(m) = self.box_max(j, level) else {
+            let lay = self.s.layout[j];
+            let known = self.s.layout_cell[lay];
+            let m = if known != NONE {
+                // Another function of this layout found the box to be exactly this
+                // cell: the cell's maximum is the exact answer here too.
+                let info = self.s.info[j];
+                let cm = self.fns[j].grid().cell_max(known);
+                (cm != f64::NEG_INFINITY).then(|| (cm + info.shift) * info.scale)
+            } else {
+                let (m, cell) = self.box_max(j, level);
+                self.s.layout_cell[lay] = cell;
+                m
+            };
+            let Some(m) = m else {
                 self.s.killer[level] = j;
                 return false;
             };
@@ -672,8 +703,9 @@ impl Search<'_, '_> {
     /// The exact weighted maximum of function `j` over the node box at `level`, or
     /// `None` if no piece meets it: cells wholly inside the box give their maximum,
     /// boundary cells are scanned piece by piece, and cells or pieces whose maximum
-    /// cannot raise the value found so far are skipped.
-    fn box_max(&self, j: usize, level: usize) -> Option<f64> {
+    /// cannot raise the value found so far are skipped. Also returns the cell the box
+    /// is exactly covered by, when it is one whole cell (else `NONE`).
+    fn box_max(&self, j: usize, level: usize) -> (Option<f64>, usize) {
         match self.fns[j].dim() {
             1 => self.box_max_n::<1>(j, level),
             2 => self.box_max_n::<2>(j, level),
@@ -685,7 +717,7 @@ impl Search<'_, '_> {
 
     /// [`box_max`](Self::box_max) for a function of `F` dimensions (`MAX_DIMS`: any).
     #[inline(always)]
-    fn box_max_n<const F: usize>(&self, j: usize, level: usize) -> Option<f64> {
+    fn box_max_n<const F: usize>(&self, j: usize, level: usize) -> (Option<f64>, usize) {
         let f = self.fns[j];
         let g = f.grid();
         let info = self.s.info[j];
@@ -716,15 +748,16 @@ impl Search<'_, '_> {
             let c = g.cell_index(&clo[..fdims]);
             let cm = g.cell_max(c);
             if cm == f64::NEG_INFINITY {
-                return None;
+                return (None, NONE);
             }
             let covered = (0..fdims).all(|d| {
                 let (l, h) = g.cell_extent(d, clo[d]);
                 qlo[d] <= l && h <= qhi[d]
             });
-            let best = if covered {
-                cm
-            } else {
+            if covered {
+                return (Some((cm + info.shift) * info.scale), c);
+            }
+            let best = {
                 let mut best = f64::NEG_INFINITY;
                 for (&i, &mm) in g.cell_members(c).iter().zip(g.cell_member_max(c)) {
                     if mm <= best {
@@ -741,12 +774,12 @@ impl Search<'_, '_> {
                         .iter()
                         .any(|&i| f.piece(i as usize).overlaps(qlo, qhi))
                     {
-                        return None;
+                        return (None, NONE);
                     }
                 }
                 best
             };
-            return Some((best + info.shift) * info.scale);
+            return (Some((best + info.shift) * info.scale), NONE);
         }
         let mut ilo = [0u32; F];
         let mut ihi = [0u32; F];
@@ -788,9 +821,9 @@ impl Search<'_, '_> {
             }
         });
         if !any {
-            return None;
+            return (None, NONE);
         }
-        Some((best + info.shift) * info.scale)
+        (Some((best + info.shift) * info.scale), NONE)
     }
 
     /// Fills `cand[level]` with the pieces of `F[level]` overlapping the node box at
