@@ -678,7 +678,7 @@ impl Search<'_, '_> {
                 // cell: the cell's maximum is the exact answer here too.
                 let info = self.s.info[j];
                 let cm = self.fns[j].grid().cell_max(known);
-                (cm != f64::NEG_INFINITY).then(|| (cm + info.shift) * info.scale)
+                (cm != f64::NEG_INFINITY).then_some((cm + info.shift) * info.scale)
             } else {
                 let (m, cell) = self.box_max(j, level);
                 self.s.layout_cell[lay] = cell;
