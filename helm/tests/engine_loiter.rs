@@ -5,65 +5,14 @@
 //! parameters and mail never panic either behaviour.
 
 use backseat_helm::behaviors::{build_behavior, BhvCtx, RunState};
-use backseat_helm::engine::posts::value_text;
-use backseat_helm::engine::replay::{parse_script, run_script, ScriptEvent};
-use backseat_helm::engine::{ContactLedger, Helm, HelmConfig, Mail, Output};
+use backseat_helm::engine::{ContactLedger, Output};
 use backseat_helm::ivp::Domain;
-use backseat_helm::logic::{InfoBuffer, Value};
-use backseat_helm::mission::parse_bhv_file;
+use backseat_helm::logic::InfoBuffer;
 use proptest::prelude::*;
-use std::path::{Path, PathBuf};
 
-fn data(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data/engine")
-        .join(name)
-}
+mod engine_common;
 
-/// A point-mass vehicle: turns toward DESIRED_HEADING at ≤ 30°/s, takes DESIRED_SPEED.
-struct Stepper {
-    x: f64,
-    y: f64,
-    hdg: f64,
-    spd: f64,
-}
-
-impl Stepper {
-    fn step(&mut self, t: f64, out: &Output) -> Vec<Mail> {
-        for p in &out.posts {
-            match (p.var.as_str(), &p.value) {
-                ("DESIRED_HEADING", Value::Double(h)) => {
-                    let d = (h - self.hdg + 540.0).rem_euclid(360.0) - 180.0;
-                    let lim = 30.0 * 0.25;
-                    self.hdg = (self.hdg + d.clamp(-lim, lim)).rem_euclid(360.0);
-                }
-                ("DESIRED_SPEED", Value::Double(s)) => self.spd = *s,
-                _ => {}
-            }
-        }
-        let r = self.hdg.to_radians();
-        self.x += self.spd * 0.25 * r.sin();
-        self.y += self.spd * 0.25 * r.cos();
-        let t1 = t + 0.1;
-        vec![
-            Mail::new("NAV_X", self.x, t1),
-            Mail::new("NAV_Y", self.y, t1),
-            Mail::new("NAV_HEADING", self.hdg, t1),
-            Mail::new("NAV_SPEED", self.spd, t1),
-            Mail::new("NAV_DEPTH", 0.0, t1),
-        ]
-    }
-}
-
-fn config() -> HelmConfig {
-    HelmConfig::from_params(
-        "bravo",
-        &[
-            ("domain".into(), "course:0:359:360".into()),
-            ("domain".into(), "speed:0:4:41".into()),
-        ],
-    )
-}
+use engine_common::posts_of;
 
 /// Per-iteration numeric reports left out of the golden files (size); the decisions
 /// and every state change stay in.
@@ -75,83 +24,9 @@ const NOISY: &[&str] = &[
     "LOITER_ETA_TO_POLY",
 ];
 
+/// Runs `loiter.bhv` as vehicle `bravo` (see `engine_common::run`).
 fn run(script: &str, end: f64, golden: &str) -> Vec<(f64, Output)> {
-    let mission = parse_bhv_file(&data("loiter.bhv")).unwrap();
-    let mut helm = Helm::new(config(), mission).unwrap();
-    let text = std::fs::read_to_string(data(script)).unwrap();
-    let events = parse_script(&text).unwrap();
-    let mut st = Stepper {
-        x: 0.0,
-        y: 0.0,
-        hdg: 0.0,
-        spd: 0.0,
-    };
-    let mut first = st.step(0.0, &Output::default());
-    for m in &mut first {
-        m.time = 0.0;
-    }
-    let mut all = events.clone();
-    all.splice(
-        0..0,
-        first.into_iter().map(|mail| ScriptEvent { t: -1.0, mail }),
-    );
-    let outs = run_script(&mut helm, &all, 0.0, 0.25, end, &mut |t, o| st.step(t, o));
-    let mut text = String::new();
-    let mut last_state = String::new();
-    for (t, o) in &outs {
-        for p in &o.posts {
-            if p.var.starts_with("VIEW_")
-                || p.var == "IVPHELM_SUMMARY"
-                || p.var == "IVPHELM_LEDGER_SUMMARY"
-                || NOISY.contains(&p.var.as_str())
-            {
-                continue;
-            }
-            let v = value_text(&p.value);
-            if p.var == "IVPHELM_STATE" {
-                if v == last_state {
-                    continue;
-                }
-                last_state = v.clone();
-            }
-            text.push_str(&format!("{t:.2} {}={v}\n", p.var));
-        }
-    }
-    let path = data(&format!("{golden}.expected"));
-    if std::env::var_os("BLESS").is_some() {
-        std::fs::write(&path, &text).unwrap();
-    }
-    let expected = std::fs::read_to_string(&path)
-        .unwrap_or_else(|_| panic!("{} missing: run with BLESS=1", path.display()));
-    if expected != text {
-        let diff: Vec<String> = expected
-            .lines()
-            .zip(text.lines())
-            .enumerate()
-            .filter(|(_, (a, b))| a != b)
-            .take(10)
-            .map(|(i, (a, b))| format!("line {}: expected `{a}`, got `{b}`", i + 1))
-            .collect();
-        panic!(
-            "{golden}: output differs from golden ({} vs {} lines):\n{}",
-            expected.lines().count(),
-            text.lines().count(),
-            diff.join("\n")
-        );
-    }
-    outs
-}
-
-fn posts_of<'a>(
-    outs: &'a [(f64, Output)],
-    var: &'a str,
-) -> impl Iterator<Item = (f64, String)> + 'a {
-    outs.iter().flat_map(move |(t, o)| {
-        o.posts
-            .iter()
-            .filter(move |p| p.var == var)
-            .map(move |p| (*t, value_text(&p.value)))
-    })
+    engine_common::run("bravo", "loiter.bhv", script, end, golden, NOISY)
 }
 
 fn speed_at(outs: &[(f64, Output)], t: f64) -> Option<f64> {
