@@ -37,7 +37,7 @@ fn default_mission_completes() {
         "{text}"
     );
     let reached: Vec<(String, u32)> = v.waypoints_reached();
-    for (bhv, n) in [("survey", 6), ("loiter", 7), ("return", 1)] {
+    for (bhv, n) in [("survey", 6), ("return", 1)] {
         assert!(
             reached.contains(&(bhv.to_string(), n)),
             "{bhv}: {reached:?}\n{text}"
@@ -57,6 +57,18 @@ fn default_mission_completes() {
     assert!(recs
         .iter()
         .any(|r| r.var == "DESIRED_SPEED" && r.as_f64() == Some(2.4) && r.time > upd.time));
+    // The loiter went round its hexagon and completed by slingshot (a full turn).
+    let mut vertices: Vec<&str> = recs
+        .iter()
+        .filter(|r| r.var == "LOITER_INDEX")
+        .map(|r| r.value.as_str())
+        .collect();
+    vertices.sort_unstable();
+    vertices.dedup();
+    assert!(vertices.len() >= 5, "loiter vertices {vertices:?}");
+    assert!(recs
+        .iter()
+        .any(|r| r.var == "LOITER_COMPLETE" && r.value == "true"));
     assert!(out.join("backseat_demo.svg").exists());
     std::fs::remove_dir_all(&out).unwrap();
 }

@@ -3,9 +3,8 @@
 //! into the binary so the command works from any directory.
 //!
 //! One vehicle surveys a box of waypoints, speeds up mid-survey (a uTimerScript event
-//! posting `SURVEY_UPDATE=speed=2.4`), flies one lap of a hexagon pattern, then returns
-//! home and posts `MISSION=complete`. The loiter phase is a closed waypoint list rather
-//! than BHV_Loiter, which the helm does not have yet.
+//! posting `SURVEY_UPDATE=speed=2.4`), loiters on a hexagon (BHV_Loiter, until it has
+//! turned a full circle around the centre), then returns home and posts `MISSION=complete`.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
