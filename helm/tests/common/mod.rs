@@ -108,6 +108,10 @@ pub fn random_problem(seed: u64, dims: usize, k: usize) -> (Domain, Vec<IvpFunct
         if used.is_empty() {
             used.push(rng.below(dims as u64) as usize);
         }
+        // Functions need not list their variables in the problem's order.
+        if rng.below(2) == 0 {
+            used.reverse();
+        }
         let names: Vec<&str> = used.iter().map(|&d| domain.dim(d).name()).collect();
         let sub = domain.sub_domain(&names).unwrap();
         let lo = vec![0; sub.len()];
@@ -116,7 +120,12 @@ pub fn random_problem(seed: u64, dims: usize, k: usize) -> (Domain, Vec<IvpFunct
         let coef = if rng.below(4) == 0 { 200.0 } else { 10.0 };
         let pieces = random_partition(&mut rng, lo, hi, target, coef);
         let mut f = IvpFunction::new(sub, pieces).unwrap();
-        f.set_pwt(1.0 + rng.below(100) as f64);
+        // Now and then a zero weight: such a function must not change the optimum.
+        f.set_pwt(if rng.below(10) == 0 {
+            0.0
+        } else {
+            1.0 + rng.below(100) as f64
+        });
         functions.push(f);
     }
     (domain, functions)
