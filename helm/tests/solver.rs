@@ -92,3 +92,33 @@ fn reference_dumps_give_the_reference_optimum() {
     // solver::branch_and_bound), so every decision matches, not just every optimum.
     assert_eq!(same_decision, total);
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+    /// Pieces that do not partition the domain (gaps, overlaps) are outside the
+    /// contract, but the solver must still answer or fail cleanly, never panic.
+    #[test]
+    fn arbitrary_pieces_never_panic(seed in any::<u64>(), k in 1usize..=4) {
+        use backseat_helm::ivp::{Domain, Piece};
+        let mut rng = common::Rng(seed);
+        let domain: Domain = "x:0:9:10 y:0:4:5".parse().unwrap();
+        let functions: Vec<IvpFunction> = (0..k)
+            .map(|_| {
+                let pieces = (0..1 + rng.below(5))
+                    .map(|_| {
+                        let (x0, y0) = (rng.below(10) as u32, rng.below(5) as u32);
+                        let (x1, y1) = (x0 + rng.below(10 - u64::from(x0)) as u32, y0 + rng.below(5 - u64::from(y0)) as u32);
+                        Piece::new(vec![x0, y0], vec![x1, y1], vec![rng.unit() - 0.5, rng.unit()], rng.unit() * 50.0)
+                    })
+                    .collect::<Vec<_>>();
+                IvpFunction::new(domain.clone(), pieces).unwrap()
+            })
+            .collect();
+        let refs: Vec<&IvpFunction> = functions.iter().collect();
+        let mut solver = Solver::new();
+        if let Ok(sol) = solver.solve(&domain, &refs) {
+            prop_assert!(sol.value.is_finite());
+            prop_assert_eq!(sol.indices.len(), 2);
+        }
+    }
+}
