@@ -56,6 +56,13 @@ fn drain(client: &Client, buf: &mut Vec<Arc<Var>>) {
     client.try_recv_many(buf, usize::MAX);
 }
 
+/// Publishes a batch as `client`, logging (not failing on) rejected writes.
+fn post_many(client: &Client, batch: impl IntoIterator<Item = Var>) {
+    for e in client.publish_many(batch) {
+        tracing::debug!(app = client.name(), error = %e, "post rejected");
+    }
+}
+
 fn post(client: &Client, name: &str, value: Value, aux: &str, now: Timestamp) {
     let mut v = Var::new(name, value, "", now);
     v.source_aux = aux.to_string();
@@ -191,9 +198,7 @@ impl App for SimApp {
                 batch.push(Var::new(name, Value::Double(v), "", now));
             }
         }
-        for e in self.client.publish_many(batch) {
-            tracing::debug!(app = %self.name, error = %e, "post rejected");
-        }
+        post_many(&self.client, batch);
     }
 }
 
@@ -245,9 +250,7 @@ impl App for PidApp {
             };
             Var::new(p.name, value, "", now)
         });
-        for e in self.client.publish_many(batch) {
-            tracing::debug!(app = %self.name, error = %e, "post rejected");
-        }
+        post_many(&self.client, batch);
     }
 }
 
@@ -383,9 +386,7 @@ impl App for HelmApp {
             v.source_aux = p.src_aux;
             v
         });
-        for e in self.client.publish_many(batch) {
-            tracing::debug!(app = %self.name, error = %e, "post rejected");
-        }
+        post_many(&self.client, batch);
         // New registrations (behaviours' variables) are picked up on the first ticks,
         // then every 4th tick: asking the helm costs a set build per call.
         self.ticks += 1;
