@@ -11,15 +11,26 @@
 //! * **Bounds.** A child is explored only if `max(child) + Σ_{i>k} maxᵢ(child)` can beat
 //!   the incumbent, where `maxᵢ(child)` is the *exact* maximum of `fᵢ` inside the child
 //!   box, found through `fᵢ`'s grid (cells wholly inside the box contribute their cell
-//!   maximum, boundary cells are scanned piece by piece, and cells whose maximum cannot
-//!   raise the running bound are skipped). The terms are tightened one function at a
-//!   time, starting from the global maxima, and the child is dropped as soon as the
-//!   partial bound fails. The reference uses per-cell maxima of one-cell grids, i.e.
-//!   global maxima; any bound ≥ the true maximum keeps the search exact.
-//! * **A starting threshold.** Before the search, the objective is evaluated at each
-//!   function's own argmax and the best of those values (less a relative 1e-12 so
-//!   rounding can never hide the true optimum) becomes the pruning threshold. It is a
-//!   threshold only, never a result: the answer is always a leaf.
+//!   maximum, boundary cells are scanned piece by piece, highest in-cell maximum first,
+//!   and cells or pieces that cannot raise the running value are skipped). A child
+//!   starts from its parent's bounds (valid, since its box is inside the parent's) and
+//!   replaces them one function at a time, the one that pruned last at that level
+//!   first, dropping the child as soon as the partial bound fails. Before any of that,
+//!   a candidate piece is dropped when the parent's maximum plus the piece's own
+//!   maximum plus the parent's bounds cannot beat the incumbent. Shortcuts that give the
+//!   same exact values: an unchanged box keeps its parent's bounds, and functions with
+//!   the same grid layout share the answer when the box is exactly one of their cells.
+//!   The reference uses per-cell maxima of one-cell grids, i.e. global maxima; any bound
+//!   ≥ the true maximum keeps the search exact.
+//! * **Level 0 in blocks.** With many pieces in `F[0]` and three or more functions, the
+//!   cells of `F[0]`'s grid are first tested in blocks (the block's maximum of `F[0]`
+//!   plus every other function's exact maximum over the block); pieces in failed blocks
+//!   are skipped, and pieces inside a surviving block start from its bounds.
+//! * **A starting threshold.** Before the search, from the argmax of the three heaviest
+//!   functions (and from a caller's hint, see [`Solver::solve_from`]) a climb over leaf
+//!   boxes finds a good point; its value, less a relative 1e-12 so rounding can never
+//!   hide the true optimum, becomes the pruning threshold. It is a threshold only, never
+//!   a result: the answer is always a leaf.
 //! * **Order.** Functions are searched in the order given (the helm passes them in
 //!   behavior-name order), `F[0]`'s pieces in storage order, and the candidates at each
 //!   deeper level in ascending piece order, which is the reference's order for its
