@@ -100,7 +100,7 @@ proptest! {
     #[test]
     fn arbitrary_pieces_never_panic(seed in any::<u64>(), k in 1usize..=4) {
         use backseat_helm::ivp::{Domain, Piece};
-        let mut rng = common::Rng(seed);
+        let mut rng = common::Rng::new(seed);
         let domain: Domain = "x:0:9:10 y:0:4:5".parse().unwrap();
         let functions: Vec<IvpFunction> = (0..k)
             .map(|_| {

@@ -4,6 +4,7 @@
 
 use std::path::PathBuf;
 
+use backseat_helm::build::SplitMix64;
 use backseat_helm::ivp::{Domain, IvpFunction, Piece};
 
 /// `shared/` beside the workspace (or `$BACKSEAT_SHARED`), if it is there.
@@ -26,23 +27,21 @@ pub fn fixture(rel: &str) -> Option<PathBuf> {
     }
 }
 
-/// A tiny deterministic generator (SplitMix64) for building random problems from a
-/// proptest-chosen seed.
-pub struct Rng(pub u64);
+/// A deterministic generator for building random problems from a proptest-chosen
+/// seed: the crate's own SplitMix64 behind the two draws the tests use.
+pub struct Rng(SplitMix64);
 
 impl Rng {
-    pub fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+    pub fn new(seed: u64) -> Self {
+        Rng(SplitMix64::new(seed))
     }
+    /// A whole number in `0..n` (`n > 0`).
     pub fn below(&mut self, n: u64) -> u64 {
-        self.next() % n
+        self.0.below(n as usize) as u64
     }
+    /// A float in `[0, 1)`.
     pub fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
+        self.0.u01()
     }
 }
 
@@ -89,7 +88,7 @@ pub fn random_partition(
 /// A random problem: a domain of `dims` dimensions and `k` functions, some over
 /// sub-domains.
 pub fn random_problem(seed: u64, dims: usize, k: usize) -> (Domain, Vec<IvpFunction>) {
-    let mut rng = Rng(seed);
+    let mut rng = Rng::new(seed);
     let names = ["course", "speed", "depth"];
     let mut domain = Domain::new();
     for name in names.iter().take(dims) {
