@@ -10,6 +10,10 @@ use std::time::Duration;
 
 use backseat::sim::{self, MissionSource, SimOptions};
 
+// The allocator of the `backseat` binary, so the figures are the binary's.
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn main() {
     let mut mission = MissionSource::Bundled;
     let mut scripted = false;

@@ -135,7 +135,8 @@ impl<W: Write> AlogWriter<W> {
 
 /// Append `d` in fixed notation with 5 decimals (as `{:.5}` prints it, rounding the
 /// scaled value to the nearest integer; exact halves may round the other way). Large
-/// or non-finite values go through the formatter.
+/// or non-finite values go through the formatter. Digits are written by hand: this runs
+/// twice per record and the formatter's machinery cost more than the record itself.
 pub fn push_fixed5(line: &mut String, d: f64) {
     use std::fmt::Write as _;
     if !(d.is_finite() && d.abs() < 1e13) {
@@ -143,26 +144,43 @@ pub fn push_fixed5(line: &mut String, d: f64) {
         return;
     }
     let scaled = (d * 1e5).round();
-    // |scaled| < 1e18 < i64::MAX: the cast is exact for these integers.
-    let n = scaled.abs() as i64;
+    // |scaled| < 1e18 < u64::MAX: the cast is exact for these integers.
+    let mut n = scaled.abs() as u64;
     if d.is_sign_negative() {
         line.push('-');
     }
-    let _ = write!(line, "{}", n / 100_000);
-    line.push('.');
-    let frac = n % 100_000;
-    let mut div = 10_000;
-    while div > 0 {
-        line.push(char::from(b'0' + ((frac / div) % 10) as u8));
-        div /= 10;
+    // At most 13 integer digits, the point and 5 decimals, written from the right.
+    let mut buf = [b'0'; 20];
+    let mut i = buf.len();
+    for _ in 0..5 {
+        i -= 1;
+        buf[i] = b'0' + (n % 10) as u8;
+        n /= 10;
+    }
+    i -= 1;
+    buf[i] = b'.';
+    loop {
+        i -= 1;
+        buf[i] = b'0' + (n % 10) as u8;
+        n /= 10;
+        if n == 0 {
+            break;
+        }
+    }
+    // Only ASCII digits, '.' and '0' are in the buffer, so this never fails.
+    if let Ok(text) = std::str::from_utf8(&buf[i..]) {
+        line.push_str(text);
     }
 }
 
 /// Pad with blanks to `width` bytes, always leaving at least one blank.
 fn pad_to(line: &mut String, width: usize) {
-    line.push(' ');
-    while line.len() < width {
-        line.push(' ');
+    const BLANKS: &str = "                        ";
+    let mut need = width.saturating_sub(line.len()).max(1);
+    while need > 0 {
+        let n = need.min(BLANKS.len());
+        line.push_str(&BLANKS[..n]);
+        need -= n;
     }
 }
 

@@ -28,6 +28,8 @@
 //! used from any tokio task or thread; receiving is async (`tokio::sync::Notify`).
 
 use std::collections::{BTreeMap, BTreeSet, HashMap, VecDeque};
+
+use rustc_hash::FxHashMap;
 use std::fmt;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
@@ -121,7 +123,8 @@ pub struct Var {
     pub source: String,
     /// Auxiliary source text (MOOS `src_aux`, e.g. `12:waypt_survey`).
     pub source_aux: String,
-    /// Originating community; the bus fills in its own when empty.
+    /// Originating community; empty for a write made on this bus, whose community
+    /// is [`Bus::community`] (the bus does not copy its name into every write).
     pub community: String,
     /// The writer's time.
     pub time: Timestamp,
@@ -400,7 +403,8 @@ struct ClientEntry {
 }
 
 struct State {
-    vars: BTreeMap<String, Entry>,
+    /// Hashed for the publish path; every listing sorts by name.
+    vars: FxHashMap<String, Entry>,
     clients: BTreeMap<ClientId, ClientEntry>,
     names: HashMap<String, ClientId>,
     next_id: ClientId,
@@ -444,7 +448,7 @@ impl Bus {
         Bus {
             shared: Arc::new(Shared {
                 state: Mutex::new(State {
-                    vars: BTreeMap::new(),
+                    vars: FxHashMap::default(),
                     clients: BTreeMap::new(),
                     names: HashMap::new(),
                     next_id: 1,
@@ -571,8 +575,9 @@ impl Bus {
     /// Every variable with its bookkeeping, sorted by name.
     pub fn snapshot(&self) -> Vec<VarInfo> {
         let st = self.lock();
-        st.vars
-            .iter()
+        let mut vars: Vec<(&String, &Entry)> = st.vars.iter().collect();
+        vars.sort_unstable_by(|a, b| a.0.cmp(b.0));
+        vars.into_iter()
             .map(|(name, e)| VarInfo {
                 name: name.clone(),
                 value_type: e.vtype,
@@ -725,8 +730,7 @@ impl Bus {
         vars.push(("BUS_STATUS", Value::String(self.stats().to_string())));
         let mut st = self.lock();
         for (name, value) in vars {
-            let mut v = Var::new(name, value, db.clone(), now);
-            v.community = self.shared.community.clone();
+            let v = Var::new(name, value, db.clone(), now);
             let _ = self.publish_locked(&mut st, None, v, now);
         }
     }
@@ -756,44 +760,37 @@ impl Bus {
         &self,
         st: &mut State,
         from: Option<ClientId>,
-        mut var: Var,
+        var: Var,
         now: Timestamp,
     ) -> Result<(), BusError> {
-        if var.community.is_empty() {
-            var.community = self.shared.community.clone();
-        }
         let vt = var.value.value_type();
-        let first = st.vars.get(&var.name).is_none_or(|e| e.write_count == 0);
-        if first {
+        let State { vars, clients, .. } = st;
+        let e = match vars.get_mut(var.name.as_str()) {
+            Some(e) => e,
+            None => vars.entry(var.name.clone()).or_default(),
+        };
+        if e.write_count == 0 {
             // Wildcard filters apply when a variable is first written.
-            let mut add: Vec<(ClientId, Arc<Queue>, bool, i64)> = Vec::new();
-            for (id, c) in &st.clients {
-                if let Some((_, iv)) = c
+            e.vtype = Some(vt);
+            for (id, c) in clients.iter() {
+                let Some((_, iv)) = c
                     .filters
                     .iter()
                     .find(|(f, _)| f.matches(&var.source, &var.name))
-                {
-                    add.push((*id, c.queue.clone(), c.opts.echo, *iv));
-                }
-            }
-            let e = st.vars.entry(var.name.clone()).or_default();
-            e.vtype = Some(vt);
-            for (client, queue, echo, interval_ns) in add {
-                if !e.subs.iter().any(|s| s.client == client) {
+                else {
+                    continue;
+                };
+                if !e.subs.iter().any(|s| s.client == *id) {
                     e.subs.push(Sub {
-                        client,
-                        queue,
-                        echo,
-                        interval_ns,
+                        client: *id,
+                        queue: c.queue.clone(),
+                        echo: c.opts.echo,
+                        interval_ns: *iv,
                         last_sent: None,
                     });
                 }
             }
         }
-        let Some(e) = st.vars.get_mut(&var.name) else {
-            // Unreachable: the entry was created above on first write.
-            return Ok(());
-        };
         if e.vtype != Some(vt) {
             st.rejected += 1;
             return Err(BusError::TypeMismatch {
@@ -804,7 +801,9 @@ impl Bus {
             });
         }
         e.written_at = now;
-        if !e.writers.contains(&var.source) {
+        // Most writes come from the variable's previous writer: skip the set then.
+        let same_writer = e.last.as_ref().is_some_and(|l| l.source == var.source);
+        if !same_writer && !e.writers.contains(&var.source) {
             e.writers.insert(var.source.clone());
         }
         e.write_count += 1;
@@ -892,7 +891,7 @@ impl Bus {
             return;
         };
         let (queue, echo) = (c.queue.clone(), c.opts.echo);
-        let matching: Vec<String> = st
+        let mut matching: Vec<String> = st
             .vars
             .iter()
             .filter(|(n, e)| {
@@ -901,6 +900,8 @@ impl Bus {
             })
             .map(|(n, _)| n.clone())
             .collect();
+        // Current values are queued in name order, as they were from a sorted map.
+        matching.sort_unstable();
         if let Some(c) = st.clients.get_mut(&id) {
             c.filters.retain(|(f, _)| {
                 !(f.app_pattern == spec.app_pattern && f.var_pattern == spec.var_pattern)
@@ -1201,7 +1202,8 @@ mod tests {
             vec![("X".into(), "1".into()), ("X".into(), "2".into())]
         );
         assert_eq!(out[1].source, "a");
-        assert_eq!(out[1].community, "backseat");
+        assert_eq!(out[1].community, "", "a local write names no community");
+        assert_eq!(bus.community(), "backseat");
     }
 
     #[test]

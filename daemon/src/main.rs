@@ -1,8 +1,15 @@
 //! The `backseat` binary: a thin wrapper over the `backseat` library
 //! (argument parsing, logging setup, Ctrl-C as the shutdown signal).
+//!
+//! It uses mimalloc as the global allocator: every bus write allocates its
+//! variable's name, source and value, and glibc's malloc/free were a fifth of
+//! the CPU time of `backseat sim` (BENCHMARKS.md, "Simulation").
 
 use clap::Parser;
 use tracing_subscriber::EnvFilter;
+
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 #[tokio::main]
 async fn main() -> anyhow::Result<()> {

@@ -180,6 +180,9 @@ pub struct MarinePid {
     verbose: bool,
     iterations: u64,
     notes: Vec<Post>,
+    /// `DESIRED_RUDDER`, `DESIRED_THRUST`, `DESIRED_ELEVATOR` with the output suffix,
+    /// built once.
+    out_names: [String; 3],
 }
 
 /// Seconds after which the `sim_instability` rudder bias flips side.
@@ -211,6 +214,8 @@ impl MarinePid {
             verbose: cfg.verbose,
             iterations: 0,
             notes: Vec::new(),
+            out_names: ["DESIRED_RUDDER", "DESIRED_THRUST", "DESIRED_ELEVATOR"]
+                .map(|n| format!("{n}{}", cfg.output_suffix)),
             cfg,
         }
     }
@@ -486,18 +491,18 @@ impl MarinePid {
             Some(act)
         };
         if let Some(a) = posted {
-            let sfx = &self.cfg.output_suffix;
+            let [rudder, thrust, elevator] = &self.out_names;
             posts.push(Post {
-                name: format!("DESIRED_RUDDER{sfx}"),
+                name: rudder.clone(),
                 value: PostValue::Num(a.rudder),
             });
             posts.push(Post {
-                name: format!("DESIRED_THRUST{sfx}"),
+                name: thrust.clone(),
                 value: PostValue::Num(a.thrust),
             });
             if let Some(e) = a.elevator {
                 posts.push(Post {
-                    name: format!("DESIRED_ELEVATOR{sfx}"),
+                    name: elevator.clone(),
                     value: PostValue::Num(e),
                 });
             }

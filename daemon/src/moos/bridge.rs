@@ -109,7 +109,7 @@ async fn session(bus: &Bus, cfg: &BridgeConfig) -> Result<(), ClientError> {
                     .drain(..)
                     .filter(|v| v.source != db)
                     .map(|v| {
-                        let mut m = var_to_message(&v);
+                        let mut m = var_to_message(&v, bus.community());
                         m.source.clone_from(&cfg.name);
                         m
                     })

@@ -20,8 +20,9 @@ use crate::clock::Timestamp;
 /// The default MOOSDB port.
 pub const DEFAULT_PORT: u16 = 9000;
 
-/// A wire `N` view of a bus variable (id -1, dval2 -1), borrowing it.
-pub fn var_as_message(v: &Var) -> MessageRef<'_> {
+/// A wire `N` view of a bus variable (id -1, dval2 -1), borrowing it. A local write
+/// (empty community) is sent as from `local_community`, the bus's own.
+pub fn var_as_message<'a>(v: &'a Var, local_community: &'a str) -> MessageRef<'a> {
     let (data_type, dval, sval): (DataType, f64, &[u8]) = match &v.value {
         Value::Double(d) => (DataType::Double, *d, &[]),
         Value::String(s) => (DataType::String, -1.0, s.as_bytes()),
@@ -33,7 +34,11 @@ pub fn var_as_message(v: &Var) -> MessageRef<'_> {
         data_type,
         source: &v.source,
         source_aux: &v.source_aux,
-        community: &v.community,
+        community: if v.community.is_empty() {
+            local_community
+        } else {
+            &v.community
+        },
         key: &v.name,
         time: v.time.as_secs_f64(),
         dval,
@@ -42,16 +47,16 @@ pub fn var_as_message(v: &Var) -> MessageRef<'_> {
     }
 }
 
-/// An owned `N` message for a bus variable.
-pub fn var_to_message(v: &Var) -> Message {
-    let r = var_as_message(v);
+/// An owned `N` message for a bus variable (see [`var_as_message`] for the community).
+pub fn var_to_message(v: &Var, local_community: &str) -> Message {
+    let r = var_as_message(v, local_community);
     Message {
         id: r.id,
         kind: r.kind,
         data_type: r.data_type,
         source: v.source.clone(),
         source_aux: v.source_aux.clone(),
-        community: v.community.clone(),
+        community: r.community.to_owned(),
         key: v.name.clone(),
         time: r.time,
         dval: r.dval,
@@ -128,9 +133,9 @@ mod tests {
             let mut v = Var::new("K", value, "src", Timestamp::from_secs_f64(12.5));
             v.source_aux = "aux".into();
             v.community = "c".into();
-            let m = var_to_message(&v);
+            let m = var_to_message(&v, "local");
             let mut buf = Vec::new();
-            var_as_message(&v).encode(&mut buf);
+            var_as_message(&v, "local").encode(&mut buf);
             let mut buf2 = Vec::new();
             m.encode(&mut buf2);
             assert_eq!(buf, buf2);
@@ -140,5 +145,17 @@ mod tests {
         let mut n = Message::new(MsgType::Notify, "X");
         n.data_type = DataType::NotSet;
         assert_eq!(message_to_var(n), None);
+    }
+
+    #[test]
+    fn local_write_goes_out_with_the_bus_community() {
+        let v = Var::new(
+            "K",
+            Value::Double(1.0),
+            "src",
+            Timestamp::from_secs_f64(1.0),
+        );
+        assert_eq!(var_as_message(&v, "shore").community, "shore");
+        assert_eq!(var_to_message(&v, "shore").community, "shore");
     }
 }

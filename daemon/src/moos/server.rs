@@ -376,7 +376,7 @@ fn server_request(q: &MessageRef<'_>, bus: &Bus, now: f64, out: &mut Vec<Message
         let start = bus.start_time();
         for v in bus.snapshot() {
             let mut m = match &v.last {
-                Some(last) => super::var_to_message(last),
+                Some(last) => super::var_to_message(last, bus.community()),
                 None => {
                     let mut m = Message::new(MsgType::Notify, v.name.clone());
                     m.data_type = DataType::NotSet;
@@ -480,7 +480,7 @@ async fn write_loop(
                 b.push(n.as_ref());
             }
             for v in &mail {
-                b.push(var_as_message(v));
+                b.push(var_as_message(v, client.bus().community()));
             }
             if let Some(r) = &reply {
                 for m in &r.replies {

@@ -24,7 +24,7 @@ use crate::bus::{Client, Value, Var};
 use crate::clock::Timestamp;
 use crate::control::{MailValue, MarinePid, PidInput, PostValue};
 use crate::node_reporter::NodeReporter;
-use crate::vehicle::VehicleModel;
+use crate::vehicle::{NavNames, VehicleModel};
 
 /// One application ticked by the runner.
 pub trait App: Send {
@@ -105,6 +105,8 @@ pub struct SimApp {
     pid: Option<MarinePid>,
     period: Duration,
     mail: Vec<Arc<Var>>,
+    /// `(prefix, names, ground-truth names)`, rebuilt if the model's prefix changes.
+    names: Option<(String, NavNames, NavNames)>,
 }
 
 impl SimApp {
@@ -132,6 +134,7 @@ impl SimApp {
             pid,
             period,
             mail: Vec::new(),
+            names: None,
         }
     }
 
@@ -179,10 +182,17 @@ impl App for SimApp {
         let Some(nav) = self.model.iterate(t) else {
             return;
         };
-        let prefix = self.model.prefix().to_string();
+        let prefix = self.model.prefix();
+        if self.names.as_ref().is_none_or(|(p, _, _)| p != prefix) {
+            let gt = NavNames::new(&format!("{prefix}_GT"));
+            self.names = Some((prefix.to_string(), NavNames::new(prefix), gt));
+        }
+        let Some((_, names, gt_names)) = &self.names else {
+            return;
+        };
         let extras = self.model.posts_depth_extras();
         let mut batch: Vec<Var> = Vec::with_capacity(20);
-        for (name, v) in nav.variables(&prefix, extras) {
+        for (name, v) in nav.variables(names, extras) {
             batch.push(Var::new(name, Value::Double(v), "", now));
         }
         if extras {
@@ -194,7 +204,7 @@ impl App for SimApp {
             ));
         }
         if let Some(gt) = self.model.nav_gt() {
-            for (name, v) in gt.variables(&format!("{prefix}_GT"), false) {
+            for (name, v) in gt.variables(gt_names, false) {
                 batch.push(Var::new(name, Value::Double(v), "", now));
             }
         }

@@ -15,5 +15,5 @@ pub mod thrust_map;
 
 pub use config::{SimConfig, SimVariant, StartPose};
 pub use geodesy::{Geodesy, GeodesyError};
-pub use model::{NavOutput, NodeState, TurnSpeedMap, VehicleModel, NAV_MODULO};
+pub use model::{NavNames, NavOutput, NodeState, TurnSpeedMap, VehicleModel, NAV_MODULO};
 pub use thrust_map::{ThrustMap, ThrustMapError};

@@ -108,35 +108,76 @@ pub struct NavOutput {
     pub altitude: Option<f64>,
 }
 
+/// The posted names of one prefix (`NAV_X`, `NAV_Y`, ...), built once so that an
+/// iteration formats no names.
+#[derive(Debug, Clone)]
+pub struct NavNames {
+    x: String,
+    y: String,
+    lat: String,
+    long: String,
+    heading: String,
+    speed: String,
+    depth: String,
+    z: String,
+    pitch: String,
+    yaw: String,
+    heading_og: String,
+    speed_og: String,
+    altitude: String,
+}
+
+impl NavNames {
+    /// The names with `prefix` (`NAV` gives `NAV_X` ...).
+    pub fn new(prefix: &str) -> Self {
+        let n = |s: &str| format!("{prefix}_{s}");
+        NavNames {
+            x: n("X"),
+            y: n("Y"),
+            lat: n("LAT"),
+            long: n("LONG"),
+            heading: n("HEADING"),
+            speed: n("SPEED"),
+            depth: n("DEPTH"),
+            z: n("Z"),
+            pitch: n("PITCH"),
+            yaw: n("YAW"),
+            heading_og: n("HEADING_OVER_GROUND"),
+            speed_og: n("SPEED_OVER_GROUND"),
+            altitude: n("ALTITUDE"),
+        }
+    }
+}
+
 impl NavOutput {
-    /// The numeric variables in the reference's posting order, with `prefix` (`NAV`):
+    /// The numeric variables in the reference's posting order, named by `names`
+    /// (prefix `NAV`: `NAV_X` ...):
     /// `X, Y, (LAT, LONG), HEADING, SPEED, DEPTH, (Z, PITCH, YAW, TRUE_X, TRUE_Y),
     /// HEADING_OVER_GROUND, SPEED_OVER_GROUND, (ALTITUDE)`, parenthesised ones when
     /// available or enabled. With `depth_extras` the app
     /// also posts the string `SIMULATION_MODE=TRUE` (before `<P>_Z`).
-    pub fn variables(&self, prefix: &str, depth_extras: bool) -> Vec<(String, f64)> {
-        let mut v = vec![
-            (format!("{prefix}_X"), self.x),
-            (format!("{prefix}_Y"), self.y),
-        ];
+    pub fn variables<'a>(&self, names: &'a NavNames, depth_extras: bool) -> Vec<(&'a str, f64)> {
+        let mut v = Vec::with_capacity(16);
+        v.push((names.x.as_str(), self.x));
+        v.push((names.y.as_str(), self.y));
         if let (Some(lat), Some(lon)) = (self.lat, self.lon) {
-            v.push((format!("{prefix}_LAT"), lat));
-            v.push((format!("{prefix}_LONG"), lon));
+            v.push((names.lat.as_str(), lat));
+            v.push((names.long.as_str(), lon));
         }
-        v.push((format!("{prefix}_HEADING"), self.heading));
-        v.push((format!("{prefix}_SPEED"), self.speed));
-        v.push((format!("{prefix}_DEPTH"), self.depth));
+        v.push((names.heading.as_str(), self.heading));
+        v.push((names.speed.as_str(), self.speed));
+        v.push((names.depth.as_str(), self.depth));
         if depth_extras {
-            v.push((format!("{prefix}_Z"), self.z));
-            v.push((format!("{prefix}_PITCH"), self.pitch));
-            v.push((format!("{prefix}_YAW"), self.yaw));
-            v.push(("TRUE_X".into(), self.x));
-            v.push(("TRUE_Y".into(), self.y));
+            v.push((names.z.as_str(), self.z));
+            v.push((names.pitch.as_str(), self.pitch));
+            v.push((names.yaw.as_str(), self.yaw));
+            v.push(("TRUE_X", self.x));
+            v.push(("TRUE_Y", self.y));
         }
-        v.push((format!("{prefix}_HEADING_OVER_GROUND"), self.heading_og));
-        v.push((format!("{prefix}_SPEED_OVER_GROUND"), self.speed_og));
+        v.push((names.heading_og.as_str(), self.heading_og));
+        v.push((names.speed_og.as_str(), self.speed_og));
         if let Some(a) = self.altitude {
-            v.push((format!("{prefix}_ALTITUDE"), a));
+            v.push((names.altitude.as_str(), a));
         }
         v
     }
@@ -979,8 +1020,9 @@ mod tests {
             .collect();
         assert_eq!(posts, vec![false, true, false, true, false, true]);
         let nav = m.nav();
-        let vars = nav.variables("NAV", m.posts_depth_extras());
-        let names: Vec<&str> = vars.iter().map(|(n, _)| n.as_str()).collect();
+        let names = NavNames::new("NAV");
+        let vars = nav.variables(&names, m.posts_depth_extras());
+        let names: Vec<&str> = vars.iter().map(|(n, _)| *n).collect();
         assert_eq!(
             names,
             vec![
