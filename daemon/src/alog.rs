@@ -20,7 +20,8 @@ pub struct AlogWriter<W: Write> {
     out: W,
     log_start: f64,
     records: u64,
-    line: String,
+    /// The record being built (bytes: every piece is ASCII or already UTF-8).
+    line: Vec<u8>,
 }
 
 /// The time of day and date of `secs` since the Unix epoch (UTC), formatted as
@@ -76,7 +77,7 @@ impl<W: Write> AlogWriter<W> {
             out,
             log_start,
             records: 0,
-            line: String::with_capacity(128),
+            line: Vec::with_capacity(128),
         })
     }
 
@@ -92,33 +93,33 @@ impl<W: Write> AlogWriter<W> {
 
     /// Write one record for `var` (its own time stamp, relative to LOGSTART).
     pub fn record(&mut self, var: &Var) -> io::Result<()> {
-        use std::fmt::Write as _;
-        self.line.clear();
+        let line = &mut self.line;
+        line.clear();
         let t = var.time.as_secs_f64() - self.log_start;
         // Columns padded by hand: cheaper than the formatter's padding.
-        push_fixed5(&mut self.line, t);
-        pad_to(&mut self.line, 16);
-        let col = self.line.len();
-        self.line.push_str(&var.name);
-        pad_to(&mut self.line, col + 21);
-        let col = self.line.len();
-        self.line.push_str(&var.source);
+        push_fixed5(line, t);
+        pad_to(line, 16);
+        let col = line.len();
+        line.extend_from_slice(var.name.as_bytes());
+        pad_to(line, col + 21);
+        let col = line.len();
+        line.extend_from_slice(var.source.as_bytes());
         if !var.source_aux.is_empty() {
-            self.line.push(':');
-            self.line.push_str(&var.source_aux);
+            line.push(b':');
+            line.extend_from_slice(var.source_aux.as_bytes());
         }
-        pad_to(&mut self.line, col + 16);
+        pad_to(line, col + 16);
         match &var.value {
-            Value::Double(d) => push_fixed5(&mut self.line, *d),
+            Value::Double(d) => push_fixed5(line, *d),
             // A record is one line: line breaks inside a string are escaped.
-            Value::String(s) => push_one_line(&mut self.line, s),
+            Value::String(s) => push_one_line(line, s),
             Value::Binary(b) => {
-                let _ = write!(self.line, "*binary* {} bytes", b.len());
+                write!(line, "*binary* {} bytes", b.len())?;
             }
         }
-        self.line.push('\n');
+        line.push(b'\n');
         self.records += 1;
-        self.out.write_all(self.line.as_bytes())
+        self.out.write_all(line)
     }
 
     /// Flush the underlying writer.
@@ -134,66 +135,84 @@ impl<W: Write> AlogWriter<W> {
 }
 
 /// Append `d` in fixed notation with 5 decimals (as `{:.5}` prints it, rounding the
-/// scaled value to the nearest integer; exact halves may round the other way). Large
-/// or non-finite values go through the formatter. Digits are written by hand: this runs
-/// twice per record and the formatter's machinery cost more than the record itself.
-pub fn push_fixed5(line: &mut String, d: f64) {
-    use std::fmt::Write as _;
+/// scaled value to the nearest integer, halves away from zero; exact halves of the
+/// decimal value may round the other way). Large or non-finite values go through the
+/// formatter. Digits are written by hand, two at a time: this runs twice per record
+/// and the formatter's machinery cost more than the rest of the record.
+pub fn push_fixed5(line: &mut Vec<u8>, d: f64) {
     if !(d.is_finite() && d.abs() < 1e13) {
+        // Writing into a Vec cannot fail.
         let _ = write!(line, "{d:.5}");
         return;
     }
-    let scaled = (d * 1e5).round();
-    // |scaled| < 1e18 < u64::MAX: the cast is exact for these integers.
-    let mut n = scaled.abs() as u64;
+    // |x| < 1e18 < 2^63: the truncating cast is exact and `x - n` is exact too, so
+    // this is `x.round()` without the libm call.
+    let x = d.abs() * 1e5;
+    let mut n = x as u64;
+    if x - n as f64 >= 0.5 {
+        n += 1;
+    }
     if d.is_sign_negative() {
-        line.push('-');
+        line.push(b'-');
     }
     // At most 13 integer digits, the point and 5 decimals, written from the right.
     let mut buf = [b'0'; 20];
     let mut i = buf.len();
-    for _ in 0..5 {
-        i -= 1;
-        buf[i] = b'0' + (n % 10) as u8;
-        n /= 10;
+    let mut frac = n % 100_000;
+    n /= 100_000;
+    i -= 1;
+    buf[i] = b'0' + (frac % 10) as u8;
+    frac /= 10;
+    for _ in 0..2 {
+        i -= 2;
+        buf[i..i + 2].copy_from_slice(pair(frac % 100));
+        frac /= 100;
     }
     i -= 1;
     buf[i] = b'.';
-    loop {
+    while n >= 100 {
+        i -= 2;
+        buf[i..i + 2].copy_from_slice(pair(n % 100));
+        n /= 100;
+    }
+    if n >= 10 {
+        i -= 2;
+        buf[i..i + 2].copy_from_slice(pair(n));
+    } else {
         i -= 1;
-        buf[i] = b'0' + (n % 10) as u8;
-        n /= 10;
-        if n == 0 {
-            break;
-        }
+        buf[i] = b'0' + n as u8;
     }
-    // Only ASCII digits, '.' and '0' are in the buffer, so this never fails.
-    if let Ok(text) = std::str::from_utf8(&buf[i..]) {
-        line.push_str(text);
-    }
+    line.extend_from_slice(&buf[i..]);
+}
+
+/// The two decimal digits of `v` (< 100).
+fn pair(v: u64) -> &'static [u8] {
+    const DIGITS: &[u8; 200] = b"0001020304050607080910111213141516171819\
+        2021222324252627282930313233343536373839\
+        4041424344454647484950515253545556575859\
+        6061626364656667686970717273747576777879\
+        8081828384858687888990919293949596979899";
+    let k = (v as usize % 100) * 2;
+    &DIGITS[k..k + 2]
 }
 
 /// Pad with blanks to `width` bytes, always leaving at least one blank.
-fn pad_to(line: &mut String, width: usize) {
-    const BLANKS: &str = "                        ";
-    let mut need = width.saturating_sub(line.len()).max(1);
-    while need > 0 {
-        let n = need.min(BLANKS.len());
-        line.push_str(&BLANKS[..n]);
-        need -= n;
-    }
+fn pad_to(line: &mut Vec<u8>, width: usize) {
+    let need = width.saturating_sub(line.len()).max(1);
+    line.resize(line.len() + need, b' ');
 }
 
-fn push_one_line(line: &mut String, s: &str) {
+fn push_one_line(line: &mut Vec<u8>, s: &str) {
     if !s.contains(['\n', '\r']) {
-        line.push_str(s);
+        line.extend_from_slice(s.as_bytes());
         return;
     }
-    for c in s.chars() {
-        match c {
-            '\n' => line.push_str("\\n"),
-            '\r' => line.push_str("\\r"),
-            c => line.push(c),
+    // `\n` and `\r` are ASCII, never part of a multi-byte character.
+    for &b in s.as_bytes() {
+        match b {
+            b'\n' => line.extend_from_slice(b"\\n"),
+            b'\r' => line.extend_from_slice(b"\\r"),
+            b => line.push(b),
         }
     }
 }
@@ -339,20 +358,37 @@ mod tests {
             -0.000001,
             4.2e12,
         ] {
-            let mut s = String::new();
-            push_fixed5(&mut s, d);
-            assert_eq!(s, format!("{d:.5}"), "{d}");
+            assert_eq!(fixed5(d), format!("{d:.5}"), "{d}");
         }
-        let mut s = String::new();
-        push_fixed5(&mut s, f64::NAN);
-        assert_eq!(s, "NaN");
+        assert_eq!(fixed5(f64::NAN), "NaN");
+        assert_eq!(fixed5(-0.0), "-0.00000");
+        assert_eq!(fixed5(9.999995), "10.00000");
+        assert_eq!(fixed5(0.000005), format!("{:.5}", 0.000005f64));
+    }
+
+    fn fixed5(d: f64) -> String {
+        let mut v = Vec::new();
+        push_fixed5(&mut v, d);
+        String::from_utf8(v).unwrap()
+    }
+
+    /// The rule `push_fixed5` implements, written the slow way.
+    fn fixed5_by_round(d: f64) -> String {
+        let n = (d * 1e5).round().abs() as u64;
+        let sign = if d.is_sign_negative() { "-" } else { "" };
+        format!("{sign}{}.{:05}", n / 100_000, n % 100_000)
     }
 
     proptest! {
         #[test]
+        fn fixed5_is_the_rounded_scaled_value(d in -9.9e12f64..9.9e12, small in -2e3f64..2e3) {
+            prop_assert_eq!(fixed5(d), fixed5_by_round(d));
+            prop_assert_eq!(fixed5(small), fixed5_by_round(small));
+        }
+
+        #[test]
         fn fixed5_within_half_unit(d in -1e9f64..1e9) {
-            let mut s = String::new();
-            push_fixed5(&mut s, d);
+            let s = fixed5(d);
             let back: f64 = s.parse().unwrap();
             prop_assert!((back - d).abs() <= 0.5e-5 + d.abs() * 1e-15, "{} -> {}", d, s);
         }
