@@ -4,17 +4,11 @@
 //! X/Y with [`Geodesy`] at the mission's datum must give the same LAT/LON to within the
 //! X/Y rounding. Skips when the fixtures are absent.
 
-use std::path::{Path, PathBuf};
-
 use backseat::vehicle::Geodesy;
 use backseat_helm::geometry::NodeReport;
 
-fn shared() -> PathBuf {
-    match std::env::var_os("BACKSEAT_SHARED") {
-        Some(p) => PathBuf::from(p),
-        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared"),
-    }
-}
+mod common;
+use common::shared;
 
 fn global(text: &str, key: &str) -> Option<f64> {
     text.lines().find_map(|l| {

@@ -15,18 +15,12 @@
 //!
 //! Skips when the fixtures are absent.
 
-use std::path::{Path, PathBuf};
-
 use backseat::control::{MailValue, MarinePid, MarinePidConfig, PidInput, PostValue};
 use backseat::vehicle::{Geodesy, SimConfig, SimVariant, VehicleModel};
 use backseat_helm::geometry::angle::angle_diff;
 
-fn shared() -> PathBuf {
-    match std::env::var_os("BACKSEAT_SHARED") {
-        Some(p) => PathBuf::from(p),
-        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared"),
-    }
-}
+mod common;
+use common::shared;
 
 /// The (key, value) pairs of `ProcessConfig = <app>` in a .moos file, and the global
 /// `LatOrigin`/`LongOrigin`.
