@@ -13,6 +13,13 @@
 //! current position at the next run), `lead_condition`, `reset_on_idle`,
 //! `wpt_dist_to_prev` / `wpt_dist_to_next`.
 //!
+//! Cost: the `VIEW_SEGLIST` / `VIEW_POINT` specs repeat the same text for many
+//! iterations, so each is kept with the inputs it was made from ([`SpecCache`]) and
+//! rebuilt only when one of them changes; the speed ZAIC is kept while the cruise speed
+//! is unchanged; and the course ZAIC's pieces are coupled straight from the fitted
+//! segments, in reused buffers, without making a course function first. The posts
+//! are the same as rebuilding everything every iteration.
+//!
 //! Not built: `ipf_type = roc` (the Reflector variant; accepted, builds the `zaic`
 //! function), efficiency reports (`WPT_EFF_*`), `eager_prev_index_flag`,
 //! `draw_path_loop` (accepted, no effect).
@@ -242,6 +249,59 @@ pub struct Waypoint {
     reset_on_idle: bool,
     var_dist_prev: Option<String>,
     var_dist_next: Option<String>,
+    /// The last `VIEW_SEGLIST`, `VIEW_POINT` (next point) and `VIEW_POINT` (track
+    /// point) specs, with their inputs. Cleared by every parameter change.
+    seglist_view: SpecCache,
+    nextpt_view: SpecCache,
+    trackpt_view: SpecCache,
+}
+
+/// A spec string kept with what it was made from: the owner's `us` and behaviour name,
+/// the points drawn, and whether it was the active or the erase spec. The drawing
+/// parameters (hints, colours) are not part of the key: the cache is cleared whenever
+/// a parameter is set.
+#[derive(Debug, Clone, Default)]
+struct SpecCache {
+    made_from: Option<SpecKey>,
+    text: String,
+}
+
+/// What a cached spec was made from (see [`SpecCache`]).
+#[derive(Debug, Clone)]
+struct SpecKey {
+    us: String,
+    name: String,
+    pts: Vec<(f64, f64)>,
+    active: bool,
+}
+
+impl SpecCache {
+    /// The spec for these inputs: the kept text if it was made from them, otherwise
+    /// `build()` (then kept). Points compare with `==`, so `-0.0` matches `0.0`,
+    /// which prints the same; a NaN never matches and is always rebuilt.
+    fn get(
+        &mut self,
+        core: &BehaviorCore,
+        pts: &[(f64, f64)],
+        active: bool,
+        build: impl FnOnce() -> String,
+    ) -> String {
+        let fresh = matches!(
+            &self.made_from,
+            Some(k) if k.us == core.us && k.name == core.name
+                && k.pts.as_slice() == pts && k.active == active
+        );
+        if !fresh {
+            self.text = build();
+            self.made_from = Some(SpecKey {
+                us: core.us.clone(),
+                name: core.name.clone(),
+                pts: pts.to_vec(),
+                active,
+            });
+        }
+        self.text.clone()
+    }
 }
 
 impl Waypoint {
@@ -290,6 +350,9 @@ impl Waypoint {
             reset_on_idle: false,
             var_dist_prev: None,
             var_dist_next: None,
+            seglist_view: SpecCache::default(),
+            nextpt_view: SpecCache::default(),
+            trackpt_view: SpecCache::default(),
         }
     }
 
@@ -342,7 +405,39 @@ impl Waypoint {
         }
     }
 
-    fn seglist_spec(&self, core: &BehaviorCore, active: bool) -> String {
+    /// The `VIEW_SEGLIST` spec of the path (cached, see [`SpecCache`]).
+    fn seglist_spec(&mut self, core: &BehaviorCore, active: bool) -> String {
+        let mut cache = std::mem::take(&mut self.seglist_view);
+        let text = cache.get(core, &self.engine.points, active, || {
+            self.make_seglist_spec(core, active)
+        });
+        self.seglist_view = cache;
+        text
+    }
+
+    /// The `VIEW_POINT` spec of the next point (cached).
+    fn nextpt_spec(&mut self, core: &BehaviorCore, active: bool) -> String {
+        // The erase spec does not show the point.
+        let pt = [self.nextpt];
+        let pts: &[(f64, f64)] = if active { &pt } else { &[] };
+        let mut cache = std::mem::take(&mut self.nextpt_view);
+        let text = cache.get(core, pts, active, || self.make_nextpt_spec(core, active));
+        self.nextpt_view = cache;
+        text
+    }
+
+    /// The `VIEW_POINT` spec of the track point (cached).
+    fn trackpt_spec(&mut self, core: &BehaviorCore, active: bool) -> String {
+        // The erase spec does not show the point.
+        let pt = [self.trackpt];
+        let pts: &[(f64, f64)] = if active { &pt } else { &[] };
+        let mut cache = std::mem::take(&mut self.trackpt_view);
+        let text = cache.get(core, pts, active, || self.make_trackpt_spec(core, active));
+        self.trackpt_view = cache;
+        text
+    }
+
+    fn make_seglist_spec(&self, core: &BehaviorCore, active: bool) -> String {
         let mut s = XYSegList::from_points(&self.engine.points);
         s.obj.label = format!("{}_{}", core.us, core.name);
         if !active {
@@ -361,7 +456,7 @@ impl Waypoint {
         s.spec()
     }
 
-    fn nextpt_spec(&self, core: &BehaviorCore, active: bool) -> String {
+    fn make_nextpt_spec(&self, core: &BehaviorCore, active: bool) -> String {
         let mut p = XYPoint::new(self.nextpt.0, self.nextpt.1);
         p.obj.label = format!("{}'s nextpt", core.us);
         if !active {
@@ -374,7 +469,7 @@ impl Waypoint {
         p.spec()
     }
 
-    fn trackpt_spec(&self, core: &BehaviorCore, active: bool) -> String {
+    fn make_trackpt_spec(&self, core: &BehaviorCore, active: bool) -> String {
         let mut p = XYPoint::new(self.trackpt.0, self.trackpt.1);
         p.obj.label = format!("{}'s trackpt", core.us);
         if !active {
@@ -541,6 +636,10 @@ impl Behavior for Waypoint {
         &["NAV_X", "NAV_Y", "NAV_SPEED", "NAV_HEADING"]
     }
     fn set_param(&mut self, core: &mut BehaviorCore, param: &str, value: &str) -> bool {
+        // Any parameter may change what the specs draw (hints, colours, points).
+        self.seglist_view = SpecCache::default();
+        self.nextpt_view = SpecCache::default();
+        self.trackpt_view = SpecCache::default();
         let v = value.trim();
         let n = parse_num(v);
         match param {
@@ -1008,6 +1107,54 @@ mod tests {
         w.engine.set_points(vec![(0.0, 10.0)]);
         w.nextpt = (0.0, 10.0);
         assert_eq!(w.remaining_path(), 10.0);
+    }
+
+    #[test]
+    fn cached_specs_follow_their_inputs() {
+        let mut w = Waypoint::new();
+        let d: crate::ivp::Domain = "course:0:359:360 speed:0:4:41".parse().unwrap();
+        let mut core = BehaviorCore::new("BHV_Waypoint", &d, &["course", "speed"]);
+        core.us = "abe".into();
+        core.name = "wpt".into();
+        assert!(w.set_param(&mut core, "points", "0,10:20,30"));
+        let first = w.seglist_spec(&core, true);
+        assert_eq!(first, w.make_seglist_spec(&core, true));
+        assert_eq!(w.seglist_spec(&core, true), first);
+        // A hint, the points, the active flag and the label each change the text.
+        assert!(w.set_param(&mut core, "visual_hints", "edge_color=red"));
+        let hinted = w.seglist_spec(&core, true);
+        assert!(hinted.contains("edge_color=red"), "{hinted}");
+        assert!(w.set_param(&mut core, "points", "1,2:3,4"));
+        assert!(w.seglist_spec(&core, true).starts_with("pts={1,2:3,4}"));
+        assert_eq!(
+            w.seglist_spec(&core, false),
+            w.make_seglist_spec(&core, false)
+        );
+        core.name = "other".into();
+        assert!(w.seglist_spec(&core, true).contains("label=abe_other"));
+        // Points: each move is drawn; the erase spec ignores the point.
+        for (x, y) in [
+            (1.0, 2.0),
+            (1.0, 2.0),
+            (-0.0, 3.25),
+            (0.0, 3.25),
+            (5.0, 6.0),
+        ] {
+            w.nextpt = (x, y);
+            w.trackpt = (y, x);
+            for active in [true, false] {
+                assert_eq!(
+                    w.nextpt_spec(&core, active),
+                    w.make_nextpt_spec(&core, active)
+                );
+                assert_eq!(
+                    w.trackpt_spec(&core, active),
+                    w.make_trackpt_spec(&core, active)
+                );
+            }
+        }
+        assert!(w.set_param(&mut core, "visual_hints", "nextpt_color=pink"));
+        assert!(w.nextpt_spec(&core, true).contains("vertex_color=pink"));
     }
 
     #[test]

@@ -74,22 +74,121 @@ pub enum GeomError {
 /// Format a number as the reference's `doubleToStringX(val, prec)`: fixed notation with at
 /// most `prec` decimals, trailing zeros (and a trailing dot) removed, `-0` printed as `0`.
 pub fn fmt_num(val: f64, prec: usize) -> String {
-    if !val.is_finite() {
-        return format!("{val}");
-    }
-    let mut s = format!("{val:.prec$}");
-    if s.contains('.') {
-        while s.ends_with('0') {
-            s.pop();
-        }
-        if s.ends_with('.') {
-            s.pop();
-        }
-    }
-    if s == "-0" {
-        s = "0".to_string();
-    }
+    let mut s = String::new();
+    push_num(&mut s, val, prec);
     s
+}
+
+/// Appends [`fmt_num`]`(val, prec)` to `out` (no allocation beyond `out` growing).
+pub fn push_num(out: &mut String, val: f64, prec: usize) {
+    if !val.is_finite() {
+        use std::fmt::Write;
+        // Writing to a String cannot fail.
+        let _ = write!(out, "{val}");
+        return;
+    }
+    let start = out.len();
+    push_fixed(out, val, prec);
+    if out[start..].contains('.') {
+        while out.ends_with('0') {
+            out.pop();
+        }
+        if out.ends_with('.') {
+            out.pop();
+        }
+    }
+    if &out[start..] == "-0" {
+        out.truncate(start);
+        out.push('0');
+    }
+}
+
+/// Appends `val` with exactly `prec` decimals to `out`, the same text as
+/// `format!("{val:.prec$}")` (correctly rounded, ties to even, sign kept on negative
+/// zero). Most values are done in integer arithmetic on the exact binary value, which
+/// is much cheaper than the general float formatter; the rest (huge magnitudes, more
+/// than 18 decimals, non-finite values) go through that formatter.
+pub fn push_fixed(out: &mut String, val: f64, prec: usize) {
+    match fixed_scaled(val, prec) {
+        Some(q) => {
+            if val.is_sign_negative() {
+                out.push('-');
+            }
+            // `q` is `|val|·10^prec` rounded; split it into the integer part and the
+            // `prec` decimals.
+            let p10 = 10u128.pow(prec as u32);
+            push_u128(out, q / p10);
+            if prec > 0 {
+                out.push('.');
+                let frac = q % p10;
+                let at = out.len();
+                push_u128(out, frac);
+                let digits = out.len() - at;
+                // Left-pad the decimals with zeros to `prec` digits.
+                for _ in digits..prec {
+                    out.insert(at, '0');
+                }
+            }
+        }
+        None => {
+            use std::fmt::Write;
+            // Writing to a String cannot fail.
+            let _ = write!(out, "{val:.prec$}");
+        }
+    }
+}
+
+/// `|val|·10^prec` rounded to the nearest integer, ties to even, computed exactly from
+/// the binary value; `None` when it may not fit (or `val` is not finite).
+fn fixed_scaled(val: f64, prec: usize) -> Option<u128> {
+    if !val.is_finite() || prec > 18 {
+        return None;
+    }
+    let bits = val.to_bits();
+    let biased = ((bits >> 52) & 0x7ff) as i32;
+    let frac = u128::from(bits & ((1u64 << 52) - 1));
+    // |val| = m·2^e exactly.
+    let (m, e) = if biased == 0 {
+        (frac, -1074)
+    } else {
+        (frac | (1u128 << 52), biased - 1075)
+    };
+    // m < 2^53 and 10^18 < 2^60: the product fits in 113 bits.
+    let num = m * 10u128.pow(prec as u32);
+    if e >= 0 {
+        // Exact integer; keep well inside u128.
+        return (e <= 12).then(|| num << e);
+    }
+    let k = (-e) as u32;
+    if k >= 120 {
+        // num < 2^113, so num / 2^k < 1/2: rounds to zero (never a tie).
+        return Some(0);
+    }
+    let q = num >> k;
+    let rem = num & ((1u128 << k) - 1);
+    let half = 1u128 << (k - 1);
+    Some(if rem > half || (rem == half && q & 1 == 1) {
+        q + 1
+    } else {
+        q
+    })
+}
+
+/// Appends the decimal digits of `v`.
+fn push_u128(out: &mut String, mut v: u128) {
+    let mut buf = [0u8; 40];
+    let mut i = buf.len();
+    loop {
+        i -= 1;
+        buf[i] = b'0' + (v % 10) as u8;
+        v /= 10;
+        if v == 0 {
+            break;
+        }
+    }
+    for &b in &buf[i..] {
+        out.push(char::from(b));
+    }
 }
 
 /// Parse a decimal number as the reference's `isNumber` + `atof` accept it: optional sign,
@@ -261,26 +360,32 @@ impl ObjectParams {
     /// state, else the stored one), `label`, `msg`, `source`, `vsource`, `id`, colours (label, edge,
     /// vertex, fill), `time`, `duration`, `vertex_size`, `edge_size`, `fill_transparency`.
     pub fn spec(&self, force_active: Option<bool>) -> String {
-        let mut parts: Vec<String> = Vec::new();
-        match force_active {
-            Some(true) => parts.push("active=true".into()),
-            Some(false) => parts.push("active=false".into()),
-            None => match self.active {
-                Some(true) => parts.push("active=true".into()),
-                Some(false) => parts.push("active=false".into()),
-                None => {}
-            },
-        }
-        let mut push_str = |k: &str, v: &str| {
-            if !v.is_empty() {
-                parts.push(format!("{k}={v}"));
+        let mut out = String::new();
+        // Every part is non-empty, so joining with commas is a comma before each part
+        // but the first.
+        let part = |out: &mut String, k: &str| {
+            if !out.is_empty() {
+                out.push(',');
             }
+            out.push_str(k);
+            out.push('=');
         };
-        push_str("label", &self.label);
-        push_str("msg", &self.msg);
-        push_str("source", &self.source);
-        push_str("vsource", &self.vsource);
-        push_str("id", &self.id);
+        if let Some(active) = force_active.or(self.active) {
+            part(&mut out, "active");
+            out.push_str(if active { "true" } else { "false" });
+        }
+        for (k, v) in [
+            ("label", &self.label),
+            ("msg", &self.msg),
+            ("source", &self.source),
+            ("vsource", &self.vsource),
+            ("id", &self.id),
+        ] {
+            if !v.is_empty() {
+                part(&mut out, k);
+                out.push_str(v);
+            }
+        }
         for (k, v) in [
             ("label_color", &self.label_color),
             ("edge_color", &self.edge_color),
@@ -288,25 +393,23 @@ impl ObjectParams {
             ("fill_color", &self.fill_color),
         ] {
             if let Some(c) = v {
-                parts.push(format!("{k}={}", c.replace(',', ":")));
+                part(&mut out, k);
+                out.extend(c.chars().map(|ch| if ch == ',' { ':' } else { ch }));
             }
         }
-        if let Some(t) = self.time {
-            parts.push(format!("time={}", fmt_num(t, 2)));
+        for (k, v, prec) in [
+            ("time", self.time, 2),
+            ("duration", self.duration, 2),
+            ("vertex_size", self.vertex_size, 1),
+            ("edge_size", self.edge_size, 1),
+            ("fill_transparency", self.fill_transparency, 2),
+        ] {
+            if let Some(v) = v {
+                part(&mut out, k);
+                push_num(&mut out, v, prec);
+            }
         }
-        if let Some(d) = self.duration {
-            parts.push(format!("duration={}", fmt_num(d, 2)));
-        }
-        if let Some(v) = self.vertex_size {
-            parts.push(format!("vertex_size={}", fmt_num(v, 1)));
-        }
-        if let Some(v) = self.edge_size {
-            parts.push(format!("edge_size={}", fmt_num(v, 1)));
-        }
-        if let Some(v) = self.fill_transparency {
-            parts.push(format!("fill_transparency={}", fmt_num(v, 2)));
-        }
-        parts.join(",")
+        out
     }
 }
 
@@ -331,6 +434,101 @@ mod tests {
         assert_eq!(fmt_num(103.25, 1), "103.2");
         assert_eq!(fmt_num(100.0, 0), "100");
         assert_eq!(fmt_num(43.82446498, 8), "43.82446498");
+    }
+
+    /// The formatter this module had before [`push_fixed`]: the reference for it.
+    fn fmt_num_old(val: f64, prec: usize) -> String {
+        if !val.is_finite() {
+            return format!("{val}");
+        }
+        let mut s = format!("{val:.prec$}");
+        if s.contains('.') {
+            while s.ends_with('0') {
+                s.pop();
+            }
+            if s.ends_with('.') {
+                s.pop();
+            }
+        }
+        if s == "-0" {
+            s = "0".to_string();
+        }
+        s
+    }
+
+    fn check_fixed(v: f64, prec: usize) {
+        let mut s = String::from("x");
+        push_fixed(&mut s, v, prec);
+        assert_eq!(&s[1..], format!("{v:.prec$}"), "{v:e} prec {prec}");
+        assert_eq!(fmt_num(v, prec), fmt_num_old(v, prec), "{v:e} prec {prec}");
+    }
+
+    #[test]
+    fn fixed_format_matches_std_on_edge_values() {
+        let edges = [
+            0.0,
+            -0.0,
+            0.5,
+            1.5,
+            2.5,
+            -2.5,
+            0.125,
+            0.375,
+            1.005,
+            9.995,
+            0.045,
+            99.5,
+            1e-300,
+            -1e-300,
+            f64::MIN_POSITIVE,
+            5e-324,
+            f64::MAX,
+            f64::MIN,
+            f64::EPSILON,
+            9007199254740993.0,
+            4503599627370495.5,
+            1750000001.4,
+            1e15,
+            1e16,
+            1e17,
+            123_456_789.987_654_33,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        for &v in &edges {
+            for prec in 0..=20 {
+                check_fixed(v, prec);
+                check_fixed(-v, prec);
+            }
+        }
+        // Every tie k/2^j at small precisions.
+        for j in 1..12 {
+            for k in 0..4000u32 {
+                let v = f64::from(k) / f64::from(1u32 << j);
+                for prec in 0..5 {
+                    check_fixed(v, prec);
+                    check_fixed(-v, prec);
+                }
+            }
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(20_000))]
+
+        #[test]
+        fn fixed_format_matches_std_on_random_bits(bits in proptest::prelude::any::<u64>(), prec in 0usize..20) {
+            check_fixed(f64::from_bits(bits), prec);
+        }
+
+        #[test]
+        fn fixed_format_matches_std_on_everyday_values(v in -1.0e7f64..1.0e7, prec in 0usize..10) {
+            check_fixed(v, prec);
+            check_fixed(v.round(), prec);
+            check_fixed((v * 100.0).round() / 100.0, prec);
+            check_fixed((v * 8.0).round() / 8.0, prec);
+        }
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! `XYPoint` (spec §9.3) and the point/segment primitives of MOOS-IvP's `GeomUtils.cpp`
 //! that the other shapes are built on (distances, closest points, segment crossing).
 
-use super::{fmt_num, join_spec, ObjectParams};
+use super::{join_spec, push_num, ObjectParams};
 
 /// A drawable point with object params, as posted in `VIEW_POINT`.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -36,12 +36,18 @@ impl XYPoint {
 
     /// As [`XYPoint::spec`] with an explicit coordinate precision.
     pub fn spec_prec(&self, prec: usize) -> String {
-        let mut g = format!("x={},y={}", fmt_num(self.x, prec), fmt_num(self.y, prec));
+        let mut g = String::with_capacity(64);
+        g.push_str("x=");
+        push_num(&mut g, self.x, prec);
+        g.push_str(",y=");
+        push_num(&mut g, self.y, prec);
         if self.z != 0.0 {
-            g.push_str(&format!(",z={}", fmt_num(self.z, prec)));
+            g.push_str(",z=");
+            push_num(&mut g, self.z, prec);
         }
         if self.trans != 0.0 {
-            g.push_str(&format!(",trans={}", fmt_num(self.trans, 2)));
+            g.push_str(",trans=");
+            push_num(&mut g, self.trans, 2);
         }
         join_spec(g, self.obj.spec(None))
     }

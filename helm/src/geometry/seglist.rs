@@ -2,7 +2,7 @@
 //! waypoint paths and `VIEW_SEGLIST` posts. Parsing lives in [`super::format`].
 
 use super::point::{dist_point_to_point, dist_point_to_seg, inactive_spec};
-use super::{fmt_num, join_spec, snap_to_step, ObjectParams};
+use super::{join_spec, push_num, snap_to_step, ObjectParams};
 
 /// One vertex: `x,y[,z[,property]]`.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -146,22 +146,26 @@ pub(crate) fn pts_spec(verts: &[Vertex], prec: usize) -> String {
         return String::new();
     }
     let prec = prec.min(6);
-    let body: Vec<String> = verts
-        .iter()
-        .map(|v| {
-            let mut s = format!("{},{}", fmt_num(v.x, prec), fmt_num(v.y, prec));
-            if v.z != 0.0 || !v.prop.is_empty() {
-                s.push(',');
-                s.push_str(&fmt_num(v.z, prec));
-            }
-            if !v.prop.is_empty() {
-                s.push(',');
-                s.push_str(&v.prop);
-            }
-            s
-        })
-        .collect();
-    format!("pts={{{}}}", body.join(":"))
+    let mut s = String::with_capacity(8 + verts.len() * 16);
+    s.push_str("pts={");
+    for (i, v) in verts.iter().enumerate() {
+        if i > 0 {
+            s.push(':');
+        }
+        push_num(&mut s, v.x, prec);
+        s.push(',');
+        push_num(&mut s, v.y, prec);
+        if v.z != 0.0 || !v.prop.is_empty() {
+            s.push(',');
+            push_num(&mut s, v.z, prec);
+        }
+        if !v.prop.is_empty() {
+            s.push(',');
+            s.push_str(&v.prop);
+        }
+    }
+    s.push('}');
+    s
 }
 
 #[cfg(test)]

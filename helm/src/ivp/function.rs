@@ -2,18 +2,31 @@
 //! (spec §1.3–1.5, MOOS-IvP's `PDMap` + `IvPFunction`).
 //!
 //! Pieces are stored flat (bounds in one vector, coefficients in another) so that the
-//! solver's inner loops read contiguous memory and never allocate. Every function owns a
-//! [`Grid`] built once at construction; operations that change values (weighting,
-//! normalising) keep the grid's cell maxima in step.
+//! solver's inner loops read contiguous memory and never allocate.
+//!
+//! Every function has a [`Grid`] over its pieces, built on first use (most functions a
+//! behaviour builds are only coupled into another, or solved alone, and never need one).
+//! It is the grid that construction would have built: operations that change values
+//! (weighting, normalising) first build it from the pieces as they were, then keep its
+//! cell maxima in step, exactly as an eagerly built grid would be.
 
 use std::fmt;
+use std::sync::OnceLock;
 
 use super::grid::Grid;
 use super::piece::{box_extreme, Piece, PieceRef};
 use super::{Domain, IvpError, MAX_DIMS};
 
+/// Functions with at most this many pieces answer point lookups
+/// ([`IvpFunction::piece_index_at`]) by a scan of their pieces while their grid is not
+/// built: cheaper than building it.
+const SCAN_MAX_PIECES: usize = 64;
+
 /// A piecewise-linear function over a [`Domain`] plus its priority weight.
-#[derive(Debug, Clone, PartialEq)]
+///
+/// Equality compares the domain, pieces, weight, context and cached extremes; the grid
+/// is derived from the pieces and is not compared.
+#[derive(Debug, Clone)]
 pub struct IvpFunction {
     domain: Domain,
     /// Per piece: `lo[0..dim]` then `hi[0..dim]`.
@@ -22,7 +35,8 @@ pub struct IvpFunction {
     coefs: Vec<f64>,
     pwt: f64,
     context: String,
-    grid: Grid,
+    /// The grid over the pieces, built on first use (see the module docs).
+    grid: OnceLock<Grid>,
     /// Cached `min_wt`, `max_wt` and the first piece reaching `max_wt`.
     min: f64,
     max: f64,
@@ -86,15 +100,13 @@ impl IvpFunction {
                 }
             }
         }
-        let points: Vec<u32> = domain.dims().iter().map(|d| d.points()).collect();
-        let grid = Grid::build(&points, n, |i| piece_at(&bounds, &coefs, dim, i));
         let mut f = IvpFunction {
             domain,
             bounds,
             coefs,
             pwt: 10.0,
             context: String::new(),
-            grid,
+            grid: OnceLock::new(),
             min: 0.0,
             max: 0.0,
             top: 0,
@@ -135,9 +147,21 @@ impl IvpFunction {
         (0..self.len()).map(|i| self.piece(i))
     }
 
-    /// The grid over the pieces.
+    /// The grid over the pieces (built at the first call).
     pub fn grid(&self) -> &Grid {
-        &self.grid
+        self.grid.get_or_init(|| {
+            let points: Vec<u32> = self.domain.dims().iter().map(|d| d.points()).collect();
+            let dim = self.dim();
+            Grid::build(&points, self.len(), |i| {
+                piece_at(&self.bounds, &self.coefs, dim, i)
+            })
+        })
+    }
+
+    /// Builds the grid if it is not built yet: called before the values change, so the
+    /// grid starts from the pieces it would have been built from at construction.
+    fn ensure_grid(&mut self) {
+        self.grid();
     }
 
     /// The priority weight.
@@ -162,17 +186,23 @@ impl IvpFunction {
         self.context = context.into();
     }
 
-    /// The index of the piece that holds point `p`, if any.
+    /// The index of the piece that holds point `p`, if any (of a function whose pieces
+    /// overlap, the lowest such index). A small function whose grid is not built yet is
+    /// scanned piece by piece; otherwise the lookup goes through the grid. Both give
+    /// the same answer.
     pub fn piece_index_at(&self, p: &[u32]) -> Option<usize> {
         if p.len() != self.dim() {
             return None;
         }
-        let c = self.grid.cell_of(p);
-        self.grid
-            .cell_members(c)
+        if self.grid.get().is_none() && self.len() <= SCAN_MAX_PIECES {
+            return (0..self.len()).find(|&i| self.piece(i).contains(p));
+        }
+        let g = self.grid();
+        g.cell_members(g.cell_of(p))
             .iter()
             .map(|&i| i as usize)
-            .find(|&i| self.piece(i).contains(p))
+            .filter(|&i| self.piece(i).contains(p))
+            .min()
     }
 
     /// The value at integer point `p`, or `None` if no piece holds it.
@@ -188,14 +218,14 @@ impl IvpFunction {
         }
         let mut clo = [0u32; MAX_DIMS];
         let mut chi = [0u32; MAX_DIMS];
-        self.grid
-            .cell_span(lo, hi, &mut clo[..dim], &mut chi[..dim]);
+        let grid = self.grid();
+        grid.cell_span(lo, hi, &mut clo[..dim], &mut chi[..dim]);
         let mut best: Option<f64> = None;
-        self.grid.for_each_cell(&clo[..dim], &chi[..dim], |c| {
-            if best.is_some_and(|b| self.grid.cell_max(c) <= b) {
+        grid.for_each_cell(&clo[..dim], &chi[..dim], |c| {
+            if best.is_some_and(|b| grid.cell_max(c) <= b) {
                 return;
             }
-            for &i in self.grid.cell_members(c) {
+            for &i in grid.cell_members(c) {
                 if let Some(v) = self.piece(i as usize).max_within(lo, hi) {
                     best = Some(best.map_or(v, |b: f64| b.max(v)));
                 }
@@ -249,11 +279,14 @@ impl IvpFunction {
 
     /// Multiplies every slope and intercept by `k` (the reference's `applyWeight`).
     pub fn apply_weight(&mut self, k: f64) {
+        self.ensure_grid();
         for c in &mut self.coefs {
             *c *= k;
         }
         if k >= 0.0 {
-            self.grid.transform(0.0, k);
+            if let Some(g) = self.grid.get_mut() {
+                g.transform(0.0, k);
+            }
         } else {
             self.refresh_grid();
         }
@@ -262,11 +295,14 @@ impl IvpFunction {
 
     /// Adds `v` to every intercept.
     pub fn add_constant(&mut self, v: f64) {
+        self.ensure_grid();
         let dim = self.dim();
         for i in 0..self.len() {
             self.coefs[i * (dim + 1) + dim] += v;
         }
-        self.grid.transform(v, 1.0);
+        if let Some(g) = self.grid.get_mut() {
+            g.transform(v, 1.0);
+        }
         self.recompute_extremes();
     }
 
@@ -279,6 +315,7 @@ impl IvpFunction {
             return;
         }
         let k = range / (hi - lo);
+        self.ensure_grid();
         let dim = self.dim();
         for i in 0..self.len() {
             self.coefs[i * (dim + 1) + dim] += base - lo;
@@ -287,7 +324,9 @@ impl IvpFunction {
             *c *= k;
         }
         if k >= 0.0 {
-            self.grid.transform(base - lo, k);
+            if let Some(g) = self.grid.get_mut() {
+                g.transform(base - lo, k);
+            }
         } else {
             self.refresh_grid();
         }
@@ -296,8 +335,11 @@ impl IvpFunction {
 
     fn refresh_grid(&mut self) {
         let dim = self.dim();
+        self.ensure_grid();
         let (bounds, coefs) = (&self.bounds, &self.coefs);
-        self.grid.refresh(|i| piece_at(bounds, coefs, dim, i));
+        if let Some(g) = self.grid.get_mut() {
+            g.refresh(|i| piece_at(bounds, coefs, dim, i));
+        }
     }
 
     /// `false` if any coefficient is NaN (the reference's `freeOfNan`).
@@ -348,10 +390,10 @@ impl IvpFunction {
         let dim = self.dim();
         let maxes: Vec<u32> = self.domain.dims().iter().map(|d| d.max_index()).collect();
         let mut p = vec![0u32; dim];
+        let grid = self.grid();
         loop {
-            let c = self.grid.cell_of(&p);
-            let holders = self
-                .grid
+            let c = grid.cell_of(&p);
+            let holders = grid
                 .cell_members(c)
                 .iter()
                 .filter(|&&i| self.piece(i as usize).contains(&p))
@@ -375,6 +417,22 @@ impl IvpFunction {
                 p[d] = 0;
             }
         }
+    }
+}
+
+impl PartialEq for IvpFunction {
+    fn eq(&self, other: &Self) -> bool {
+        // The grid is a function of the pieces (and of the value changes applied since
+        // construction, which the coefficients reflect): not compared.
+        self.domain == other.domain
+            && self.bounds == other.bounds
+            && self.coefs == other.coefs
+            && self.pwt == other.pwt
+            && self.context == other.context
+            && self.min == other.min
+            && self.max == other.max
+            && self.top == other.top
+            && self.piece_max == other.piece_max
     }
 }
 
@@ -475,6 +533,38 @@ mod tests {
         assert_eq!(f.max_over(&[0], &[9]), Some(300.0));
         f.apply_weight(-1.0);
         assert_eq!(f.max_over(&[0], &[9]), Some(0.0));
+    }
+
+    #[test]
+    fn lookups_agree_with_and_without_the_grid() {
+        // Overlapping pieces: the lowest index holding the point, either way.
+        let d: Domain = "x:0:9:10".parse().unwrap();
+        let f = IvpFunction::new(
+            d,
+            vec![
+                Piece::constant(vec![0], vec![4], 1.0),
+                Piece::constant(vec![3], vec![9], 5.0),
+                Piece::constant(vec![0], vec![9], 9.0),
+            ],
+        )
+        .unwrap();
+        let scanned: Vec<Option<usize>> = (0..11).map(|x| f.piece_index_at(&[x])).collect();
+        let g = f.clone();
+        g.grid();
+        let gridded: Vec<Option<usize>> = (0..11).map(|x| g.piece_index_at(&[x])).collect();
+        assert_eq!(scanned, gridded);
+        assert_eq!(scanned[3], Some(0));
+        assert_eq!(scanned[7], Some(1));
+        assert_eq!(scanned[10], None);
+        // Equality ignores whether the grid is built.
+        assert_eq!(f, g);
+        // A lazily built grid after a change equals one built before it.
+        let mut a = tent();
+        let mut b = tent();
+        b.grid();
+        a.normalize(0.0, 100.0);
+        b.normalize(0.0, 100.0);
+        assert_eq!(a.grid(), b.grid());
     }
 
     #[test]
