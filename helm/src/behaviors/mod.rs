@@ -19,6 +19,7 @@ pub mod loiter_engine;
 pub mod station_keep;
 pub mod waypoint;
 
+use crate::geometry::push_uint;
 use crate::ivp::{Domain, IvpFunction};
 use crate::logic::macros::BehaviorMacros;
 use crate::logic::{expand_macros, FlagDest, FlagSpec, InfoBuffer, MacroLookup, Value};
@@ -300,7 +301,11 @@ impl BehaviorCore {
 
     /// Key of a non-repeatable post of `var` (`<name><var><suffix>`).
     fn key(&self, var: &str, suffix: &str) -> String {
-        format!("{}{}{}", self.name, var, suffix)
+        let mut k = String::with_capacity(self.name.len() + var.len() + suffix.len());
+        k.push_str(&self.name);
+        k.push_str(var);
+        k.push_str(suffix);
+        k
     }
 
     fn push(&mut self, var: &str, value: Value, key: Option<String>) {
@@ -465,11 +470,16 @@ impl BehaviorCore {
 
     /// Status text of the current state (the `pc=` part of `BHV_STATUS`).
     pub fn update_summary(&self) -> String {
-        format!(
-            "{}/{}",
-            self.good_updates,
-            self.good_updates + self.bad_updates
-        )
+        let mut s = String::new();
+        self.push_update_summary(&mut s);
+        s
+    }
+
+    /// Appends [`update_summary`](Self::update_summary) to `out`.
+    pub fn push_update_summary(&self, out: &mut String) {
+        push_uint(out, u64::from(self.good_updates));
+        out.push('/');
+        push_uint(out, u64::from(self.good_updates + self.bad_updates));
     }
 }
 

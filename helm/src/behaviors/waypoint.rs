@@ -30,9 +30,10 @@ use crate::build::{couple, ZaicPeak};
 use crate::geometry::angle::{project_point, rel_ang};
 use crate::geometry::format::{parse_point, parse_polygon, parse_seglist};
 use crate::geometry::point::{closest_point_on_seg, dist_point_to_point};
-use crate::geometry::{XYPoint, XYSegList};
+use crate::geometry::{push_fixed, push_uint, XYPoint, XYSegList};
 use crate::ivp::IvpFunction;
 use crate::logic::{format_double, Condition, FlagSpec};
+use std::borrow::Cow;
 
 /// Outcome of one engine step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -380,8 +381,16 @@ impl Waypoint {
         (!s.is_empty()).then(|| seg_pts(&s))
     }
 
-    fn out_var(&self, base: &str) -> Option<String> {
-        (base != "silent").then(|| format!("{base}{}", self.var_suffix))
+    /// The variable `base` is posted as (`base` plus the post suffix), or `None` for
+    /// `silent`.
+    fn out_var<'a>(&self, base: &'a str) -> Option<Cow<'a, str>> {
+        if base == "silent" {
+            None
+        } else if self.var_suffix.is_empty() {
+            Some(Cow::Borrowed(base))
+        } else {
+            Some(Cow::Owned(format!("{base}{}", self.var_suffix)))
+        }
     }
 
     /// Path distance left: to the next point, then along the remaining legs.
@@ -983,25 +992,33 @@ impl Behavior for Waypoint {
         // Status report.
         let dist = dist_point_to_point(x, y, self.nextpt.0, self.nextpt.1);
         let eta = dist / self.osv;
-        let eta_s = if eta.is_finite() {
-            format!("{eta:.0}")
-        } else if eta.is_nan() {
-            "nan".to_string()
-        } else {
-            "inf".to_string()
-        };
         if let Some(var) = self.out_var(&self.var_report) {
-            let stat = format!(
-                "vname={},behavior-name={},index={},hits={}/{},cycles={},dist={:.0},eta={}",
-                core.us,
-                core.name,
-                self.engine.index,
-                self.engine.capture_hits,
-                self.engine.total_hits,
-                self.engine.cycles,
-                dist,
-                eta_s
-            );
+            // `vname=<us>,behavior-name=<n>,index=<i>,hits=<c>/<t>,cycles=<k>,
+            // dist=<d:.0>,eta=<e:.0 | nan | inf>`, built in one buffer.
+            let e = &self.engine;
+            let mut stat = String::with_capacity(96 + core.us.len() + core.name.len());
+            stat.push_str("vname=");
+            stat.push_str(&core.us);
+            stat.push_str(",behavior-name=");
+            stat.push_str(&core.name);
+            stat.push_str(",index=");
+            push_uint(&mut stat, e.index as u64);
+            stat.push_str(",hits=");
+            push_uint(&mut stat, u64::from(e.capture_hits));
+            stat.push('/');
+            push_uint(&mut stat, u64::from(e.total_hits));
+            stat.push_str(",cycles=");
+            push_uint(&mut stat, u64::from(e.cycles));
+            stat.push_str(",dist=");
+            push_fixed(&mut stat, dist, 0);
+            stat.push_str(",eta=");
+            if eta.is_finite() {
+                push_fixed(&mut stat, eta, 0);
+            } else if eta.is_nan() {
+                stat.push_str("nan");
+            } else {
+                stat.push_str("inf");
+            }
             core.post(&var, stat);
         }
         if let Some(var) = self.out_var(&self.var_index) {

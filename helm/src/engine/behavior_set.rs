@@ -8,6 +8,7 @@
 use crate::behaviors::{
     apply_param, build_behavior, Behavior, BehaviorCore, BhvCtx, BuildBhvError, RunState,
 };
+use crate::geometry::{push_fixed, push_uint};
 use crate::ivp::{Domain, IvpFunction};
 use crate::logic::updates::{bypasses_duplicate_check, name_accepts, parse_update_string};
 use crate::logic::{InfoBuffer, Value};
@@ -330,18 +331,27 @@ pub fn produce_of(
         func = None;
     }
     // Status report (deduplicated per behaviour).
-    let mut status = format!("name={}", core.name);
+    // `name=<n>[,pc=<c>,pc=<c>][,pwt=<w:.5>,pcs=<n>],state=<s>,updates=<u>`, built in
+    // one buffer (this is posted by every behaviour at every iteration).
+    let mut status = String::with_capacity(96);
+    status.push_str("name=");
+    status.push_str(&core.name);
     if let (RunState::Idle, Some(pc)) = (new, &core.failed_condition) {
-        status.push_str(&format!(",pc={pc},pc={pc}"));
+        for _ in 0..2 {
+            status.push_str(",pc=");
+            status.push_str(pc);
+        }
     }
     if new == RunState::Active {
-        status.push_str(&format!(",pwt={:.5},pcs={}", core.pwt, core.last_pieces));
+        status.push_str(",pwt=");
+        push_fixed(&mut status, core.pwt, 5);
+        status.push_str(",pcs=");
+        push_uint(&mut status, core.last_pieces as u64);
     }
-    status.push_str(&format!(
-        ",state={},updates={}",
-        new.as_str(),
-        core.update_summary()
-    ));
+    status.push_str(",state=");
+    status.push_str(new.as_str());
+    status.push_str(",updates=");
+    core.push_update_summary(&mut status);
     core.post("BHV_STATUS", status);
     if old != new {
         core.state_time_entered = ctx.now;

@@ -27,6 +27,7 @@ use super::ledger::ContactLedger;
 use super::posts::{Dedup, LifeEvent, LifeKind, Post};
 use super::{BehaviorReport, Decision, Error, HelmState, Mail, Output};
 use crate::behaviors::{BhvCtx, RunState};
+use crate::geometry::{push_fixed, push_uint};
 use crate::ivp::{Domain, IvpFunction};
 use crate::logic::updates::{is_spawn_request, parse_update_string};
 use crate::logic::{InfoBuffer, ModeSet, Value};
@@ -81,16 +82,20 @@ pub struct Helm {
     state: HelmState,
 }
 
-fn upper(v: &str) -> String {
-    v.to_ascii_uppercase()
-}
-
 /// `DESIRED_*` name of a decision variable (course is renamed heading, §4.5 step 21).
 pub fn desired_var(name: &str) -> String {
+    let mut s = String::new();
+    push_desired_var(&mut s, name);
+    s
+}
+
+/// Appends [`desired_var`]`(name)` to `out`.
+fn push_desired_var(out: &mut String, name: &str) {
     if name == "course" {
-        "DESIRED_HEADING".to_string()
+        out.push_str("DESIRED_HEADING");
     } else {
-        format!("DESIRED_{}", upper(name))
+        out.push_str("DESIRED_");
+        out.extend(name.chars().map(|c| c.to_ascii_uppercase()));
     }
 }
 
@@ -856,7 +861,10 @@ impl Helm {
         self.count_post("IVPHELM_BHV_CNT_EVER", self.bhv_cnt_ever as f64, posts);
         posts.push(Post::new("IVPHELM_ITER", iter as f64));
         for slot in &mut self.slots {
-            let aux = format!("{iter}:{}", slot.core.name);
+            let mut aux = String::with_capacity(24 + slot.core.name.len());
+            push_uint(&mut aux, iter);
+            aux.push(':');
+            aux.push_str(&slot.core.name);
             for p in std::mem::take(&mut slot.core.posts) {
                 self.info.set_value(&p.var, &p.value, now);
                 let admit = match &p.key {
@@ -976,9 +984,13 @@ impl Helm {
                 if let Some(d) = &decision {
                     for dim in self.domain.dims() {
                         if let Some((_, v)) = d.values.iter().find(|(n, _)| n == dim.name()) {
-                            let var =
-                                format!("{}{}", self.cfg.helm_prefix, desired_var(dim.name()));
-                            posts.push(Post::new(&var, *v));
+                            let mut var = self.cfg.helm_prefix.clone();
+                            push_desired_var(&mut var, dim.name());
+                            posts.push(Post {
+                                var,
+                                value: Value::Double(*v),
+                                src_aux: String::new(),
+                            });
                         }
                     }
                 }
@@ -1106,12 +1118,12 @@ impl Helm {
                     if !v.is_empty() {
                         v.push(':');
                     }
-                    v.push_str(&format!(
-                        "{}${:.2}${}",
-                        s.core.name,
-                        s.core.state_time_entered,
-                        s.core.update_summary()
-                    ));
+                    // `<name>$<entered:.2>$<updates>`.
+                    v.push_str(&s.core.name);
+                    v.push('$');
+                    push_fixed(&mut v, s.core.state_time_entered, 2);
+                    v.push('$');
+                    s.core.push_update_summary(&mut v);
                 }
             }
             if v.is_empty() {
@@ -1126,7 +1138,11 @@ impl Helm {
         });
         values.push(self.summary_domain.clone());
         values.push(halted.clone().unwrap_or_else(|| "none".into()));
-        let mut s = format!("iter={iter},utc_time={now:.2}");
+        let mut s = String::with_capacity(256);
+        s.push_str("iter=");
+        push_uint(&mut s, iter);
+        s.push_str(",utc_time=");
+        push_fixed(&mut s, now, 2);
         let full = self.rejournal || self.last_summary.len() != values.len();
         self.rejournal = false;
         for (i, v) in values.iter().enumerate() {

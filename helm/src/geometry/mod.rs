@@ -174,6 +174,11 @@ fn fixed_scaled(val: f64, prec: usize) -> Option<u128> {
     })
 }
 
+/// Appends the decimal digits of `v` (the text of `v.to_string()`).
+pub fn push_uint(out: &mut String, v: u64) {
+    push_u128(out, u128::from(v));
+}
+
 /// Appends the decimal digits of `v`.
 fn push_u128(out: &mut String, mut v: u128) {
     let mut buf = [0u8; 40];
