@@ -26,7 +26,7 @@
 
 use super::{parse_bool, parse_num, Behavior, BehaviorCore, BhvCtx};
 use crate::build::ZaicSpd;
-use crate::build::{couple, ZaicPeak};
+use crate::build::{CouplePartner, FlatPieces, Segment, ZaicPeak};
 use crate::geometry::angle::{project_point, rel_ang};
 use crate::geometry::format::{parse_point, parse_polygon, parse_seglist};
 use crate::geometry::point::{closest_point_on_seg, dist_point_to_point};
@@ -243,6 +243,11 @@ pub struct Waypoint {
     nextpt_vsize: f64,
     /// The speed ZAIC depends only on the cruise speed: kept between builds.
     spd_cache: Option<(f64, IvpFunction)>,
+    /// The speed ZAIC prepared for coupling with weight `100 − crs_pct`, for that
+    /// `crs_pct`; dropped with `spd_cache`.
+    partner: Option<(f64, CouplePartner)>,
+    /// Buffers the course ZAIC is built in, reused between iterations.
+    scratch: CourseScratch,
     zaic_spd: bool,
     end_spd: Option<(f64, f64)>,
     greedy_pending: bool,
@@ -255,6 +260,14 @@ pub struct Waypoint {
     seglist_view: SpecCache,
     nextpt_view: SpecCache,
     trackpt_view: SpecCache,
+}
+
+/// Scratch space of the course ZAIC: sampled values, fitted segments, flat pieces.
+#[derive(Debug, Clone, Default)]
+struct CourseScratch {
+    vals: Vec<f64>,
+    segs: Vec<Segment>,
+    course: FlatPieces,
 }
 
 /// A spec string kept with what it was made from: the owner's `us` and behaviour name,
@@ -344,6 +357,8 @@ impl Waypoint {
             nextpt_lcolor: "aqua".into(),
             nextpt_vsize: 5.0,
             spd_cache: None,
+            partner: None,
+            scratch: CourseScratch::default(),
             zaic_spd: false,
             end_spd: None,
             greedy_pending: false,
@@ -573,6 +588,7 @@ impl Waypoint {
         }
         let cached = matches!(&self.spd_cache, Some((s, _)) if *s == speed);
         if !cached {
+            self.partner = None;
             let f = if self.zaic_spd {
                 let mut z = ZaicSpd::new(&core.domain, "speed").ok()?;
                 z.set_params(speed, 0.1, speed + 0.4, 70.0, 20.0, 0.0, 0.0, 100.0)
@@ -586,7 +602,6 @@ impl Waypoint {
             };
             self.spd_cache = Some((speed, f));
         }
-        let (_, spd) = self.spd_cache.as_ref()?;
         let bearing = rel_ang(self.osx, self.osy, self.trackpt.0, self.trackpt.1);
         let mut cz = ZaicPeak::new(&core.domain, "course").ok()?;
         cz.set_value_wrap(true);
@@ -595,8 +610,19 @@ impl Waypoint {
         let k = cz.add_component();
         cz.set_params(self.osh, 30.0, 180.0, 5.0, 0.0, 20.0, k)
             .ok()?;
-        let crs = cz.extract(false).ok()?;
-        let mut f = couple(&crs, spd, self.crs_pct, 100.0 - self.crs_pct).ok()?;
+        // `couple(cz.extract(false), speed function, crs_pct, 100 − crs_pct)`, with the
+        // course pieces never made into a function and the speed side prepared once.
+        let s = &mut self.scratch;
+        cz.extract_flat(false, &mut s.vals, &mut s.segs, &mut s.course)
+            .ok()?;
+        if !matches!(&self.partner, Some((pct, _)) if *pct == self.crs_pct) {
+            let (_, spd) = self.spd_cache.as_ref()?;
+            let p =
+                CouplePartner::new(cz.domain(), spd, self.crs_pct, 100.0 - self.crs_pct).ok()?;
+            self.partner = Some((self.crs_pct, p));
+        }
+        let (_, partner) = self.partner.as_ref()?;
+        let mut f = partner.couple(&mut self.scratch.course).ok()?;
         f.set_pwt(core.pwt);
         Some(f)
     }
@@ -779,6 +805,7 @@ impl Behavior for Waypoint {
                 }
                 self.zaic_spd = l == "zaic_spd";
                 self.spd_cache = None;
+                self.partner = None;
             }
             "wptflag" | "wpt_flag" => {
                 if crate::logic::flags::add_flag_spec(&mut self.wpt_flags, v).is_err() {

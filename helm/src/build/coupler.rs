@@ -51,6 +51,42 @@ pub fn couple3(
     Ok(pieces.into_function(dom)?)
 }
 
+/// The second function of a [`couple`] prepared once (flattened, normalised to its
+/// weight, with the union domain) for coupling many first functions with it:
+/// BHV_Waypoint couples a new course ZAIC with the same speed ZAIC at every iteration.
+#[derive(Debug, Clone)]
+pub(crate) struct CouplePartner {
+    domain: Domain,
+    w1: f64,
+    b: FlatPieces,
+}
+
+impl CouplePartner {
+    /// Prepares `f2` with weight `w2` for first functions over `d1` with weight `w1`;
+    /// fails when [`couple`] of such functions would (bad weights, shared variable).
+    pub(crate) fn new(
+        d1: &Domain,
+        f2: &IvpFunction,
+        w1: f64,
+        w2: f64,
+    ) -> Result<CouplePartner, BuildError> {
+        check_weights(w1, w2)?;
+        let domain = union_domain(d1, f2.domain())?;
+        let mut b = flat(f2);
+        b.normalize(0.0, w2);
+        Ok(CouplePartner { domain, w1, b })
+    }
+
+    /// `couple(f1, f2, w1, w2)` for the `f1` whose pieces are `a` (normalised in
+    /// place): the same pieces, in the same order, with the same values.
+    pub(crate) fn couple(&self, a: &mut FlatPieces) -> Result<IvpFunction, BuildError> {
+        a.normalize(0.0, self.w1);
+        let mut out = FlatPieces::cross(a, &self.b);
+        out.normalize(0.0, 100.0);
+        Ok(out.into_function(self.domain.clone())?)
+    }
+}
+
 fn check_weights(w1: f64, w2: f64) -> Result<(), BuildError> {
     // NaN fails both comparisons and is rejected too.
     if w1 > 0.0 && w2 > 0.0 && w1.is_finite() && w2.is_finite() {
@@ -174,6 +210,23 @@ mod tests {
         g.check_partition().unwrap();
         let want = 100.0 * (50.0 * norm(&c, 80) + 30.0 * norm(&s, 7) + 20.0 * norm(&d, 12)) / 100.0;
         assert!((g.eval(&[80, 7, 12]).unwrap() - want).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_prepared_partner_couples_as_couple_does() {
+        let dom: Domain = "course:0:359:360 speed:0:4:41".parse().unwrap();
+        let s = peak(&dom, "speed", 2.0, 0.5, 1.0);
+        let p = CouplePartner::new(&"course:0:359:360".parse().unwrap(), &s, 30.0, 70.0).unwrap();
+        for summit in [0.0, 45.5, 180.0, 359.0] {
+            let c = peak(&dom, "course", summit, 20.0, 60.0);
+            let mut a = flat(&c);
+            assert_eq!(
+                p.couple(&mut a).unwrap(),
+                couple(&c, &s, 30.0, 70.0).unwrap()
+            );
+        }
+        assert!(CouplePartner::new(s.domain(), &s, 1.0, 1.0).is_err());
+        assert!(CouplePartner::new(&"course:0:359:360".parse().unwrap(), &s, 0.0, 1.0).is_err());
     }
 
     #[test]

@@ -26,6 +26,13 @@ impl FlatPieces {
         }
     }
 
+    /// Empties the list and sets its dimension count, keeping the storage.
+    pub(crate) fn reset(&mut self, dim: usize) {
+        self.dim = dim;
+        self.bounds.clear();
+        self.coefs.clear();
+    }
+
     /// Makes room for `n` more pieces.
     pub(crate) fn reserve(&mut self, n: usize) {
         self.bounds.reserve(n * 2 * self.dim);

@@ -29,8 +29,8 @@ mod zaic_peak;
 mod zaic_spd;
 mod zaic_vector;
 
-pub(crate) use coupler::couple_flat;
 pub use coupler::{couple, couple3, couple_unnormalized};
+pub(crate) use coupler::{couple_flat, CouplePartner};
 pub use fit::{fit_pieces, Segment, FIT_TOLERANCE};
 pub(crate) use flat::FlatPieces;
 pub use pdmap_builder::PdMapBuilder;

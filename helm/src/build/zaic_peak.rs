@@ -9,6 +9,7 @@
 //! preferences with this ZAIC.
 
 use super::fit::{fit_pieces_into, Segment, FIT_TOLERANCE};
+use super::flat::FlatPieces;
 use super::{finite, one_var, BuildError};
 use crate::ivp::{Domain, IvpFunction, Piece};
 
@@ -229,13 +230,84 @@ impl ZaicPeak {
     /// The sampled values the pieces are fitted to: [`eval_point`](Self::eval_point)
     /// at every index, then summit insistence.
     pub fn values(&self, max: bool) -> Vec<f64> {
-        let mut vals: Vec<f64> = (0..self.points).map(|i| self.eval_point(i, max)).collect();
-        if self.summit_insist {
-            for c in &self.components {
-                self.insist_summit(c, &mut vals);
+        let mut vals = Vec::new();
+        self.values_into(max, &mut vals);
+        vals
+    }
+
+    /// [`values`](Self::values) into `vals` (cleared first), reusing its storage.
+    /// Up to [`FAST_COMPONENTS`] components, the per-component constants
+    /// [`eval_component`](Self::eval_component) derives are computed once instead of
+    /// at every index; the arithmetic per index is the same, so are the values.
+    pub fn values_into(&self, max: bool, vals: &mut Vec<f64>) {
+        vals.clear();
+        let n = self.components.len();
+        if n == 0 || n > FAST_COMPONENTS {
+            vals.extend((0..self.points).map(|i| self.eval_point(i, max)));
+        } else {
+            let mut pre = [Prepared::default(); FAST_COMPONENTS];
+            for (p, c) in pre.iter_mut().zip(&self.components) {
+                *p = Prepared::new(c);
+            }
+            let pre = &pre[..n];
+            for ix in 0..self.points {
+                let v = f64::from(ix) * self.delta + self.low;
+                let mut best = 0.0;
+                let mut total = 0.0;
+                for (sx, p) in pre.iter().enumerate() {
+                    let u = self.eval_prepared(p, v);
+                    if sx == 0 || u > best {
+                        best = u;
+                    }
+                    total += u;
+                }
+                vals.push(if max { best } else { total });
             }
         }
-        vals
+        if self.summit_insist {
+            for c in &self.components {
+                self.insist_summit(c, vals);
+            }
+        }
+    }
+
+    /// [`eval_component`](Self::eval_component) at native value `v` (an in-domain
+    /// index's value) with the component's constants prepared.
+    #[inline]
+    fn eval_prepared(&self, p: &Prepared, v: f64) -> f64 {
+        let c = &p.c;
+        let dist = if !self.value_wrap {
+            (c.summit - v).abs()
+        } else {
+            let (direct, around) = if c.summit > v {
+                (
+                    c.summit - v,
+                    (v - self.low) + (self.high - c.summit) + self.delta,
+                )
+            } else {
+                (
+                    v - c.summit,
+                    (self.high - v) + (c.summit - self.low) + self.delta,
+                )
+            };
+            if around < direct {
+                around
+            } else {
+                direct
+            }
+        };
+        let val = if dist <= c.peakwidth {
+            if p.sd <= 0.0 {
+                c.maxutil
+            } else {
+                c.maxutil - p.peak_slope * dist
+            }
+        } else if dist <= p.outer {
+            p.edge - p.base_slope * (dist - c.peakwidth)
+        } else {
+            c.minutil
+        };
+        val.min(c.maxutil)
     }
 
     fn insist_summit(&self, c: &PeakComponent, vals: &mut [f64]) {
@@ -264,13 +336,64 @@ impl ZaicPeak {
     /// The fitted pieces as 1-D segments, appended to `out` (the allocation-light path
     /// used by the benchmark generator).
     pub fn extract_segments(&self, max: bool, out: &mut Vec<Segment>) -> Result<(), BuildError> {
+        self.extract_segments_with(max, &mut Vec::new(), out)
+    }
+
+    /// [`extract_segments`](Self::extract_segments) with a caller's buffer for the
+    /// sampled values.
+    pub fn extract_segments_with(
+        &self,
+        max: bool,
+        vals: &mut Vec<f64>,
+        out: &mut Vec<Segment>,
+    ) -> Result<(), BuildError> {
         if self.points < 2 {
             return Err(BuildError::BadDomain {
                 domain: self.domain.to_string(),
                 why: "ZAIC_PEAK needs at least two points (the reference yields no pieces)",
             });
         }
-        fit_pieces_into(&self.values(max), FIT_TOLERANCE, out);
+        self.values_into(max, vals);
+        fit_pieces_into(vals, FIT_TOLERANCE, out);
+        Ok(())
+    }
+
+    /// The builder's one-variable domain.
+    pub fn domain(&self) -> &Domain {
+        &self.domain
+    }
+
+    /// The pieces [`extract`](Self::extract) would give, as flat pieces written into
+    /// `out` (cleared first), without making a function: for a caller that couples
+    /// them straight away. `vals` and `segs` are scratch buffers. Fails exactly when
+    /// `extract` fails.
+    pub(crate) fn extract_flat(
+        &self,
+        max: bool,
+        vals: &mut Vec<f64>,
+        segs: &mut Vec<Segment>,
+        out: &mut FlatPieces,
+    ) -> Result<(), BuildError> {
+        segs.clear();
+        self.extract_segments_with(max, vals, segs)?;
+        // The checks `IvpFunction::new` makes of one-dimensional pieces.
+        let top = self.domain.dim(0).max_index();
+        for (i, s) in segs.iter().enumerate() {
+            if s.lo > s.hi || s.hi > top {
+                return Err(crate::ivp::IvpError::PieceOutOfDomain {
+                    piece: i,
+                    dim: self.domain.dim(0).name().to_string(),
+                    lo: s.lo,
+                    hi: s.hi,
+                }
+                .into());
+            }
+        }
+        out.reset(1);
+        out.reserve(segs.len());
+        for s in segs.iter() {
+            out.push(&[s.lo], &[s.hi], &[s.slope], s.intercept);
+        }
         Ok(())
     }
 
@@ -280,6 +403,46 @@ impl ZaicPeak {
         let mut segs = Vec::new();
         self.extract_segments(max, &mut segs)?;
         Ok(segments_to_function(&self.domain, &segs)?)
+    }
+}
+
+/// Components [`ZaicPeak::values_into`] prepares on the stack (more are evaluated
+/// one index at a time by [`ZaicPeak::eval_point`]).
+pub const FAST_COMPONENTS: usize = 4;
+
+/// A component with the constants [`ZaicPeak::eval_component`] derives from it,
+/// computed by the same expressions.
+#[derive(Debug, Clone, Copy, Default)]
+struct Prepared {
+    c: PeakComponent,
+    /// The summit delta in effect (0 without a peak width).
+    sd: f64,
+    /// `sd / peakwidth` (used only when both are positive).
+    peak_slope: f64,
+    /// `maxutil − sd`, the utility at the peak's edge.
+    edge: f64,
+    /// `(edge − minutil) / basewidth` (used only inside the base).
+    base_slope: f64,
+    /// `peakwidth + basewidth`.
+    outer: f64,
+}
+
+impl Prepared {
+    fn new(c: &PeakComponent) -> Prepared {
+        let sd = if c.peakwidth <= 0.0 {
+            0.0
+        } else {
+            c.summitdelta
+        };
+        let edge = c.maxutil - sd;
+        Prepared {
+            c: *c,
+            sd,
+            peak_slope: sd / c.peakwidth,
+            edge,
+            base_slope: (edge - c.minutil) / c.basewidth,
+            outer: c.peakwidth + c.basewidth,
+        }
     }
 }
 
@@ -407,6 +570,16 @@ mod tests {
                 z.set_params(s2, w2, w2, 5.0, minu, minu + span, i).unwrap();
             }
             z.set_value_wrap(wrap);
+            // The prepared evaluation gives bit-identical values.
+            let mut slow: Vec<f64> = (0..360).map(|i| z.eval_point(i, max)).collect();
+            for c in z.components().to_vec() {
+                z.insist_summit(&c, &mut slow);
+            }
+            let fast = z.values(max);
+            prop_assert_eq!(
+                fast.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                slow.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+            );
             let f = z.extract(max).unwrap();
             f.check_partition().unwrap();
             let vals = z.values(max);
