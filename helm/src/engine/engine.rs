@@ -494,7 +494,7 @@ impl Helm {
             }
         } else {
             // A rejected report is dropped, as in the reference.
-            let _ = self.ledger.process(text, &self.cfg.ownship, now);
+            let _ = self.ledger.process_report(&r, &self.cfg.ownship, now);
         }
     }
 

@@ -90,12 +90,23 @@ impl ContactLedger {
     /// ignored. Returns the contact's name, or why the report was rejected.
     pub fn process(&mut self, text: &str, ownship: &str, now: f64) -> Result<String, String> {
         let r = NodeReport::parse(text).map_err(|e| e.to_string())?;
+        self.process_report(&r, ownship, now)
+    }
+
+    /// [`process`](Self::process) for a report already parsed (the helm parses each
+    /// report once for its own variables and the ledger).
+    pub fn process_report(
+        &mut self,
+        r: &NodeReport,
+        ownship: &str,
+        now: f64,
+    ) -> Result<String, String> {
         if r.name.is_empty() {
             return Err("node report without NAME".into());
         }
         let utc = r.time.ok_or("node report without TIME")?;
         if r.name.eq_ignore_ascii_case(ownship) {
-            return Ok(r.name);
+            return Ok(r.name.clone());
         }
         let (Some(x), Some(y)) = (r.x, r.y) else {
             return Err("node report without X/Y (LAT/LON conversion not built)".into());
@@ -125,7 +136,7 @@ impl ContactLedger {
         };
         self.reports += 1;
         self.records.insert(r.name.clone(), rec);
-        Ok(r.name)
+        Ok(r.name.clone())
     }
 
     /// Drops contacts not heard from for `max_age` seconds (those in `keep`: `2·max_age`).

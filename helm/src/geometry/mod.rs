@@ -117,10 +117,17 @@ pub fn push_fixed(out: &mut String, val: f64, prec: usize) {
             // `q` is `|val|·10^prec` rounded; split it into the integer part and the
             // `prec` decimals.
             let p10 = 10u128.pow(prec as u32);
-            push_u128(out, q / p10);
+            let (int, frac) = match u64::try_from(q) {
+                // 64-bit division where it fits (10^prec ≤ 10^18 < 2^64).
+                Ok(q) => {
+                    let p10 = p10 as u64;
+                    (u128::from(q / p10), u128::from(q % p10))
+                }
+                Err(_) => (q / p10, q % p10),
+            };
+            push_u128(out, int);
             if prec > 0 {
                 out.push('.');
-                let frac = q % p10;
                 let at = out.len();
                 push_u128(out, frac);
                 let digits = out.len() - at;
@@ -175,12 +182,29 @@ fn fixed_scaled(val: f64, prec: usize) -> Option<u128> {
 }
 
 /// Appends the decimal digits of `v` (the text of `v.to_string()`).
-pub fn push_uint(out: &mut String, v: u64) {
-    push_u128(out, u128::from(v));
+pub fn push_uint(out: &mut String, mut v: u64) {
+    let mut buf = [0u8; 20];
+    let mut i = buf.len();
+    loop {
+        i -= 1;
+        buf[i] = b'0' + (v % 10) as u8;
+        v /= 10;
+        if v == 0 {
+            break;
+        }
+    }
+    for &b in &buf[i..] {
+        out.push(char::from(b));
+    }
 }
 
 /// Appends the decimal digits of `v`.
 fn push_u128(out: &mut String, mut v: u128) {
+    // 128-bit division is slow: most values fit in 64 bits.
+    if let Ok(small) = u64::try_from(v) {
+        push_uint(out, small);
+        return;
+    }
     let mut buf = [0u8; 40];
     let mut i = buf.len();
     loop {
@@ -229,24 +253,52 @@ pub fn snap_to_step(val: f64, step: f64) -> f64 {
 /// Split `s` on `sep`, ignoring separators inside `{...}` braces or `"..."` quotes (the
 /// reference's `parseStringQ`). Returns each piece with its byte offset in `s`.
 pub fn split_top(s: &str, sep: char) -> Vec<(usize, &str)> {
-    let mut out = Vec::new();
-    let mut depth: usize = 0;
-    let mut quoted = false;
-    let mut start = 0;
-    for (i, c) in s.char_indices() {
-        match c {
-            '"' => quoted = !quoted,
-            '{' if !quoted => depth += 1,
-            '}' if !quoted => depth = depth.saturating_sub(1),
-            c if c == sep && !quoted && depth == 0 => {
-                out.push((start, &s[start..i]));
-                start = i + c.len_utf8();
-            }
-            _ => {}
+    SplitTop::new(s, sep).collect()
+}
+
+/// The pieces of [`split_top`] one at a time, without collecting them.
+#[derive(Debug, Clone)]
+pub struct SplitTop<'a> {
+    s: &'a str,
+    sep: char,
+    /// Byte offset of the next piece; `None` once the last piece is out.
+    start: Option<usize>,
+}
+
+impl<'a> SplitTop<'a> {
+    /// Splits `s` on `sep` as [`split_top`] does.
+    pub fn new(s: &'a str, sep: char) -> Self {
+        SplitTop {
+            s,
+            sep,
+            start: Some(0),
         }
     }
-    out.push((start, &s[start..]));
-    out
+}
+
+impl<'a> Iterator for SplitTop<'a> {
+    type Item = (usize, &'a str);
+
+    fn next(&mut self) -> Option<(usize, &'a str)> {
+        let start = self.start?;
+        let rest = &self.s[start..];
+        let mut depth: usize = 0;
+        let mut quoted = false;
+        for (i, c) in rest.char_indices() {
+            match c {
+                '"' => quoted = !quoted,
+                '{' if !quoted => depth += 1,
+                '}' if !quoted => depth = depth.saturating_sub(1),
+                c if c == self.sep && !quoted && depth == 0 => {
+                    self.start = Some(start + i + c.len_utf8());
+                    return Some((start, &rest[..i]));
+                }
+                _ => {}
+            }
+        }
+        self.start = None;
+        Some((start, rest))
+    }
 }
 
 /// Split `field` at the first `=` into a trimmed `(key, value)`; `value` is `None` when the
@@ -516,6 +568,36 @@ mod tests {
                     check_fixed(-v, prec);
                 }
             }
+        }
+    }
+
+    /// The collecting splitter this module had before [`SplitTop`].
+    fn split_top_old(s: &str, sep: char) -> Vec<(usize, &str)> {
+        let mut out = Vec::new();
+        let mut depth: usize = 0;
+        let mut quoted = false;
+        let mut start = 0;
+        for (i, c) in s.char_indices() {
+            match c {
+                '"' => quoted = !quoted,
+                '{' if !quoted => depth += 1,
+                '}' if !quoted => depth = depth.saturating_sub(1),
+                c if c == sep && !quoted && depth == 0 => {
+                    out.push((start, &s[start..i]));
+                    start = i + c.len_utf8();
+                }
+                _ => {}
+            }
+        }
+        out.push((start, &s[start..]));
+        out
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn split_top_iterates_as_it_collected(s in "[a,{}\"=:é ]{0,40}", colon in proptest::prelude::any::<bool>()) {
+            let sep = if colon { ':' } else { ',' };
+            proptest::prop_assert_eq!(split_top(&s, sep), split_top_old(&s, sep));
         }
     }
 

@@ -8,7 +8,7 @@
 //! extra properties. Output: the reference's field order, numbers with at most 2 decimals,
 //! LAT/LON with 8, YAW with 7.
 
-use super::{fmt_num, key_value, parse_num, split_top, GeomError};
+use super::{fmt_num, key_value, parse_num, GeomError, SplitTop};
 
 /// One node report.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -94,7 +94,7 @@ impl NodeReport {
         let mut r = NodeReport::default();
         if let Some(body) = s.strip_prefix('{').and_then(|b| b.strip_suffix('}')) {
             let base = input.len() - input.trim_start().len() + 1;
-            for (pos, f) in split_top(body, ',') {
+            for (pos, f) in SplitTop::new(body, ',') {
                 if f.trim().is_empty() {
                     continue;
                 }
@@ -107,7 +107,7 @@ impl NodeReport {
             }
             return Ok(r);
         }
-        for (pos, f) in split_top(s, ',') {
+        for (pos, f) in SplitTop::new(s, ',') {
             if f.trim().is_empty() {
                 continue;
             }
@@ -121,10 +121,21 @@ impl NodeReport {
     }
 
     fn set(&mut self, key: &str, val: &str, pos: usize) -> Result<(), GeomError> {
-        let up = key.to_ascii_uppercase();
+        // The key upper-cased on the stack: every known key is short, and a longer one
+        // is only ever an extra property (kept as given).
+        let mut buf = [0u8; 24];
+        let up = match buf.get_mut(..key.len()) {
+            Some(b) => {
+                b.copy_from_slice(key.as_bytes());
+                b.make_ascii_uppercase();
+                // ASCII upper-casing keeps UTF-8 valid; a longer key matches nothing.
+                std::str::from_utf8(b).unwrap_or("")
+            }
+            None => "",
+        };
         let num =
             || parse_num(val).ok_or_else(|| err(key, pos, format!("`{val}` is not a number")));
-        match up.as_str() {
+        match up {
             "NAME" => self.name = val.to_string(),
             "X" => self.x = Some(num()?),
             "Y" => self.y = Some(num()?),
