@@ -38,19 +38,25 @@ pub struct Dedup {
 impl Dedup {
     /// True if `value` must be posted under `key` (and records it).
     pub fn admit(&mut self, key: &str, value: &Value) -> bool {
+        // A known key's value is replaced in place: the key is copied only when new.
         match value {
-            Value::Str(s) => {
-                if self.strings.get(key).is_some_and(|old| old == s) {
-                    return false;
+            Value::Str(s) => match self.strings.get_mut(key) {
+                Some(old) if old == s => return false,
+                Some(old) => {
+                    old.clear();
+                    old.push_str(s);
                 }
-                self.strings.insert(key.to_string(), s.clone());
-            }
-            Value::Double(d) => {
-                if self.doubles.get(key).is_some_and(|old| old == d) {
-                    return false;
+                None => {
+                    self.strings.insert(key.to_string(), s.clone());
                 }
-                self.doubles.insert(key.to_string(), *d);
-            }
+            },
+            Value::Double(d) => match self.doubles.get_mut(key) {
+                Some(old) if old == d => return false,
+                Some(old) => *old = *d,
+                None => {
+                    self.doubles.insert(key.to_string(), *d);
+                }
+            },
         }
         true
     }
