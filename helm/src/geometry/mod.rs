@@ -229,10 +229,12 @@ pub fn parse_num(s: &str) -> Option<f64> {
     if t.is_empty() {
         return None;
     }
+    // Bytes: every accepted character is ASCII, and no byte of a multi-byte character
+    // is accepted.
     let ok = t
-        .chars()
-        .all(|c| c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | 'E'));
-    if !ok || !t.chars().any(|c| c.is_ascii_digit()) {
+        .bytes()
+        .all(|c| c.is_ascii_digit() || matches!(c, b'.' | b'-' | b'+' | b'e' | b'E'));
+    if !ok || !t.bytes().any(|c| c.is_ascii_digit()) {
         return None;
     }
     t.parse::<f64>().ok().filter(|v| v.is_finite())
@@ -285,6 +287,25 @@ impl<'a> Iterator for SplitTop<'a> {
         let rest = &self.s[start..];
         let mut depth: usize = 0;
         let mut quoted = false;
+        if self.sep.is_ascii() {
+            // Every character that matters is ASCII, and no byte of a multi-byte
+            // character is: scanning bytes finds the same split points.
+            let sep = self.sep as u8;
+            for (i, &b) in rest.as_bytes().iter().enumerate() {
+                match b {
+                    b'"' => quoted = !quoted,
+                    b'{' if !quoted => depth += 1,
+                    b'}' if !quoted => depth = depth.saturating_sub(1),
+                    b if b == sep && !quoted && depth == 0 => {
+                        self.start = Some(start + i + 1);
+                        return Some((start, &rest[..i]));
+                    }
+                    _ => {}
+                }
+            }
+            self.start = None;
+            return Some((start, rest));
+        }
         for (i, c) in rest.char_indices() {
             match c {
                 '"' => quoted = !quoted,
@@ -594,10 +615,27 @@ mod tests {
         out
     }
 
+    /// The character-based number check this module had before.
+    fn parse_num_old(s: &str) -> Option<f64> {
+        let t = s.trim();
+        let ok = t
+            .chars()
+            .all(|c| c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | 'E'));
+        if t.is_empty() || !ok || !t.chars().any(|c| c.is_ascii_digit()) {
+            return None;
+        }
+        t.parse::<f64>().ok().filter(|v| v.is_finite())
+    }
+
     proptest::proptest! {
         #[test]
-        fn split_top_iterates_as_it_collected(s in "[a,{}\"=:é ]{0,40}", colon in proptest::prelude::any::<bool>()) {
-            let sep = if colon { ':' } else { ',' };
+        fn parse_num_checks_bytes_as_it_checked_chars(s in "[0-9.eE+\\-é x]{0,12}") {
+            proptest::prop_assert_eq!(parse_num(&s), parse_num_old(&s));
+        }
+
+        #[test]
+        fn split_top_iterates_as_it_collected(s in "[a,{}\"=:é ]{0,40}", which in 0usize..3) {
+            let sep = [':', ',', 'é'][which];
             proptest::prop_assert_eq!(split_top(&s, sep), split_top_old(&s, sep));
         }
     }

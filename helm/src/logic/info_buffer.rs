@@ -59,42 +59,43 @@ impl InfoBuffer {
     /// Stores a string value (message time `msg_time`) and appends it to the delta vector.
     pub fn set_str(&mut self, var: &str, value: &str, msg_time: f64) {
         let now = self.now;
-        let Some(e) = self.entry(var) else {
-            return;
-        };
-        match &mut e.string {
-            // Reuse the old value's storage.
-            Some(s) => {
-                s.clear();
-                s.push_str(value);
+        self.with_entry(var, |e| {
+            match &mut e.string {
+                // Reuse the old value's storage.
+                Some(s) => {
+                    s.clear();
+                    s.push_str(value);
+                }
+                None => e.string = Some(value.to_string()),
             }
-            None => e.string = Some(value.to_string()),
-        }
-        e.updated = now;
-        e.msg_time = msg_time;
-        e.string_deltas.push(value.to_string());
+            e.updated = now;
+            e.msg_time = msg_time;
+            e.string_deltas.push(value.to_string());
+        });
     }
 
     /// Stores a double value and appends it to the delta vector.
     pub fn set_double(&mut self, var: &str, value: f64, msg_time: f64) {
         let now = self.now;
-        let Some(e) = self.entry(var) else {
-            return;
-        };
-        e.double = Some(value);
-        e.updated = now;
-        e.msg_time = msg_time;
-        e.double_deltas.push(value);
+        self.with_entry(var, |e| {
+            e.double = Some(value);
+            e.updated = now;
+            e.msg_time = msg_time;
+            e.double_deltas.push(value);
+        });
     }
 
-    /// The entry of `var`, created empty if new (the name is copied only then, where
-    /// `BTreeMap::entry` would copy it at every call). Always `Some`: the entry was
-    /// inserted just above if it was missing.
-    fn entry(&mut self, var: &str) -> Option<&mut Entry> {
-        if !self.vars.contains_key(var) {
-            self.vars.insert(var.to_string(), Entry::default());
+    /// Applies `f` to the entry of `var`, created empty if new. One lookup for a known
+    /// variable, and the name is copied only for a new one (`BTreeMap::entry` would
+    /// copy it at every call).
+    fn with_entry(&mut self, var: &str, f: impl FnOnce(&mut Entry)) {
+        if let Some(e) = self.vars.get_mut(var) {
+            f(e);
+            return;
         }
-        self.vars.get_mut(var)
+        let mut e = Entry::default();
+        f(&mut e);
+        self.vars.insert(var.to_string(), e);
     }
 
     /// Stores a [`Value`] of either type.
