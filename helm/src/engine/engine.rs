@@ -270,7 +270,9 @@ impl Helm {
     /// Variables the helm subscribes to (§4.11): standard set, behaviour info and
     /// condition variables, mode condition variables, template update variables.
     pub fn subscriptions(&self) -> BTreeSet<String> {
-        let mut s: BTreeSet<String> = [
+        // Gathered in a vector and made a set at the end (one sort and a bulk build,
+        // cheaper than inserting names one by one; the daemon asks every few ticks).
+        let mut s: Vec<String> = [
             "DB_CLIENTS",
             "MOOS_MANUAL_OVERIDE",
             "MOOS_MANUAL_OVERRIDE",
@@ -293,7 +295,7 @@ impl Helm {
         .map(|v| v.to_string())
         .collect();
         if let Some(v) = &self.cfg.other_override_var {
-            s.insert(v.clone());
+            s.push(v.clone());
         }
         for slot in &self.slots {
             let g = &slot.core.params;
@@ -311,7 +313,7 @@ impl Helm {
         for (t, _) in &self.templates {
             s.extend(t.generic.updates.iter().cloned());
         }
-        s
+        s.into_iter().collect()
     }
 
     /// Startup (§4.2 steps 6–8): posts the `initialize` variables and the static
