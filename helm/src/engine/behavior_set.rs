@@ -3,7 +3,9 @@
 //!
 //! [`Slot`] pairs a behaviour type with its generic state. [`produce_of`] runs one
 //! behaviour for one iteration exactly in the order of §4.7 (updates, duration reset,
-//! `isRunnable`, state hooks, flags, `onRunState`, status) and returns its function.
+//! `isRunnable`, state hooks, flags, `onRunState`, status) and returns its function;
+//! [`produce`] does the same but leaves the function in the slot, so the helm solves
+//! with it there instead of with a copy.
 
 use crate::behaviors::{
     apply_param, build_behavior, Behavior, BehaviorCore, BhvCtx, BuildBhvError, RunState,
@@ -230,6 +232,22 @@ pub fn produce_of(
     rel_time: f64,
     updates_out: &mut Vec<UpdateResult>,
 ) -> Option<IvpFunction> {
+    if produce(slot, ctx, rel_time, updates_out) {
+        slot.last_fn.clone()
+    } else {
+        None
+    }
+}
+
+/// Runs one behaviour for one iteration as [`produce_of`] does; `true` when it
+/// produced a function this iteration, which is then `slot.last_fn` (with `false`,
+/// `last_fn` may still hold an earlier function, kept for reuse).
+pub fn produce(
+    slot: &mut Slot,
+    ctx: &BhvCtx,
+    rel_time: f64,
+    updates_out: &mut Vec<UpdateResult>,
+) -> bool {
     let old = slot.core.state;
     slot.core.bhv_iter += 1;
     slot.core.state_ok = true;
@@ -260,7 +278,7 @@ pub fn produce_of(
         core.config_posted = true;
     }
     let dt = core.last_tick.map(|t| ctx.now - t).unwrap_or(0.0).max(0.0);
-    let mut func = None;
+    let mut produced = false;
     if new == RunState::Disabled {
         // disableflags are not part of the generic set here; nothing else to do.
     } else if new == RunState::Idle {
@@ -293,23 +311,25 @@ pub fn produce_of(
             bhv.on_idle_to_run(core, ctx);
         }
         let need = bhv.on_run_state_prior(core, ctx);
-        let mut f = if need {
-            bhv.on_run_state(core, ctx)
-        } else {
-            slot.last_fn.clone()
-        };
+        // The function of this iteration: a new one, or the last one reused. It stays
+        // in `last_fn`; a new one that fails the checks below is not kept, a reused
+        // one is kept even then.
+        if need {
+            slot.last_fn = bhv.on_run_state(core, ctx);
+        }
+        let mut usable = slot.last_fn.is_some();
         if matches!(old, RunState::Idle | RunState::Unset) {
             flags!(runflags, true);
         }
         flags!(runxflags, true);
-        if f.as_ref().is_some_and(|f| !f.is_free_of_nan()) {
+        if usable && slot.last_fn.as_ref().is_some_and(|f| !f.is_free_of_nan()) {
             core.post_emessage("NaN detected in IvP Function");
-            f = None;
+            usable = false;
         }
-        if f.as_ref().is_some_and(|f| f.pwt() <= 0.0) {
-            f = None;
+        if usable && slot.last_fn.as_ref().is_some_and(|f| f.pwt() <= 0.0) {
+            usable = false;
         }
-        if let Some(func_ref) = &f {
+        if let Some(func_ref) = slot.last_fn.as_ref().filter(|_| usable) {
             core.last_pieces = func_ref.len();
             if old != RunState::Active {
                 flags!(activeflags, true);
@@ -322,13 +342,15 @@ pub fn produce_of(
         if matches!(old, RunState::Running | RunState::Active) {
             core.run_time += dt;
         }
-        slot.last_fn = if need { f.clone() } else { slot.last_fn.take() };
-        func = f;
+        if need && !usable {
+            slot.last_fn = None;
+        }
+        produced = usable;
     }
     if core.completed && new != RunState::Completed {
         new = RunState::Completed;
         bhv.on_complete_state(core, ctx);
-        func = None;
+        produced = false;
     }
     // Status report (deduplicated per behaviour).
     // `name=<n>[,pc=<c>,pc=<c>][,pwt=<w:.5>,pcs=<n>],state=<s>,updates=<u>`, built in
@@ -361,7 +383,7 @@ pub fn produce_of(
     if core.bhv_iter == 1 {
         flags!(spawnxflags, true);
     }
-    func
+    produced
 }
 
 /// Spawns a behaviour from `spec` for update string `s` whose name field is `u`

@@ -21,7 +21,7 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
-use super::behavior_set::{build_from_spec, produce_of, spawn_from_template, Slot, UpdateResult};
+use super::behavior_set::{build_from_spec, produce, spawn_from_template, Slot, UpdateResult};
 use super::config::HelmConfig;
 use super::ledger::ContactLedger;
 use super::posts::{Dedup, LifeEvent, LifeKind, Post};
@@ -759,7 +759,8 @@ impl Helm {
         }
         // part2: behaviours.
         let mut updates: Vec<UpdateResult> = Vec::new();
-        let mut fns: Vec<(String, IvpFunction)> = Vec::new();
+        // The slots that produced a function; it stays in the slot (`last_fn`).
+        let mut fn_slots: Vec<usize> = Vec::new();
         let mut halted: Option<String> = None;
         let mut lists: [Vec<String>; 4] = Default::default(); // active, running, idle, disabled
         let mut completed_now: Vec<usize> = Vec::new();
@@ -771,7 +772,8 @@ impl Helm {
                 iteration: iter,
                 contacts: &self.ledger,
             };
-            let f = produce_of(slot, &ctx, rel, &mut updates);
+            let produced = produce(slot, &ctx, rel, &mut updates);
+            let f = slot.last_fn.as_ref().filter(|_| produced);
             match slot.core.state {
                 RunState::Active => lists[0].push(slot.core.name.clone()),
                 RunState::Running => lists[1].push(slot.core.name.clone()),
@@ -785,11 +787,11 @@ impl Helm {
                 kind: slot.core.kind.clone(),
                 state: slot.core.state,
                 pwt: slot.core.pwt,
-                pieces: f.as_ref().map(|f| f.len()).unwrap_or(0),
+                pieces: f.map(|f| f.len()).unwrap_or(0),
                 updates: slot.core.update_summary(),
             });
-            if let Some(f) = f {
-                fns.push((slot.core.name.clone(), f));
+            if produced {
+                fn_slots.push(i);
             }
             if !slot.core.state_ok {
                 let prev = self.info.s_query("BHV_ERROR").unwrap_or("").to_string();
@@ -799,10 +801,18 @@ impl Helm {
         }
         // part3/4: solve.
         let mut decision: Option<Decision> = None;
-        let ofnum = if halted.is_some() { 0 } else { fns.len() };
-        if halted.is_none() && !fns.is_empty() {
-            fns.sort_by(|a, b| a.0.cmp(&b.0));
-            let refs: Vec<&IvpFunction> = fns.iter().map(|(_, f)| f).collect();
+        let ofnum = if halted.is_some() { 0 } else { fn_slots.len() };
+        if halted.is_none() && !fn_slots.is_empty() {
+            // In behaviour-name order (a stable sort, as before; names are unique).
+            let mut fns: Vec<(&str, &IvpFunction)> = fn_slots
+                .iter()
+                .filter_map(|&i| {
+                    let s = &self.slots[i];
+                    s.last_fn.as_ref().map(|f| (s.core.name.as_str(), f))
+                })
+                .collect();
+            fns.sort_by(|a, b| a.0.cmp(b.0));
+            let refs: Vec<&IvpFunction> = fns.iter().map(|&(_, f)| f).collect();
             match problem_domain(&self.domain, &refs) {
                 Ok(pd) => {
                     // Seed the search with the previous decision when it was over the
@@ -962,7 +972,7 @@ impl Helm {
                 }
             }
         }
-        let goal_active = !fns.is_empty();
+        let goal_active = !fn_slots.is_empty();
         let allstop = if halted.is_some() {
             Some("BehaviorError".to_string())
         } else if ofnum == 0 {
