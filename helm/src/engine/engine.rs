@@ -826,10 +826,21 @@ impl Helm {
                         }
                         _ => None,
                     };
+                    let same_vars = hint.is_some();
                     match self.solver.solve_from(&pd, &refs, hint) {
                         Ok(sol) => {
-                            let names = pd.dims().iter().map(|d| d.name().to_string()).collect();
-                            self.last_solution = Some((names, sol.indices.clone()));
+                            match &mut self.last_solution {
+                                // Same variables as last time: only the indices change.
+                                Some((_, idx)) if same_vars => {
+                                    idx.clear();
+                                    idx.extend_from_slice(&sol.indices);
+                                }
+                                _ => {
+                                    let names =
+                                        pd.dims().iter().map(|d| d.name().to_string()).collect();
+                                    self.last_solution = Some((names, sol.indices.clone()));
+                                }
+                            }
                             let values = pd
                                 .dims()
                                 .iter()

@@ -8,6 +8,7 @@
 
 use std::fmt;
 use std::str::FromStr;
+use std::sync::Arc;
 
 use super::IvpError;
 
@@ -25,7 +26,9 @@ pub enum Snap {
 /// One discretised decision variable: `points` evenly spaced values from `low` to `high`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Dim {
-    name: String,
+    /// Shared: domains are copied into every function and sub-problem, and a copy
+    /// then costs no string allocation.
+    name: Arc<str>,
     low: f64,
     high: f64,
     points: u32,
@@ -55,7 +58,7 @@ impl Dim {
             return Err(bad("a single point needs low == high"));
         }
         Ok(Dim {
-            name: name.to_string(),
+            name: Arc::from(name),
             low,
             high,
             points,
@@ -211,7 +214,7 @@ impl Domain {
     /// Appends an already checked dimension; fails on a duplicate name.
     pub fn push(&mut self, dim: Dim) -> Result<(), IvpError> {
         if self.index(dim.name()).is_some() {
-            return Err(IvpError::DuplicateDimension(dim.name));
+            return Err(IvpError::DuplicateDimension(dim.name.to_string()));
         }
         self.dims.push(dim);
         Ok(())
@@ -248,12 +251,12 @@ impl Domain {
 
     /// The position of the dimension called `name`.
     pub fn index(&self, name: &str) -> Option<usize> {
-        self.dims.iter().position(|d| d.name == name)
+        self.dims.iter().position(|d| &*d.name == name)
     }
 
     /// The dimension called `name`.
     pub fn get(&self, name: &str) -> Option<&Dim> {
-        self.dims.iter().find(|d| d.name == name)
+        self.dims.iter().find(|d| &*d.name == name)
     }
 
     /// The number of points of the whole grid (product over dimensions), saturating.
