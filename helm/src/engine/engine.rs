@@ -20,6 +20,7 @@
 //! here is a constraint).
 
 use std::collections::{BTreeMap, BTreeSet};
+use std::sync::Mutex;
 
 use super::behavior_set::{build_from_spec, produce, spawn_from_template, Slot, UpdateResult};
 use super::config::HelmConfig;
@@ -80,6 +81,11 @@ pub struct Helm {
     map_clear_pending: bool,
     last_map_clear: Option<f64>,
     state: HelmState,
+    /// Bumped whenever the subscriptions may change: a behaviour added or removed, or
+    /// an update that reached a behaviour's parameters.
+    subs_generation: u64,
+    /// The last [`Helm::subscriptions`] result and the generation it was made at.
+    subs_cache: Mutex<Option<(u64, BTreeSet<String>)>>,
 }
 
 /// `DESIRED_*` name of a decision variable (course is renamed heading, §4.5 step 21).
@@ -239,6 +245,8 @@ impl Helm {
             map_clear_pending: false,
             last_map_clear: None,
             state: HelmState::Park,
+            subs_generation: 0,
+            subs_cache: Mutex::new(None),
         }
     }
 
@@ -269,10 +277,28 @@ impl Helm {
 
     /// Variables the helm subscribes to (§4.11): standard set, behaviour info and
     /// condition variables, mode condition variables, template update variables.
+    ///
+    /// The set is kept between calls and rebuilt only after a behaviour was added or
+    /// removed or an update reached a behaviour's parameters (the only ways it
+    /// changes); the daemon asks every few ticks.
     pub fn subscriptions(&self) -> BTreeSet<String> {
-        // Gathered in a vector and made a set at the end (one sort and a bulk build,
-        // cheaper than inserting names one by one; the daemon asks every few ticks).
-        let mut s: Vec<String> = [
+        let gen = self.subs_generation;
+        // A poisoned lock only loses the cache: the set is then built afresh.
+        let Ok(mut cache) = self.subs_cache.lock() else {
+            return self.build_subscriptions();
+        };
+        if let Some((g, set)) = cache.as_ref() {
+            if *g == gen {
+                return set.clone();
+            }
+        }
+        let set = self.build_subscriptions();
+        *cache = Some((gen, set.clone()));
+        set
+    }
+
+    fn build_subscriptions(&self) -> BTreeSet<String> {
+        let mut s: BTreeSet<String> = [
             "DB_CLIENTS",
             "MOOS_MANUAL_OVERIDE",
             "MOOS_MANUAL_OVERRIDE",
@@ -295,7 +321,7 @@ impl Helm {
         .map(|v| v.to_string())
         .collect();
         if let Some(v) = &self.cfg.other_override_var {
-            s.push(v.clone());
+            s.insert(v.clone());
         }
         for slot in &self.slots {
             let g = &slot.core.params;
@@ -313,7 +339,7 @@ impl Helm {
         for (t, _) in &self.templates {
             s.extend(t.generic.updates.iter().cloned());
         }
-        s.into_iter().collect()
+        s
     }
 
     /// Startup (§4.2 steps 6–8): posts the `initialize` variables and the static
@@ -731,6 +757,7 @@ impl Helm {
                             post_mortem: String::new(),
                         });
                         self.slots.push(slot);
+                        self.subs_generation += 1;
                     }
                     Err(why) => {
                         self.life.push(LifeEvent {
@@ -798,6 +825,13 @@ impl Helm {
                 halted = Some(format!("BHV_ERROR: {prev}"));
                 break;
             }
+        }
+        // Parameters applied (fully or not) may change the variables behaviours read.
+        if updates
+            .iter()
+            .any(|u| matches!(u.result, "success" | "param_error"))
+        {
+            self.subs_generation += 1;
         }
         // part3/4: solve.
         let mut decision: Option<Decision> = None;
@@ -927,6 +961,7 @@ impl Helm {
         // Remove completed behaviours (§7.3).
         for &i in completed_now.iter().rev() {
             let slot = self.slots.remove(i);
+            self.subs_generation += 1;
             self.completed.push(slot.core.name.clone());
             if self.completed.len() > COMPLETED_KEEP {
                 self.completed.remove(0);
@@ -1244,6 +1279,28 @@ mod tests {
         assert_eq!(o.decision.as_ref().and_then(|d| d.heading()), Some(0.0));
         assert_eq!(o.decision.as_ref().and_then(|d| d.speed()), Some(2.0));
         assert_eq!(var(&o, "DESIRED_SPEED"), [&Value::Double(2.0)]);
+    }
+
+    #[test]
+    fn kept_subscriptions_follow_updates_and_completions() {
+        let bhv = "Behavior = BHV_Waypoint\n{\n name = w\n speed = 2\n points = 0,100\n \
+                   updates = WUP\n}\n";
+        let mut h = Helm::new(cfg(), parse_bhv(bhv, "t").unwrap()).unwrap();
+        assert!(h.subscriptions().contains("WUP"));
+        assert!(!h.subscriptions().contains("GO"));
+        let mut m = nav(0.0);
+        m.push(Mail::new("MOOS_MANUAL_OVERRIDE", "false", 0.0));
+        h.tick(0.0, &m);
+        h.tick(1.0, &[Mail::new("WUP", "condition = GO = true", 1.0)]);
+        assert!(h.subscriptions().contains("GO"), "an update's condition");
+        assert_eq!(h.subscriptions(), h.build_subscriptions());
+        // A partly bad update may still have applied a condition.
+        h.tick(
+            2.0,
+            &[Mail::new("WUP", "condition = GONE = 1 # bogus = 3", 2.0)],
+        );
+        assert!(h.subscriptions().contains("GONE"));
+        assert_eq!(h.subscriptions(), h.build_subscriptions());
     }
 
     #[test]
