@@ -14,7 +14,7 @@
 //! `wpt_dist_to_prev` / `wpt_dist_to_next`.
 //!
 //! Cost: the `VIEW_SEGLIST` / `VIEW_POINT` specs repeat the same text for many
-//! iterations, so each is kept with the inputs it was made from ([`SpecCache`]) and
+//! iterations, so each is kept with the inputs it was made from (`SpecCache`) and
 //! rebuilt only when one of them changes; the speed ZAIC is kept while the cruise speed
 //! is unchanged; and the course ZAIC's pieces are coupled straight from the fitted
 //! segments, in reused buffers, without making a course function first. The posts

@@ -236,7 +236,7 @@ impl ZaicPeak {
     }
 
     /// [`values`](Self::values) into `vals` (cleared first), reusing its storage.
-    /// Up to [`FAST_COMPONENTS`] components, the per-component constants
+    /// Up to `FAST_COMPONENTS` (4) components, the per-component constants
     /// [`eval_component`](Self::eval_component) derives are computed once instead of
     /// at every index; the arithmetic per index is the same, so are the values.
     pub fn values_into(&self, max: bool, vals: &mut Vec<f64>) {
@@ -408,7 +408,7 @@ impl ZaicPeak {
 
 /// Components [`ZaicPeak::values_into`] prepares on the stack (more are evaluated
 /// one index at a time by [`ZaicPeak::eval_point`]).
-pub const FAST_COMPONENTS: usize = 4;
+const FAST_COMPONENTS: usize = 4;
 
 /// A component with the constants [`ZaicPeak::eval_component`] derives from it,
 /// computed by the same expressions.
