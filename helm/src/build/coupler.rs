@@ -6,7 +6,9 @@
 //! input pieces (first function in the outer loop), whose coefficients are the sums of
 //! the pair's; and it is normalised to `[0, 100]`. So a coupled course/speed function
 //! is `u = 100·(w1·ĉ + w2·ŝ)/(w1 + w2)` with ĉ and ŝ the min-max normalised inputs.
-//! BHV_Waypoint couples its course and speed ZAICs this way.
+//! BHV_Waypoint couples its course and speed ZAICs this way, through a
+//! `CouplePartner`: the speed side flattened and normalised once, coupled with each
+//! iteration's course pieces to the same result as [`couple`].
 
 use super::flat::FlatPieces;
 use super::BuildError;

@@ -12,6 +12,12 @@
 //! cleared of stale contacts and summarised (`IVPHELM_LEDGER_SUMMARY`) every iteration
 //! once nav is known; spawned contact behaviours complete when their contact leaves it.
 //!
+//! Cost: the solve takes the behaviours' functions where they are kept (each slot's
+//! last function) rather than copies; the subscription set is kept between calls and
+//! rebuilt only when a behaviour is added or removed or an update reaches a
+//! behaviour's parameters; report strings are built in one buffer each
+//! ([`push_fixed`] gives `{:.N}`'s text). None of this changes what is posted.
+//!
 //! Not built here: standby helms (`standby`, `DisabledByStandbyHelm`), `RESTART_HELM`,
 //! disable/enable flags, the platform model (`TURN_RATE`),
 //! `IVPHELM_REGISTER`, the `nav_grace` warning, and CPU/timing report values (the helm

@@ -9,6 +9,11 @@
 //! live here in [`ObjectParams`], together with the number formatting the reference uses
 //! for every spec string ([`fmt_num`], MOOS `doubleToStringX`) and the one error type of
 //! the module, [`GeomError`].
+//!
+//! Numbers are formatted by [`push_fixed`], which gives exactly the text of Rust's
+//! `{:.N}` (correctly rounded, ties to even) from integer arithmetic on the binary value,
+//! into the caller's buffer: spec strings are rebuilt at every helm iteration, and the
+//! general float formatter was a large part of their cost.
 
 pub mod angle;
 pub mod circle;
