@@ -7,11 +7,41 @@
 //! in arrival order. `updates` strings and spawn requests are read from the delta vectors,
 //! so each posting is seen in exactly one deciding iteration (§4.4, §7.1).
 //!
+//! Variables are kept in a hash map with a fixed hash (FNV-1a), since the helm looks
+//! them up by name dozens of times per iteration; nothing depends on the map's order
+//! ([`InfoBuffer::var_names`] sorts).
+//!
 //! Time is an input: the owner sets the buffer's current time (`f64` seconds, the MOOS
 //! time scale) with [`InfoBuffer::set_time`]; nothing here reads a clock.
 
 use super::{is_number, Value, VarLookup};
-use std::collections::BTreeMap;
+use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
+
+/// FNV-1a: a fast, fixed (so deterministic) hash for the short variable names the
+/// buffer is looked up by many times per iteration. Nothing depends on the map's order.
+#[derive(Debug, Clone, Copy)]
+struct Fnv(u64);
+
+impl Default for Fnv {
+    fn default() -> Self {
+        Fnv(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Hasher for Fnv {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0 ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+}
+
+type VarMap = HashMap<String, Entry, BuildHasherDefault<Fnv>>;
 
 #[derive(Debug, Clone, Default, PartialEq)]
 struct Entry {
@@ -28,7 +58,7 @@ struct Entry {
 pub struct InfoBuffer {
     now: f64,
     start: f64,
-    vars: BTreeMap<String, Entry>,
+    vars: VarMap,
 }
 
 impl InfoBuffer {
@@ -37,7 +67,7 @@ impl InfoBuffer {
         InfoBuffer {
             now,
             start: now,
-            vars: BTreeMap::new(),
+            vars: VarMap::default(),
         }
     }
 
@@ -86,7 +116,7 @@ impl InfoBuffer {
     }
 
     /// Applies `f` to the entry of `var`, created empty if new. One lookup for a known
-    /// variable, and the name is copied only for a new one (`BTreeMap::entry` would
+    /// variable, and the name is copied only for a new one (`HashMap::entry` would
     /// copy it at every call).
     fn with_entry(&mut self, var: &str, f: impl FnOnce(&mut Entry)) {
         if let Some(e) = self.vars.get_mut(var) {
@@ -203,7 +233,9 @@ impl InfoBuffer {
 
     /// Names of all known variables, sorted.
     pub fn var_names(&self) -> impl Iterator<Item = &str> {
-        self.vars.keys().map(String::as_str)
+        let mut names: Vec<&str> = self.vars.keys().map(String::as_str).collect();
+        names.sort_unstable();
+        names.into_iter()
     }
 }
 
@@ -221,6 +253,16 @@ impl VarLookup for InfoBuffer {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn var_names_are_sorted() {
+        let mut b = InfoBuffer::new(0.0);
+        for v in ["NAV_Y", "A", "ZED", "NAV_X", "a"] {
+            b.set_double(v, 1.0, 0.0);
+        }
+        let names: Vec<&str> = b.var_names().collect();
+        assert_eq!(names, ["A", "NAV_X", "NAV_Y", "ZED", "a"]);
+    }
 
     #[test]
     fn values_times_and_deltas() {
