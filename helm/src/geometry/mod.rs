@@ -188,6 +188,11 @@ fn fixed_scaled(val: f64, prec: usize) -> Option<u128> {
 
 /// Appends the decimal digits of `v` (the text of `v.to_string()`).
 pub fn push_uint(out: &mut String, mut v: u64) {
+    if v < 10 {
+        // One digit (counts and indices mostly are).
+        out.push(char::from(b'0' + v as u8));
+        return;
+    }
     let mut buf = [0u8; 20];
     let mut i = buf.len();
     loop {
@@ -659,6 +664,26 @@ mod tests {
             check_fixed(v.round(), prec);
             check_fixed((v * 100.0).round() / 100.0, prec);
             check_fixed((v * 8.0).round() / 8.0, prec);
+        }
+    }
+
+    #[test]
+    fn integers_print_as_to_string() {
+        for v in [
+            0,
+            1,
+            9,
+            10,
+            11,
+            99,
+            100,
+            12345,
+            u64::from(u32::MAX),
+            u64::MAX,
+        ] {
+            let mut s = String::from("x");
+            push_uint(&mut s, v);
+            assert_eq!(s, format!("x{v}"));
         }
     }
 
