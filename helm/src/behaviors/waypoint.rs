@@ -13,19 +13,27 @@
 //! current position at the next run), `lead_condition`, `reset_on_idle`,
 //! `wpt_dist_to_prev` / `wpt_dist_to_next`.
 //!
+//! Cost: the `VIEW_SEGLIST` / `VIEW_POINT` specs repeat the same text for many
+//! iterations, so each is kept with the inputs it was made from (`SpecCache`) and
+//! rebuilt only when one of them changes; the speed ZAIC is kept while the cruise speed
+//! is unchanged; and the course ZAIC's pieces are coupled straight from the fitted
+//! segments, in reused buffers, without making a course function first. The posts
+//! are the same as rebuilding everything every iteration.
+//!
 //! Not built: `ipf_type = roc` (the Reflector variant; accepted, builds the `zaic`
 //! function), efficiency reports (`WPT_EFF_*`), `eager_prev_index_flag`,
 //! `draw_path_loop` (accepted, no effect).
 
 use super::{parse_bool, parse_num, Behavior, BehaviorCore, BhvCtx};
 use crate::build::ZaicSpd;
-use crate::build::{couple, ZaicPeak};
+use crate::build::{CouplePartner, FlatPieces, Segment, ZaicPeak};
 use crate::geometry::angle::{project_point, rel_ang};
 use crate::geometry::format::{parse_point, parse_polygon, parse_seglist};
 use crate::geometry::point::{closest_point_on_seg, dist_point_to_point};
-use crate::geometry::{XYPoint, XYSegList};
+use crate::geometry::{push_fixed, push_uint, XYPoint, XYSegList};
 use crate::ivp::IvpFunction;
 use crate::logic::{format_double, Condition, FlagSpec};
+use std::borrow::Cow;
 
 /// Outcome of one engine step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -235,6 +243,11 @@ pub struct Waypoint {
     nextpt_vsize: f64,
     /// The speed ZAIC depends only on the cruise speed: kept between builds.
     spd_cache: Option<(f64, IvpFunction)>,
+    /// The speed ZAIC prepared for coupling with weight `100 − crs_pct`, for that
+    /// `crs_pct`; dropped with `spd_cache`.
+    partner: Option<(f64, CouplePartner)>,
+    /// Buffers the course ZAIC is built in, reused between iterations.
+    scratch: CourseScratch,
     zaic_spd: bool,
     end_spd: Option<(f64, f64)>,
     greedy_pending: bool,
@@ -242,6 +255,67 @@ pub struct Waypoint {
     reset_on_idle: bool,
     var_dist_prev: Option<String>,
     var_dist_next: Option<String>,
+    /// The last `VIEW_SEGLIST`, `VIEW_POINT` (next point) and `VIEW_POINT` (track
+    /// point) specs, with their inputs. Cleared by every parameter change.
+    seglist_view: SpecCache,
+    nextpt_view: SpecCache,
+    trackpt_view: SpecCache,
+}
+
+/// Scratch space of the course ZAIC: sampled values, fitted segments, flat pieces.
+#[derive(Debug, Clone, Default)]
+struct CourseScratch {
+    vals: Vec<f64>,
+    segs: Vec<Segment>,
+    course: FlatPieces,
+}
+
+/// A spec string kept with what it was made from: the owner's `us` and behaviour name,
+/// the points drawn, and whether it was the active or the erase spec. The drawing
+/// parameters (hints, colours) are not part of the key: the cache is cleared whenever
+/// a parameter is set.
+#[derive(Debug, Clone, Default)]
+struct SpecCache {
+    made_from: Option<SpecKey>,
+    text: String,
+}
+
+/// What a cached spec was made from (see [`SpecCache`]).
+#[derive(Debug, Clone)]
+struct SpecKey {
+    us: String,
+    name: String,
+    pts: Vec<(f64, f64)>,
+    active: bool,
+}
+
+impl SpecCache {
+    /// The spec for these inputs: the kept text if it was made from them, otherwise
+    /// `build()` (then kept). Points compare with `==`, so `-0.0` matches `0.0`,
+    /// which prints the same; a NaN never matches and is always rebuilt.
+    fn get(
+        &mut self,
+        core: &BehaviorCore,
+        pts: &[(f64, f64)],
+        active: bool,
+        build: impl FnOnce() -> String,
+    ) -> String {
+        let fresh = matches!(
+            &self.made_from,
+            Some(k) if k.us == core.us && k.name == core.name
+                && k.pts.as_slice() == pts && k.active == active
+        );
+        if !fresh {
+            self.text = build();
+            self.made_from = Some(SpecKey {
+                us: core.us.clone(),
+                name: core.name.clone(),
+                pts: pts.to_vec(),
+                active,
+            });
+        }
+        self.text.clone()
+    }
 }
 
 impl Waypoint {
@@ -283,6 +357,8 @@ impl Waypoint {
             nextpt_lcolor: "aqua".into(),
             nextpt_vsize: 5.0,
             spd_cache: None,
+            partner: None,
+            scratch: CourseScratch::default(),
             zaic_spd: false,
             end_spd: None,
             greedy_pending: false,
@@ -290,6 +366,9 @@ impl Waypoint {
             reset_on_idle: false,
             var_dist_prev: None,
             var_dist_next: None,
+            seglist_view: SpecCache::default(),
+            nextpt_view: SpecCache::default(),
+            trackpt_view: SpecCache::default(),
         }
     }
 
@@ -317,8 +396,16 @@ impl Waypoint {
         (!s.is_empty()).then(|| seg_pts(&s))
     }
 
-    fn out_var(&self, base: &str) -> Option<String> {
-        (base != "silent").then(|| format!("{base}{}", self.var_suffix))
+    /// The variable `base` is posted as (`base` plus the post suffix), or `None` for
+    /// `silent`.
+    fn out_var<'a>(&self, base: &'a str) -> Option<Cow<'a, str>> {
+        if base == "silent" {
+            None
+        } else if self.var_suffix.is_empty() {
+            Some(Cow::Borrowed(base))
+        } else {
+            Some(Cow::Owned(format!("{base}{}", self.var_suffix)))
+        }
     }
 
     /// Path distance left: to the next point, then along the remaining legs.
@@ -342,7 +429,39 @@ impl Waypoint {
         }
     }
 
-    fn seglist_spec(&self, core: &BehaviorCore, active: bool) -> String {
+    /// The `VIEW_SEGLIST` spec of the path (cached, see [`SpecCache`]).
+    fn seglist_spec(&mut self, core: &BehaviorCore, active: bool) -> String {
+        let mut cache = std::mem::take(&mut self.seglist_view);
+        let text = cache.get(core, &self.engine.points, active, || {
+            self.make_seglist_spec(core, active)
+        });
+        self.seglist_view = cache;
+        text
+    }
+
+    /// The `VIEW_POINT` spec of the next point (cached).
+    fn nextpt_spec(&mut self, core: &BehaviorCore, active: bool) -> String {
+        // The erase spec does not show the point.
+        let pt = [self.nextpt];
+        let pts: &[(f64, f64)] = if active { &pt } else { &[] };
+        let mut cache = std::mem::take(&mut self.nextpt_view);
+        let text = cache.get(core, pts, active, || self.make_nextpt_spec(core, active));
+        self.nextpt_view = cache;
+        text
+    }
+
+    /// The `VIEW_POINT` spec of the track point (cached).
+    fn trackpt_spec(&mut self, core: &BehaviorCore, active: bool) -> String {
+        // The erase spec does not show the point.
+        let pt = [self.trackpt];
+        let pts: &[(f64, f64)] = if active { &pt } else { &[] };
+        let mut cache = std::mem::take(&mut self.trackpt_view);
+        let text = cache.get(core, pts, active, || self.make_trackpt_spec(core, active));
+        self.trackpt_view = cache;
+        text
+    }
+
+    fn make_seglist_spec(&self, core: &BehaviorCore, active: bool) -> String {
         let mut s = XYSegList::from_points(&self.engine.points);
         s.obj.label = format!("{}_{}", core.us, core.name);
         if !active {
@@ -361,7 +480,7 @@ impl Waypoint {
         s.spec()
     }
 
-    fn nextpt_spec(&self, core: &BehaviorCore, active: bool) -> String {
+    fn make_nextpt_spec(&self, core: &BehaviorCore, active: bool) -> String {
         let mut p = XYPoint::new(self.nextpt.0, self.nextpt.1);
         p.obj.label = format!("{}'s nextpt", core.us);
         if !active {
@@ -374,7 +493,7 @@ impl Waypoint {
         p.spec()
     }
 
-    fn trackpt_spec(&self, core: &BehaviorCore, active: bool) -> String {
+    fn make_trackpt_spec(&self, core: &BehaviorCore, active: bool) -> String {
         let mut p = XYPoint::new(self.trackpt.0, self.trackpt.1);
         p.obj.label = format!("{}'s trackpt", core.us);
         if !active {
@@ -469,6 +588,7 @@ impl Waypoint {
         }
         let cached = matches!(&self.spd_cache, Some((s, _)) if *s == speed);
         if !cached {
+            self.partner = None;
             let f = if self.zaic_spd {
                 let mut z = ZaicSpd::new(&core.domain, "speed").ok()?;
                 z.set_params(speed, 0.1, speed + 0.4, 70.0, 20.0, 0.0, 0.0, 100.0)
@@ -482,7 +602,6 @@ impl Waypoint {
             };
             self.spd_cache = Some((speed, f));
         }
-        let (_, spd) = self.spd_cache.as_ref()?;
         let bearing = rel_ang(self.osx, self.osy, self.trackpt.0, self.trackpt.1);
         let mut cz = ZaicPeak::new(&core.domain, "course").ok()?;
         cz.set_value_wrap(true);
@@ -491,8 +610,19 @@ impl Waypoint {
         let k = cz.add_component();
         cz.set_params(self.osh, 30.0, 180.0, 5.0, 0.0, 20.0, k)
             .ok()?;
-        let crs = cz.extract(false).ok()?;
-        let mut f = couple(&crs, spd, self.crs_pct, 100.0 - self.crs_pct).ok()?;
+        // `couple(cz.extract(false), speed function, crs_pct, 100 − crs_pct)`, with the
+        // course pieces never made into a function and the speed side prepared once.
+        let s = &mut self.scratch;
+        cz.extract_flat(false, &mut s.vals, &mut s.segs, &mut s.course)
+            .ok()?;
+        if !matches!(&self.partner, Some((pct, _)) if *pct == self.crs_pct) {
+            let (_, spd) = self.spd_cache.as_ref()?;
+            let p =
+                CouplePartner::new(cz.domain(), spd, self.crs_pct, 100.0 - self.crs_pct).ok()?;
+            self.partner = Some((self.crs_pct, p));
+        }
+        let (_, partner) = self.partner.as_ref()?;
+        let mut f = partner.couple(&mut self.scratch.course).ok()?;
         f.set_pwt(core.pwt);
         Some(f)
     }
@@ -541,6 +671,10 @@ impl Behavior for Waypoint {
         &["NAV_X", "NAV_Y", "NAV_SPEED", "NAV_HEADING"]
     }
     fn set_param(&mut self, core: &mut BehaviorCore, param: &str, value: &str) -> bool {
+        // Any parameter may change what the specs draw (hints, colours, points).
+        self.seglist_view = SpecCache::default();
+        self.nextpt_view = SpecCache::default();
+        self.trackpt_view = SpecCache::default();
         let v = value.trim();
         let n = parse_num(v);
         match param {
@@ -671,6 +805,7 @@ impl Behavior for Waypoint {
                 }
                 self.zaic_spd = l == "zaic_spd";
                 self.spd_cache = None;
+                self.partner = None;
             }
             "wptflag" | "wpt_flag" => {
                 if crate::logic::flags::add_flag_spec(&mut self.wpt_flags, v).is_err() {
@@ -884,25 +1019,33 @@ impl Behavior for Waypoint {
         // Status report.
         let dist = dist_point_to_point(x, y, self.nextpt.0, self.nextpt.1);
         let eta = dist / self.osv;
-        let eta_s = if eta.is_finite() {
-            format!("{eta:.0}")
-        } else if eta.is_nan() {
-            "nan".to_string()
-        } else {
-            "inf".to_string()
-        };
         if let Some(var) = self.out_var(&self.var_report) {
-            let stat = format!(
-                "vname={},behavior-name={},index={},hits={}/{},cycles={},dist={:.0},eta={}",
-                core.us,
-                core.name,
-                self.engine.index,
-                self.engine.capture_hits,
-                self.engine.total_hits,
-                self.engine.cycles,
-                dist,
-                eta_s
-            );
+            // `vname=<us>,behavior-name=<n>,index=<i>,hits=<c>/<t>,cycles=<k>,
+            // dist=<d:.0>,eta=<e:.0 | nan | inf>`, built in one buffer.
+            let e = &self.engine;
+            let mut stat = String::with_capacity(96 + core.us.len() + core.name.len());
+            stat.push_str("vname=");
+            stat.push_str(&core.us);
+            stat.push_str(",behavior-name=");
+            stat.push_str(&core.name);
+            stat.push_str(",index=");
+            push_uint(&mut stat, e.index as u64);
+            stat.push_str(",hits=");
+            push_uint(&mut stat, u64::from(e.capture_hits));
+            stat.push('/');
+            push_uint(&mut stat, u64::from(e.total_hits));
+            stat.push_str(",cycles=");
+            push_uint(&mut stat, u64::from(e.cycles));
+            stat.push_str(",dist=");
+            push_fixed(&mut stat, dist, 0);
+            stat.push_str(",eta=");
+            if eta.is_finite() {
+                push_fixed(&mut stat, eta, 0);
+            } else if eta.is_nan() {
+                stat.push_str("nan");
+            } else {
+                stat.push_str("inf");
+            }
             core.post(&var, stat);
         }
         if let Some(var) = self.out_var(&self.var_index) {
@@ -1008,6 +1151,54 @@ mod tests {
         w.engine.set_points(vec![(0.0, 10.0)]);
         w.nextpt = (0.0, 10.0);
         assert_eq!(w.remaining_path(), 10.0);
+    }
+
+    #[test]
+    fn cached_specs_follow_their_inputs() {
+        let mut w = Waypoint::new();
+        let d: crate::ivp::Domain = "course:0:359:360 speed:0:4:41".parse().unwrap();
+        let mut core = BehaviorCore::new("BHV_Waypoint", &d, &["course", "speed"]);
+        core.us = "abe".into();
+        core.name = "wpt".into();
+        assert!(w.set_param(&mut core, "points", "0,10:20,30"));
+        let first = w.seglist_spec(&core, true);
+        assert_eq!(first, w.make_seglist_spec(&core, true));
+        assert_eq!(w.seglist_spec(&core, true), first);
+        // A hint, the points, the active flag and the label each change the text.
+        assert!(w.set_param(&mut core, "visual_hints", "edge_color=red"));
+        let hinted = w.seglist_spec(&core, true);
+        assert!(hinted.contains("edge_color=red"), "{hinted}");
+        assert!(w.set_param(&mut core, "points", "1,2:3,4"));
+        assert!(w.seglist_spec(&core, true).starts_with("pts={1,2:3,4}"));
+        assert_eq!(
+            w.seglist_spec(&core, false),
+            w.make_seglist_spec(&core, false)
+        );
+        core.name = "other".into();
+        assert!(w.seglist_spec(&core, true).contains("label=abe_other"));
+        // Points: each move is drawn; the erase spec ignores the point.
+        for (x, y) in [
+            (1.0, 2.0),
+            (1.0, 2.0),
+            (-0.0, 3.25),
+            (0.0, 3.25),
+            (5.0, 6.0),
+        ] {
+            w.nextpt = (x, y);
+            w.trackpt = (y, x);
+            for active in [true, false] {
+                assert_eq!(
+                    w.nextpt_spec(&core, active),
+                    w.make_nextpt_spec(&core, active)
+                );
+                assert_eq!(
+                    w.trackpt_spec(&core, active),
+                    w.make_trackpt_spec(&core, active)
+                );
+            }
+        }
+        assert!(w.set_param(&mut core, "visual_hints", "nextpt_color=pink"));
+        assert!(w.nextpt_spec(&core, true).contains("vertex_color=pink"));
     }
 
     #[test]

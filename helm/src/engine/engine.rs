@@ -12,6 +12,12 @@
 //! cleared of stale contacts and summarised (`IVPHELM_LEDGER_SUMMARY`) every iteration
 //! once nav is known; spawned contact behaviours complete when their contact leaves it.
 //!
+//! Cost: the solve takes the behaviours' functions where they are kept (each slot's
+//! last function) rather than copies; the subscription set is kept between calls and
+//! rebuilt only when a behaviour is added or removed or an update reaches a
+//! behaviour's parameters; report strings are built in one buffer each
+//! ([`push_fixed`] gives `{:.N}`'s text). None of this changes what is posted.
+//!
 //! Not built here: standby helms (`standby`, `DisabledByStandbyHelm`), `RESTART_HELM`,
 //! disable/enable flags, the platform model (`TURN_RATE`),
 //! `IVPHELM_REGISTER`, the `nav_grace` warning, and CPU/timing report values (the helm
@@ -20,13 +26,15 @@
 //! here is a constraint).
 
 use std::collections::{BTreeMap, BTreeSet};
+use std::sync::Mutex;
 
-use super::behavior_set::{build_from_spec, produce_of, spawn_from_template, Slot, UpdateResult};
+use super::behavior_set::{build_from_spec, produce, spawn_from_template, Slot, UpdateResult};
 use super::config::HelmConfig;
 use super::ledger::ContactLedger;
 use super::posts::{Dedup, LifeEvent, LifeKind, Post};
 use super::{BehaviorReport, Decision, Error, HelmState, Mail, Output};
 use crate::behaviors::{BhvCtx, RunState};
+use crate::geometry::{push_fixed, push_uint};
 use crate::ivp::{Domain, IvpFunction};
 use crate::logic::updates::{is_spawn_request, parse_update_string};
 use crate::logic::{InfoBuffer, ModeSet, Value};
@@ -79,18 +87,27 @@ pub struct Helm {
     map_clear_pending: bool,
     last_map_clear: Option<f64>,
     state: HelmState,
-}
-
-fn upper(v: &str) -> String {
-    v.to_ascii_uppercase()
+    /// Bumped whenever the subscriptions may change: a behaviour added or removed, or
+    /// an update that reached a behaviour's parameters.
+    subs_generation: u64,
+    /// The last [`Helm::subscriptions`] result and the generation it was made at.
+    subs_cache: Mutex<Option<(u64, BTreeSet<String>)>>,
 }
 
 /// `DESIRED_*` name of a decision variable (course is renamed heading, §4.5 step 21).
 pub fn desired_var(name: &str) -> String {
+    let mut s = String::new();
+    push_desired_var(&mut s, name);
+    s
+}
+
+/// Appends [`desired_var`]`(name)` to `out`.
+fn push_desired_var(out: &mut String, name: &str) {
     if name == "course" {
-        "DESIRED_HEADING".to_string()
+        out.push_str("DESIRED_HEADING");
     } else {
-        format!("DESIRED_{}", upper(name))
+        out.push_str("DESIRED_");
+        out.extend(name.chars().map(|c| c.to_ascii_uppercase()));
     }
 }
 
@@ -234,6 +251,8 @@ impl Helm {
             map_clear_pending: false,
             last_map_clear: None,
             state: HelmState::Park,
+            subs_generation: 0,
+            subs_cache: Mutex::new(None),
         }
     }
 
@@ -264,7 +283,27 @@ impl Helm {
 
     /// Variables the helm subscribes to (§4.11): standard set, behaviour info and
     /// condition variables, mode condition variables, template update variables.
+    ///
+    /// The set is kept between calls and rebuilt only after a behaviour was added or
+    /// removed or an update reached a behaviour's parameters (the only ways it
+    /// changes); the daemon asks every few ticks.
     pub fn subscriptions(&self) -> BTreeSet<String> {
+        let gen = self.subs_generation;
+        // A poisoned lock only loses the cache: the set is then built afresh.
+        let Ok(mut cache) = self.subs_cache.lock() else {
+            return self.build_subscriptions();
+        };
+        if let Some((g, set)) = cache.as_ref() {
+            if *g == gen {
+                return set.clone();
+            }
+        }
+        let set = self.build_subscriptions();
+        *cache = Some((gen, set.clone()));
+        set
+    }
+
+    fn build_subscriptions(&self) -> BTreeSet<String> {
         let mut s: BTreeSet<String> = [
             "DB_CLIENTS",
             "MOOS_MANUAL_OVERIDE",
@@ -489,7 +528,7 @@ impl Helm {
             }
         } else {
             // A rejected report is dropped, as in the reference.
-            let _ = self.ledger.process(text, &self.cfg.ownship, now);
+            let _ = self.ledger.process_report(&r, &self.cfg.ownship, now);
         }
     }
 
@@ -724,6 +763,7 @@ impl Helm {
                             post_mortem: String::new(),
                         });
                         self.slots.push(slot);
+                        self.subs_generation += 1;
                     }
                     Err(why) => {
                         self.life.push(LifeEvent {
@@ -752,7 +792,8 @@ impl Helm {
         }
         // part2: behaviours.
         let mut updates: Vec<UpdateResult> = Vec::new();
-        let mut fns: Vec<(String, IvpFunction)> = Vec::new();
+        // The slots that produced a function; it stays in the slot (`last_fn`).
+        let mut fn_slots: Vec<usize> = Vec::new();
         let mut halted: Option<String> = None;
         let mut lists: [Vec<String>; 4] = Default::default(); // active, running, idle, disabled
         let mut completed_now: Vec<usize> = Vec::new();
@@ -764,7 +805,8 @@ impl Helm {
                 iteration: iter,
                 contacts: &self.ledger,
             };
-            let f = produce_of(slot, &ctx, rel, &mut updates);
+            let produced = produce(slot, &ctx, rel, &mut updates);
+            let f = slot.last_fn.as_ref().filter(|_| produced);
             match slot.core.state {
                 RunState::Active => lists[0].push(slot.core.name.clone()),
                 RunState::Running => lists[1].push(slot.core.name.clone()),
@@ -778,11 +820,11 @@ impl Helm {
                 kind: slot.core.kind.clone(),
                 state: slot.core.state,
                 pwt: slot.core.pwt,
-                pieces: f.as_ref().map(|f| f.len()).unwrap_or(0),
+                pieces: f.map(|f| f.len()).unwrap_or(0),
                 updates: slot.core.update_summary(),
             });
-            if let Some(f) = f {
-                fns.push((slot.core.name.clone(), f));
+            if produced {
+                fn_slots.push(i);
             }
             if !slot.core.state_ok {
                 let prev = self.info.s_query("BHV_ERROR").unwrap_or("").to_string();
@@ -790,12 +832,27 @@ impl Helm {
                 break;
             }
         }
+        // Parameters applied (fully or not) may change the variables behaviours read.
+        if updates
+            .iter()
+            .any(|u| matches!(u.result, "success" | "param_error"))
+        {
+            self.subs_generation += 1;
+        }
         // part3/4: solve.
         let mut decision: Option<Decision> = None;
-        let ofnum = if halted.is_some() { 0 } else { fns.len() };
-        if halted.is_none() && !fns.is_empty() {
-            fns.sort_by(|a, b| a.0.cmp(&b.0));
-            let refs: Vec<&IvpFunction> = fns.iter().map(|(_, f)| f).collect();
+        let ofnum = if halted.is_some() { 0 } else { fn_slots.len() };
+        if halted.is_none() && !fn_slots.is_empty() {
+            // In behaviour-name order (a stable sort, as before; names are unique).
+            let mut fns: Vec<(&str, &IvpFunction)> = fn_slots
+                .iter()
+                .filter_map(|&i| {
+                    let s = &self.slots[i];
+                    s.last_fn.as_ref().map(|f| (s.core.name.as_str(), f))
+                })
+                .collect();
+            fns.sort_by(|a, b| a.0.cmp(b.0));
+            let refs: Vec<&IvpFunction> = fns.iter().map(|&(_, f)| f).collect();
             match problem_domain(&self.domain, &refs) {
                 Ok(pd) => {
                     // Seed the search with the previous decision when it was over the
@@ -809,10 +866,21 @@ impl Helm {
                         }
                         _ => None,
                     };
+                    let same_vars = hint.is_some();
                     match self.solver.solve_from(&pd, &refs, hint) {
                         Ok(sol) => {
-                            let names = pd.dims().iter().map(|d| d.name().to_string()).collect();
-                            self.last_solution = Some((names, sol.indices.clone()));
+                            match &mut self.last_solution {
+                                // Same variables as last time: only the indices change.
+                                Some((_, idx)) if same_vars => {
+                                    idx.clear();
+                                    idx.extend_from_slice(&sol.indices);
+                                }
+                                _ => {
+                                    let names =
+                                        pd.dims().iter().map(|d| d.name().to_string()).collect();
+                                    self.last_solution = Some((names, sol.indices.clone()));
+                                }
+                            }
                             let values = pd
                                 .dims()
                                 .iter()
@@ -856,7 +924,10 @@ impl Helm {
         self.count_post("IVPHELM_BHV_CNT_EVER", self.bhv_cnt_ever as f64, posts);
         posts.push(Post::new("IVPHELM_ITER", iter as f64));
         for slot in &mut self.slots {
-            let aux = format!("{iter}:{}", slot.core.name);
+            let mut aux = String::with_capacity(24 + slot.core.name.len());
+            push_uint(&mut aux, iter);
+            aux.push(':');
+            aux.push_str(&slot.core.name);
             for p in std::mem::take(&mut slot.core.posts) {
                 self.info.set_value(&p.var, &p.value, now);
                 let admit = match &p.key {
@@ -896,6 +967,7 @@ impl Helm {
         // Remove completed behaviours (§7.3).
         for &i in completed_now.iter().rev() {
             let slot = self.slots.remove(i);
+            self.subs_generation += 1;
             self.completed.push(slot.core.name.clone());
             if self.completed.len() > COMPLETED_KEEP {
                 self.completed.remove(0);
@@ -952,7 +1024,7 @@ impl Helm {
                 }
             }
         }
-        let goal_active = !fns.is_empty();
+        let goal_active = !fn_slots.is_empty();
         let allstop = if halted.is_some() {
             Some("BehaviorError".to_string())
         } else if ofnum == 0 {
@@ -976,9 +1048,13 @@ impl Helm {
                 if let Some(d) = &decision {
                     for dim in self.domain.dims() {
                         if let Some((_, v)) = d.values.iter().find(|(n, _)| n == dim.name()) {
-                            let var =
-                                format!("{}{}", self.cfg.helm_prefix, desired_var(dim.name()));
-                            posts.push(Post::new(&var, *v));
+                            let mut var = self.cfg.helm_prefix.clone();
+                            push_desired_var(&mut var, dim.name());
+                            posts.push(Post {
+                                var,
+                                value: Value::Double(*v),
+                                src_aux: String::new(),
+                            });
                         }
                     }
                 }
@@ -1106,12 +1182,12 @@ impl Helm {
                     if !v.is_empty() {
                         v.push(':');
                     }
-                    v.push_str(&format!(
-                        "{}${:.2}${}",
-                        s.core.name,
-                        s.core.state_time_entered,
-                        s.core.update_summary()
-                    ));
+                    // `<name>$<entered:.2>$<updates>`.
+                    v.push_str(&s.core.name);
+                    v.push('$');
+                    push_fixed(&mut v, s.core.state_time_entered, 2);
+                    v.push('$');
+                    s.core.push_update_summary(&mut v);
                 }
             }
             if v.is_empty() {
@@ -1126,7 +1202,11 @@ impl Helm {
         });
         values.push(self.summary_domain.clone());
         values.push(halted.clone().unwrap_or_else(|| "none".into()));
-        let mut s = format!("iter={iter},utc_time={now:.2}");
+        let mut s = String::with_capacity(256);
+        s.push_str("iter=");
+        push_uint(&mut s, iter);
+        s.push_str(",utc_time=");
+        push_fixed(&mut s, now, 2);
         let full = self.rejournal || self.last_summary.len() != values.len();
         self.rejournal = false;
         for (i, v) in values.iter().enumerate() {
@@ -1205,6 +1285,28 @@ mod tests {
         assert_eq!(o.decision.as_ref().and_then(|d| d.heading()), Some(0.0));
         assert_eq!(o.decision.as_ref().and_then(|d| d.speed()), Some(2.0));
         assert_eq!(var(&o, "DESIRED_SPEED"), [&Value::Double(2.0)]);
+    }
+
+    #[test]
+    fn kept_subscriptions_follow_updates_and_completions() {
+        let bhv = "Behavior = BHV_Waypoint\n{\n name = w\n speed = 2\n points = 0,100\n \
+                   updates = WUP\n}\n";
+        let mut h = Helm::new(cfg(), parse_bhv(bhv, "t").unwrap()).unwrap();
+        assert!(h.subscriptions().contains("WUP"));
+        assert!(!h.subscriptions().contains("GO"));
+        let mut m = nav(0.0);
+        m.push(Mail::new("MOOS_MANUAL_OVERRIDE", "false", 0.0));
+        h.tick(0.0, &m);
+        h.tick(1.0, &[Mail::new("WUP", "condition = GO = true", 1.0)]);
+        assert!(h.subscriptions().contains("GO"), "an update's condition");
+        assert_eq!(h.subscriptions(), h.build_subscriptions());
+        // A partly bad update may still have applied a condition.
+        h.tick(
+            2.0,
+            &[Mail::new("WUP", "condition = GONE = 1 # bogus = 3", 2.0)],
+        );
+        assert!(h.subscriptions().contains("GONE"));
+        assert_eq!(h.subscriptions(), h.build_subscriptions());
     }
 
     #[test]

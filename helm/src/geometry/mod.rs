@@ -9,6 +9,11 @@
 //! live here in [`ObjectParams`], together with the number formatting the reference uses
 //! for every spec string ([`fmt_num`], MOOS `doubleToStringX`) and the one error type of
 //! the module, [`GeomError`].
+//!
+//! Numbers are formatted by [`push_fixed`], which gives exactly the text of Rust's
+//! `{:.N}` (correctly rounded, ties to even) from integer arithmetic on the binary value,
+//! into the caller's buffer: spec strings are rebuilt at every helm iteration, and the
+//! general float formatter was a large part of their cost.
 
 pub mod angle;
 pub mod circle;
@@ -74,22 +79,156 @@ pub enum GeomError {
 /// Format a number as the reference's `doubleToStringX(val, prec)`: fixed notation with at
 /// most `prec` decimals, trailing zeros (and a trailing dot) removed, `-0` printed as `0`.
 pub fn fmt_num(val: f64, prec: usize) -> String {
-    if !val.is_finite() {
-        return format!("{val}");
-    }
-    let mut s = format!("{val:.prec$}");
-    if s.contains('.') {
-        while s.ends_with('0') {
-            s.pop();
-        }
-        if s.ends_with('.') {
-            s.pop();
-        }
-    }
-    if s == "-0" {
-        s = "0".to_string();
-    }
+    let mut s = String::new();
+    push_num(&mut s, val, prec);
     s
+}
+
+/// Appends [`fmt_num`]`(val, prec)` to `out` (no allocation beyond `out` growing).
+pub fn push_num(out: &mut String, val: f64, prec: usize) {
+    if !val.is_finite() {
+        use std::fmt::Write;
+        // Writing to a String cannot fail.
+        let _ = write!(out, "{val}");
+        return;
+    }
+    let start = out.len();
+    push_fixed(out, val, prec);
+    if out[start..].contains('.') {
+        while out.ends_with('0') {
+            out.pop();
+        }
+        if out.ends_with('.') {
+            out.pop();
+        }
+    }
+    if &out[start..] == "-0" {
+        out.truncate(start);
+        out.push('0');
+    }
+}
+
+/// Appends `val` with exactly `prec` decimals to `out`, the same text as
+/// `format!("{val:.prec$}")` (correctly rounded, ties to even, sign kept on negative
+/// zero). Most values are done in integer arithmetic on the exact binary value, which
+/// is much cheaper than the general float formatter; the rest (huge magnitudes, more
+/// than 18 decimals, non-finite values) go through that formatter.
+pub fn push_fixed(out: &mut String, val: f64, prec: usize) {
+    match fixed_scaled(val, prec) {
+        Some(q) => {
+            if val.is_sign_negative() {
+                out.push('-');
+            }
+            // `q` is `|val|·10^prec` rounded; split it into the integer part and the
+            // `prec` decimals.
+            let p10 = 10u128.pow(prec as u32);
+            let (int, frac) = match u64::try_from(q) {
+                // 64-bit division where it fits (10^prec ≤ 10^18 < 2^64).
+                Ok(q) => {
+                    let p10 = p10 as u64;
+                    (u128::from(q / p10), u128::from(q % p10))
+                }
+                Err(_) => (q / p10, q % p10),
+            };
+            push_u128(out, int);
+            if prec > 0 {
+                out.push('.');
+                let at = out.len();
+                push_u128(out, frac);
+                let digits = out.len() - at;
+                // Left-pad the decimals with zeros to `prec` digits.
+                for _ in digits..prec {
+                    out.insert(at, '0');
+                }
+            }
+        }
+        None => {
+            use std::fmt::Write;
+            // Writing to a String cannot fail.
+            let _ = write!(out, "{val:.prec$}");
+        }
+    }
+}
+
+/// `|val|·10^prec` rounded to the nearest integer, ties to even, computed exactly from
+/// the binary value; `None` when it may not fit (or `val` is not finite).
+fn fixed_scaled(val: f64, prec: usize) -> Option<u128> {
+    if !val.is_finite() || prec > 18 {
+        return None;
+    }
+    let bits = val.to_bits();
+    let biased = ((bits >> 52) & 0x7ff) as i32;
+    let frac = u128::from(bits & ((1u64 << 52) - 1));
+    // |val| = m·2^e exactly.
+    let (m, e) = if biased == 0 {
+        (frac, -1074)
+    } else {
+        (frac | (1u128 << 52), biased - 1075)
+    };
+    // m < 2^53 and 10^18 < 2^60: the product fits in 113 bits.
+    let num = m * 10u128.pow(prec as u32);
+    if e >= 0 {
+        // Exact integer; keep well inside u128.
+        return (e <= 12).then(|| num << e);
+    }
+    let k = (-e) as u32;
+    if k >= 120 {
+        // num < 2^113, so num / 2^k < 1/2: rounds to zero (never a tie).
+        return Some(0);
+    }
+    let q = num >> k;
+    let rem = num & ((1u128 << k) - 1);
+    let half = 1u128 << (k - 1);
+    Some(if rem > half || (rem == half && q & 1 == 1) {
+        q + 1
+    } else {
+        q
+    })
+}
+
+/// Appends the decimal digits of `v` (the text of `v.to_string()`).
+pub fn push_uint(out: &mut String, mut v: u64) {
+    if v < 10 {
+        // One digit (counts and indices mostly are).
+        out.push(char::from(b'0' + v as u8));
+        return;
+    }
+    let mut buf = [0u8; 20];
+    let mut i = buf.len();
+    loop {
+        i -= 1;
+        buf[i] = b'0' + (v % 10) as u8;
+        v /= 10;
+        if v == 0 {
+            break;
+        }
+    }
+    // Only ASCII digits were written.
+    if let Ok(digits) = std::str::from_utf8(&buf[i..]) {
+        out.push_str(digits);
+    }
+}
+
+/// Appends the decimal digits of `v`.
+fn push_u128(out: &mut String, mut v: u128) {
+    // 128-bit division is slow: most values fit in 64 bits.
+    if let Ok(small) = u64::try_from(v) {
+        push_uint(out, small);
+        return;
+    }
+    let mut buf = [0u8; 40];
+    let mut i = buf.len();
+    loop {
+        i -= 1;
+        buf[i] = b'0' + (v % 10) as u8;
+        v /= 10;
+        if v == 0 {
+            break;
+        }
+    }
+    for &b in &buf[i..] {
+        out.push(char::from(b));
+    }
 }
 
 /// Parse a decimal number as the reference's `isNumber` + `atof` accept it: optional sign,
@@ -100,10 +239,12 @@ pub fn parse_num(s: &str) -> Option<f64> {
     if t.is_empty() {
         return None;
     }
+    // Bytes: every accepted character is ASCII, and no byte of a multi-byte character
+    // is accepted.
     let ok = t
-        .chars()
-        .all(|c| c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | 'E'));
-    if !ok || !t.chars().any(|c| c.is_ascii_digit()) {
+        .bytes()
+        .all(|c| c.is_ascii_digit() || matches!(c, b'.' | b'-' | b'+' | b'e' | b'E'));
+    if !ok || !t.bytes().any(|c| c.is_ascii_digit()) {
         return None;
     }
     t.parse::<f64>().ok().filter(|v| v.is_finite())
@@ -125,24 +266,71 @@ pub fn snap_to_step(val: f64, step: f64) -> f64 {
 /// Split `s` on `sep`, ignoring separators inside `{...}` braces or `"..."` quotes (the
 /// reference's `parseStringQ`). Returns each piece with its byte offset in `s`.
 pub fn split_top(s: &str, sep: char) -> Vec<(usize, &str)> {
-    let mut out = Vec::new();
-    let mut depth: usize = 0;
-    let mut quoted = false;
-    let mut start = 0;
-    for (i, c) in s.char_indices() {
-        match c {
-            '"' => quoted = !quoted,
-            '{' if !quoted => depth += 1,
-            '}' if !quoted => depth = depth.saturating_sub(1),
-            c if c == sep && !quoted && depth == 0 => {
-                out.push((start, &s[start..i]));
-                start = i + c.len_utf8();
-            }
-            _ => {}
+    SplitTop::new(s, sep).collect()
+}
+
+/// The pieces of [`split_top`] one at a time, without collecting them.
+#[derive(Debug, Clone)]
+pub struct SplitTop<'a> {
+    s: &'a str,
+    sep: char,
+    /// Byte offset of the next piece; `None` once the last piece is out.
+    start: Option<usize>,
+}
+
+impl<'a> SplitTop<'a> {
+    /// Splits `s` on `sep` as [`split_top`] does.
+    pub fn new(s: &'a str, sep: char) -> Self {
+        SplitTop {
+            s,
+            sep,
+            start: Some(0),
         }
     }
-    out.push((start, &s[start..]));
-    out
+}
+
+impl<'a> Iterator for SplitTop<'a> {
+    type Item = (usize, &'a str);
+
+    fn next(&mut self) -> Option<(usize, &'a str)> {
+        let start = self.start?;
+        let rest = &self.s[start..];
+        let mut depth: usize = 0;
+        let mut quoted = false;
+        if self.sep.is_ascii() {
+            // Every character that matters is ASCII, and no byte of a multi-byte
+            // character is: scanning bytes finds the same split points.
+            let sep = self.sep as u8;
+            for (i, &b) in rest.as_bytes().iter().enumerate() {
+                match b {
+                    b'"' => quoted = !quoted,
+                    b'{' if !quoted => depth += 1,
+                    b'}' if !quoted => depth = depth.saturating_sub(1),
+                    b if b == sep && !quoted && depth == 0 => {
+                        self.start = Some(start + i + 1);
+                        return Some((start, &rest[..i]));
+                    }
+                    _ => {}
+                }
+            }
+            self.start = None;
+            return Some((start, rest));
+        }
+        for (i, c) in rest.char_indices() {
+            match c {
+                '"' => quoted = !quoted,
+                '{' if !quoted => depth += 1,
+                '}' if !quoted => depth = depth.saturating_sub(1),
+                c if c == self.sep && !quoted && depth == 0 => {
+                    self.start = Some(start + i + c.len_utf8());
+                    return Some((start, &rest[..i]));
+                }
+                _ => {}
+            }
+        }
+        self.start = None;
+        Some((start, rest))
+    }
 }
 
 /// Split `field` at the first `=` into a trimmed `(key, value)`; `value` is `None` when the
@@ -261,26 +449,32 @@ impl ObjectParams {
     /// state, else the stored one), `label`, `msg`, `source`, `vsource`, `id`, colours (label, edge,
     /// vertex, fill), `time`, `duration`, `vertex_size`, `edge_size`, `fill_transparency`.
     pub fn spec(&self, force_active: Option<bool>) -> String {
-        let mut parts: Vec<String> = Vec::new();
-        match force_active {
-            Some(true) => parts.push("active=true".into()),
-            Some(false) => parts.push("active=false".into()),
-            None => match self.active {
-                Some(true) => parts.push("active=true".into()),
-                Some(false) => parts.push("active=false".into()),
-                None => {}
-            },
-        }
-        let mut push_str = |k: &str, v: &str| {
-            if !v.is_empty() {
-                parts.push(format!("{k}={v}"));
+        let mut out = String::new();
+        // Every part is non-empty, so joining with commas is a comma before each part
+        // but the first.
+        let part = |out: &mut String, k: &str| {
+            if !out.is_empty() {
+                out.push(',');
             }
+            out.push_str(k);
+            out.push('=');
         };
-        push_str("label", &self.label);
-        push_str("msg", &self.msg);
-        push_str("source", &self.source);
-        push_str("vsource", &self.vsource);
-        push_str("id", &self.id);
+        if let Some(active) = force_active.or(self.active) {
+            part(&mut out, "active");
+            out.push_str(if active { "true" } else { "false" });
+        }
+        for (k, v) in [
+            ("label", &self.label),
+            ("msg", &self.msg),
+            ("source", &self.source),
+            ("vsource", &self.vsource),
+            ("id", &self.id),
+        ] {
+            if !v.is_empty() {
+                part(&mut out, k);
+                out.push_str(v);
+            }
+        }
         for (k, v) in [
             ("label_color", &self.label_color),
             ("edge_color", &self.edge_color),
@@ -288,25 +482,23 @@ impl ObjectParams {
             ("fill_color", &self.fill_color),
         ] {
             if let Some(c) = v {
-                parts.push(format!("{k}={}", c.replace(',', ":")));
+                part(&mut out, k);
+                out.extend(c.chars().map(|ch| if ch == ',' { ':' } else { ch }));
             }
         }
-        if let Some(t) = self.time {
-            parts.push(format!("time={}", fmt_num(t, 2)));
+        for (k, v, prec) in [
+            ("time", self.time, 2),
+            ("duration", self.duration, 2),
+            ("vertex_size", self.vertex_size, 1),
+            ("edge_size", self.edge_size, 1),
+            ("fill_transparency", self.fill_transparency, 2),
+        ] {
+            if let Some(v) = v {
+                part(&mut out, k);
+                push_num(&mut out, v, prec);
+            }
         }
-        if let Some(d) = self.duration {
-            parts.push(format!("duration={}", fmt_num(d, 2)));
-        }
-        if let Some(v) = self.vertex_size {
-            parts.push(format!("vertex_size={}", fmt_num(v, 1)));
-        }
-        if let Some(v) = self.edge_size {
-            parts.push(format!("edge_size={}", fmt_num(v, 1)));
-        }
-        if let Some(v) = self.fill_transparency {
-            parts.push(format!("fill_transparency={}", fmt_num(v, 2)));
-        }
-        parts.join(",")
+        out
     }
 }
 
@@ -331,6 +523,168 @@ mod tests {
         assert_eq!(fmt_num(103.25, 1), "103.2");
         assert_eq!(fmt_num(100.0, 0), "100");
         assert_eq!(fmt_num(43.82446498, 8), "43.82446498");
+    }
+
+    /// The formatter this module had before [`push_fixed`]: the reference for it.
+    fn fmt_num_old(val: f64, prec: usize) -> String {
+        if !val.is_finite() {
+            return format!("{val}");
+        }
+        let mut s = format!("{val:.prec$}");
+        if s.contains('.') {
+            while s.ends_with('0') {
+                s.pop();
+            }
+            if s.ends_with('.') {
+                s.pop();
+            }
+        }
+        if s == "-0" {
+            s = "0".to_string();
+        }
+        s
+    }
+
+    fn check_fixed(v: f64, prec: usize) {
+        let mut s = String::from("x");
+        push_fixed(&mut s, v, prec);
+        assert_eq!(&s[1..], format!("{v:.prec$}"), "{v:e} prec {prec}");
+        assert_eq!(fmt_num(v, prec), fmt_num_old(v, prec), "{v:e} prec {prec}");
+    }
+
+    #[test]
+    fn fixed_format_matches_std_on_edge_values() {
+        let edges = [
+            0.0,
+            -0.0,
+            0.5,
+            1.5,
+            2.5,
+            -2.5,
+            0.125,
+            0.375,
+            1.005,
+            9.995,
+            0.045,
+            99.5,
+            1e-300,
+            -1e-300,
+            f64::MIN_POSITIVE,
+            5e-324,
+            f64::MAX,
+            f64::MIN,
+            f64::EPSILON,
+            9007199254740993.0,
+            4503599627370495.5,
+            1750000001.4,
+            1e15,
+            1e16,
+            1e17,
+            123_456_789.987_654_33,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        for &v in &edges {
+            for prec in 0..=20 {
+                check_fixed(v, prec);
+                check_fixed(-v, prec);
+            }
+        }
+        // Every tie k/2^j at small precisions.
+        for j in 1..12 {
+            for k in 0..4000u32 {
+                let v = f64::from(k) / f64::from(1u32 << j);
+                for prec in 0..5 {
+                    check_fixed(v, prec);
+                    check_fixed(-v, prec);
+                }
+            }
+        }
+    }
+
+    /// The collecting splitter this module had before [`SplitTop`].
+    fn split_top_old(s: &str, sep: char) -> Vec<(usize, &str)> {
+        let mut out = Vec::new();
+        let mut depth: usize = 0;
+        let mut quoted = false;
+        let mut start = 0;
+        for (i, c) in s.char_indices() {
+            match c {
+                '"' => quoted = !quoted,
+                '{' if !quoted => depth += 1,
+                '}' if !quoted => depth = depth.saturating_sub(1),
+                c if c == sep && !quoted && depth == 0 => {
+                    out.push((start, &s[start..i]));
+                    start = i + c.len_utf8();
+                }
+                _ => {}
+            }
+        }
+        out.push((start, &s[start..]));
+        out
+    }
+
+    /// The character-based number check this module had before.
+    fn parse_num_old(s: &str) -> Option<f64> {
+        let t = s.trim();
+        let ok = t
+            .chars()
+            .all(|c| c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | 'E'));
+        if t.is_empty() || !ok || !t.chars().any(|c| c.is_ascii_digit()) {
+            return None;
+        }
+        t.parse::<f64>().ok().filter(|v| v.is_finite())
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn parse_num_checks_bytes_as_it_checked_chars(s in "[0-9.eE+\\-é x]{0,12}") {
+            proptest::prop_assert_eq!(parse_num(&s), parse_num_old(&s));
+        }
+
+        #[test]
+        fn split_top_iterates_as_it_collected(s in "[a,{}\"=:é ]{0,40}", which in 0usize..3) {
+            let sep = [':', ',', 'é'][which];
+            proptest::prop_assert_eq!(split_top(&s, sep), split_top_old(&s, sep));
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(20_000))]
+
+        #[test]
+        fn fixed_format_matches_std_on_random_bits(bits in proptest::prelude::any::<u64>(), prec in 0usize..20) {
+            check_fixed(f64::from_bits(bits), prec);
+        }
+
+        #[test]
+        fn fixed_format_matches_std_on_everyday_values(v in -1.0e7f64..1.0e7, prec in 0usize..10) {
+            check_fixed(v, prec);
+            check_fixed(v.round(), prec);
+            check_fixed((v * 100.0).round() / 100.0, prec);
+            check_fixed((v * 8.0).round() / 8.0, prec);
+        }
+    }
+
+    #[test]
+    fn integers_print_as_to_string() {
+        for v in [
+            0,
+            1,
+            9,
+            10,
+            11,
+            99,
+            100,
+            12345,
+            u64::from(u32::MAX),
+            u64::MAX,
+        ] {
+            let mut s = String::from("x");
+            push_uint(&mut s, v);
+            assert_eq!(s, format!("x{v}"));
+        }
     }
 
     #[test]
