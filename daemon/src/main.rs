@@ -3,7 +3,9 @@
 //!
 //! It uses mimalloc as the global allocator: every bus write allocates its
 //! variable's name, source and value, and glibc's malloc/free were a fifth of
-//! the CPU time of `backseat sim` (BENCHMARKS.md, "Simulation").
+//! the CPU time of `backseat sim` (BENCHMARKS.md, "Simulation"). It is built without
+//! transparent huge pages (`no_thp`): with them its eagerly committed arena tripled
+//! the peak RSS of a sim run (18 MB against 7 MB) for no measurable speed.
 
 use clap::Parser;
 use tracing_subscriber::EnvFilter;
