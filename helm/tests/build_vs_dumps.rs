@@ -5,17 +5,11 @@
 //!
 //! Skips with a message when the shared fixtures are not present.
 
-use std::path::{Path, PathBuf};
-
 use backseat_helm::bench_problems::dump::parse_dump;
 use backseat_helm::bench_problems::generator::{build_problem, configurations};
 
-fn shared() -> PathBuf {
-    match std::env::var_os("BACKSEAT_SHARED") {
-        Some(p) => PathBuf::from(p),
-        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared"),
-    }
-}
+mod common;
+use common::shared_path as shared;
 
 fn close(a: f64, b: f64) -> bool {
     (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1.0)

@@ -5,10 +5,11 @@ use backseat_helm::engine::{Helm, HelmConfig, Mail};
 use backseat_helm::logic::Value;
 use backseat_helm::mission::{parse_bhv, parse_bhv_file, MissionSpec};
 use proptest::prelude::*;
-use std::path::Path;
+
+mod engine_common;
 
 fn mission() -> MissionSpec {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/engine");
+    let dir = engine_common::data("");
     let mut m = parse_bhv_file(&dir.join("survey.bhv")).unwrap();
     m.extend(parse_bhv_file(&dir.join("spawn.bhv")).unwrap());
     m.extend(parse_bhv_file(&dir.join("modes.bhv")).unwrap());

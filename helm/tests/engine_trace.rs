@@ -2,14 +2,9 @@
 //! and checks the match rates. Skips when the shared fixtures are absent.
 
 use backseat_helm::engine::replay::{replay_trace, replay_trace_auto};
-use std::path::{Path, PathBuf};
 
-fn shared() -> PathBuf {
-    match std::env::var("BACKSEAT_SHARED") {
-        Ok(p) => PathBuf::from(p),
-        Err(_) => Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared"),
-    }
-}
+mod common;
+use common::shared_path as shared;
 
 #[test]
 fn s1_alpha_trace_matches_reference() {

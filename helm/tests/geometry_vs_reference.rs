@@ -5,17 +5,13 @@
 //! must parse, and those in the printed forms (`pts={..}`, `x=..`, reports) must
 //! re-serialise to exactly the same string. Skips when absent.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use backseat_helm::geometry::format::{parse_point, parse_polygon, parse_seglist};
 use backseat_helm::geometry::NodeReport;
 
-fn shared() -> PathBuf {
-    match std::env::var_os("BACKSEAT_SHARED") {
-        Some(p) => PathBuf::from(p),
-        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared"),
-    }
-}
+mod common;
+use common::shared_path as shared;
 
 fn trace_texts() -> Vec<(String, String)> {
     let dir = shared().join("fixtures/traces");

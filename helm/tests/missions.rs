@@ -11,10 +11,12 @@ use backseat_helm::mission::{
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
+mod common;
+
 fn shared_missions() -> Option<PathBuf> {
     let base = match std::env::var_os("BACKSEAT_SHARED") {
         Some(p) => PathBuf::from(p),
-        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared"),
+        None => common::package_dir().join("../../shared"),
     };
     let dir = base.join("fixtures/missions");
     if dir.is_dir() {
@@ -26,7 +28,7 @@ fn shared_missions() -> Option<PathBuf> {
 }
 
 fn data() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data")
+    common::package_dir().join("tests/data")
 }
 
 fn names_and_kinds(m: &MissionSpec) -> Vec<(String, String)> {

@@ -172,26 +172,7 @@ impl ZaicPeak {
             c.summitdelta
         };
         let v = f64::from(ix) * self.delta + self.low;
-        let dist = if !self.value_wrap {
-            (c.summit - v).abs()
-        } else {
-            let (direct, around) = if c.summit > v {
-                (
-                    c.summit - v,
-                    (v - self.low) + (self.high - c.summit) + self.delta,
-                )
-            } else {
-                (
-                    v - c.summit,
-                    (self.high - v) + (c.summit - self.low) + self.delta,
-                )
-            };
-            if around < direct {
-                around
-            } else {
-                direct
-            }
-        };
+        let dist = self.summit_distance(c.summit, v);
         let val = if dist <= c.peakwidth {
             if sd <= 0.0 {
                 c.maxutil
@@ -276,26 +257,7 @@ impl ZaicPeak {
     #[inline]
     fn eval_prepared(&self, p: &Prepared, v: f64) -> f64 {
         let c = &p.c;
-        let dist = if !self.value_wrap {
-            (c.summit - v).abs()
-        } else {
-            let (direct, around) = if c.summit > v {
-                (
-                    c.summit - v,
-                    (v - self.low) + (self.high - c.summit) + self.delta,
-                )
-            } else {
-                (
-                    v - c.summit,
-                    (self.high - v) + (c.summit - self.low) + self.delta,
-                )
-            };
-            if around < direct {
-                around
-            } else {
-                direct
-            }
-        };
+        let dist = self.summit_distance(c.summit, v);
         let val = if dist <= c.peakwidth {
             if p.sd <= 0.0 {
                 c.maxutil
@@ -308,6 +270,31 @@ impl ZaicPeak {
             c.minutil
         };
         val.min(c.maxutil)
+    }
+
+    /// How far `v` is from `summit`: plain, or the shorter way round with value wrap
+    /// (the wrap distance counts the step from `high` back to `low`).
+    #[inline]
+    fn summit_distance(&self, summit: f64, v: f64) -> f64 {
+        if !self.value_wrap {
+            return (summit - v).abs();
+        }
+        let (direct, around) = if summit > v {
+            (
+                summit - v,
+                (v - self.low) + (self.high - summit) + self.delta,
+            )
+        } else {
+            (
+                v - summit,
+                (self.high - v) + (summit - self.low) + self.delta,
+            )
+        };
+        if around < direct {
+            around
+        } else {
+            direct
+        }
     }
 
     fn insist_summit(&self, c: &PeakComponent, vals: &mut [f64]) {

@@ -210,24 +210,19 @@ pub fn push_uint(out: &mut String, mut v: u64) {
 }
 
 /// Appends the decimal digits of `v`.
-fn push_u128(out: &mut String, mut v: u128) {
+fn push_u128(out: &mut String, v: u128) {
+    const TEN_19: u128 = 10_000_000_000_000_000_000;
     // 128-bit division is slow: most values fit in 64 bits.
     if let Ok(small) = u64::try_from(v) {
         push_uint(out, small);
         return;
     }
-    let mut buf = [0u8; 40];
-    let mut i = buf.len();
-    loop {
-        i -= 1;
-        buf[i] = b'0' + (v % 10) as u8;
-        v /= 10;
-        if v == 0 {
-            break;
-        }
-    }
-    for &b in &buf[i..] {
-        out.push(char::from(b));
+    // High digits first, then the low 19 (< 10^19 < 2^64) padded with zeros.
+    push_u128(out, v / TEN_19);
+    let start = out.len();
+    push_uint(out, (v % TEN_19) as u64);
+    while out.len() - start < 19 {
+        out.insert(start, '0');
     }
 }
 
@@ -514,6 +509,27 @@ pub(crate) fn join_spec(geom: String, obj: String) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn wide_integers_print_as_to_string() {
+        let ten19 = 10_000_000_000_000_000_000u128;
+        for v in [
+            0,
+            9,
+            u128::from(u64::MAX),
+            u128::from(u64::MAX) + 1,
+            ten19 - 1,
+            ten19,
+            ten19 + 7,
+            ten19 * ten19,
+            ten19 * ten19 + 42,
+            u128::MAX,
+        ] {
+            let mut s = String::new();
+            push_u128(&mut s, v);
+            assert_eq!(s, v.to_string());
+        }
+    }
 
     #[test]
     fn number_format_matches_reference() {

@@ -7,12 +7,26 @@ use std::path::PathBuf;
 use backseat_helm::build::SplitMix64;
 use backseat_helm::ivp::{Domain, IvpFunction, Piece};
 
+/// The helm package's directory, read when the test runs (cargo sets
+/// `CARGO_MANIFEST_DIR` for it) so that a test binary reused from a build cache made in
+/// another checkout still looks in this one; the compile-time value is the fallback.
+pub fn package_dir() -> PathBuf {
+    std::env::var_os("CARGO_MANIFEST_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")))
+}
+
+/// `shared/` beside the workspace, or `$BACKSEAT_SHARED`.
+pub fn shared_path() -> PathBuf {
+    match std::env::var_os("BACKSEAT_SHARED") {
+        Some(d) => PathBuf::from(d),
+        None => package_dir().join("../../shared"),
+    }
+}
+
 /// `shared/` beside the workspace (or `$BACKSEAT_SHARED`), if it is there.
 pub fn shared_dir() -> Option<PathBuf> {
-    let dir = match std::env::var_os("BACKSEAT_SHARED") {
-        Some(d) => PathBuf::from(d),
-        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared"),
-    };
+    let dir = shared_path();
     dir.is_dir().then_some(dir)
 }
 

@@ -3,7 +3,7 @@
 //! comparison of the posts with `<name>.expected` (regenerate with `BLESS=1`).
 #![allow(dead_code)]
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use backseat_helm::engine::posts::value_text;
 use backseat_helm::engine::replay::{parse_script, run_script, ScriptEvent};
@@ -11,9 +11,13 @@ use backseat_helm::engine::{Helm, HelmConfig, Mail, Output};
 use backseat_helm::logic::Value;
 use backseat_helm::mission::parse_bhv_file;
 
-/// A file of `tests/data/engine/`.
+/// A file of `tests/data/engine/`. The package directory is read when the test runs
+/// (cargo sets `CARGO_MANIFEST_DIR`), so a binary from a build cache made in another
+/// checkout reads this checkout's files; the compile-time value is the fallback.
 pub fn data(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
+    std::env::var_os("CARGO_MANIFEST_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")))
         .join("tests/data/engine")
         .join(name)
 }
