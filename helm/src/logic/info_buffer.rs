@@ -7,7 +7,7 @@
 //! in arrival order. `updates` strings and spawn requests are read from the delta vectors,
 //! so each posting is seen in exactly one deciding iteration (§4.4, §7.1).
 //!
-//! Variables are kept in a hash map with a fixed hash (FNV-1a), since the helm looks
+//! Variables are kept in a hash map with a fixed hash (`rustc-hash`), since the helm looks
 //! them up by name dozens of times per iteration; nothing depends on the map's order
 //! ([`InfoBuffer::var_names`] sorts).
 //!
@@ -15,33 +15,9 @@
 //! time scale) with [`InfoBuffer::set_time`]; nothing here reads a clock.
 
 use super::{is_number, Value, VarLookup};
-use std::collections::HashMap;
-use std::hash::{BuildHasherDefault, Hasher};
+use rustc_hash::FxHashMap;
 
-/// FNV-1a: a fast, fixed (so deterministic) hash for the short variable names the
-/// buffer is looked up by many times per iteration. Nothing depends on the map's order.
-#[derive(Debug, Clone, Copy)]
-struct Fnv(u64);
-
-impl Default for Fnv {
-    fn default() -> Self {
-        Fnv(0xcbf2_9ce4_8422_2325)
-    }
-}
-
-impl Hasher for Fnv {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-
-    fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.0 = (self.0 ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
-        }
-    }
-}
-
-type VarMap = HashMap<String, Entry, BuildHasherDefault<Fnv>>;
+type VarMap = FxHashMap<String, Entry>;
 
 #[derive(Debug, Clone, Default, PartialEq)]
 struct Entry {
