@@ -17,7 +17,14 @@ fn ivp(c: &mut Criterion) {
     for config in configurations() {
         let name = config.name();
         group.bench_function(format!("build/{name}"), |b| {
-            b.iter(|| black_box(build_problem(&config, 0).expect("generator")))
+            // With the grids, as the reference's build includes its PDMap grid.
+            b.iter(|| {
+                let problem = build_problem(&config, 0).expect("generator");
+                for f in &problem.functions {
+                    black_box(f.grid());
+                }
+                black_box(problem)
+            })
         });
         let problem = build_problem(&config, 0).expect("generator");
         let refs: Vec<&IvpFunction> = problem.functions.iter().collect();

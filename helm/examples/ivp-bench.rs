@@ -4,6 +4,10 @@
 //!
 //! `cargo run --release -p backseat-helm --example ivp-bench [-- --problems P --reps R --only NAME]`
 //!
+//! "Build" includes each function's grid, as the reference's build includes its PDMap
+//! grid. (The helm builds a grid on first use, so a one-function solve never makes
+//! one; here every problem has several functions and each solve would.)
+//!
 //! When `shared/bench/REFERENCE.md` is beside the workspace (or under
 //! `$BACKSEAT_SHARED`), a second table puts our medians next to the reference's.
 
@@ -80,6 +84,9 @@ fn main() {
             for _ in 0..reps {
                 let t = Instant::now();
                 let problem = build_problem(&config, p).expect("generator");
+                for f in &problem.functions {
+                    std::hint::black_box(f.grid());
+                }
                 b.push(t.elapsed().as_secs_f64() * 1e6);
                 let refs: Vec<&IvpFunction> = problem.functions.iter().collect();
                 let t = Instant::now();
