@@ -259,6 +259,22 @@ pub enum CliError {
     Helm(#[from] backseat_helm::engine::Error),
 }
 
+/// An error and its causes on one line, `outer: cause: root`, leaving out a cause whose
+/// text the line already holds (our messages often quote their source).
+pub fn error_report(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut text = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        let t = c.to_string();
+        if !text.contains(&t) {
+            text.push_str(": ");
+            text.push_str(&t);
+        }
+        cause = c.source();
+    }
+    text
+}
+
 /// The helm `backseat sim` uses: the helm engine.
 pub fn sim_helm() -> crate::sim::HelmFactory {
     crate::sim::engine_helm::engine_helm()
@@ -579,6 +595,16 @@ pub async fn execute(cli: Cli, shutdown: impl Future<Output = ()>) -> Result<(),
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn error_report_is_one_line_without_repeats() {
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "no such file");
+        let e = super::CliError::Io(io);
+        assert_eq!(super::error_report(&e), "MOOS server: no such file");
+        let bad: Result<f64, _> = "x".parse::<f64>();
+        let e = super::CliError::Usage(format!("--warp: {}", bad.unwrap_err()));
+        assert_eq!(super::error_report(&e), "--warp: invalid float literal");
+    }
+
     use super::*;
 
     #[tokio::test]

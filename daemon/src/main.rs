@@ -14,7 +14,7 @@ use tracing_subscriber::EnvFilter;
 static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 #[tokio::main]
-async fn main() -> anyhow::Result<()> {
+async fn main() -> std::process::ExitCode {
     let cli = backseat::cli::Cli::parse();
     tracing_subscriber::fmt()
         .with_env_filter(
@@ -28,6 +28,12 @@ async fn main() -> anyhow::Result<()> {
             std::future::pending::<()>().await;
         }
     };
-    backseat::cli::execute(cli, shutdown).await?;
-    Ok(())
+    match backseat::cli::execute(cli, shutdown).await {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            // One line naming the file or field at fault, whatever RUST_BACKTRACE says.
+            eprintln!("error: {}", backseat::cli::error_report(&e));
+            std::process::ExitCode::FAILURE
+        }
+    }
 }
