@@ -71,6 +71,51 @@ fn post(client: &Client, name: &str, value: Value, aux: &str, now: Timestamp) {
     }
 }
 
+/// What every app on a bus client has: its process name, the client, its tick period
+/// and the buffer its mail is drained into (kept from tick to tick).
+pub struct AppIo {
+    name: String,
+    client: Client,
+    period: Duration,
+    mail: Vec<Arc<Var>>,
+}
+
+impl AppIo {
+    /// `name` on `client`, ticking every `period`, subscribed to every write of `vars`.
+    pub fn new<S: AsRef<str>>(
+        name: &str,
+        client: Client,
+        period: Duration,
+        vars: impl IntoIterator<Item = S>,
+    ) -> Self {
+        for v in vars {
+            client.subscribe(v.as_ref(), Duration::ZERO);
+        }
+        AppIo {
+            name: name.to_string(),
+            client,
+            period,
+            mail: Vec::new(),
+        }
+    }
+
+    /// The process name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The tick period.
+    pub fn period(&self) -> Duration {
+        self.period
+    }
+
+    /// Takes the mail queued since the last call, in arrival order.
+    fn drain(&mut self) -> &[Arc<Var>] {
+        drain(&self.client, &mut self.mail);
+        &self.mail
+    }
+}
+
 /// The variables uSimMarineV22 reads.
 pub const SIM_INPUTS: &[&str] = &[
     "DESIRED_THRUST",
@@ -99,12 +144,9 @@ pub const SIM_INPUTS: &[&str] = &[
 
 /// The vehicle simulator app.
 pub struct SimApp {
-    name: String,
-    client: Client,
+    io: AppIo,
     model: VehicleModel,
     pid: Option<MarinePid>,
-    period: Duration,
-    mail: Vec<Arc<Var>>,
     /// `(prefix, names, ground-truth names)`, rebuilt if the model's prefix changes.
     names: Option<(String, NavNames, NavNames)>,
 }
@@ -119,21 +161,12 @@ impl SimApp {
         pid: Option<MarinePid>,
         period: Duration,
     ) -> Self {
-        for v in SIM_INPUTS {
-            client.subscribe(v, Duration::ZERO);
-        }
-        if let Some(p) = &pid {
-            for v in p.subscriptions() {
-                client.subscribe(v, Duration::ZERO);
-            }
-        }
+        let pid_inputs = pid.iter().flat_map(|p| p.subscriptions());
+        let vars = SIM_INPUTS.iter().copied().chain(pid_inputs);
         SimApp {
-            name: name.to_string(),
-            client,
+            io: AppIo::new(name, client, period, vars),
             model,
             pid,
-            period,
-            mail: Vec::new(),
             names: None,
         }
     }
@@ -146,15 +179,14 @@ impl SimApp {
 
 impl App for SimApp {
     fn name(&self) -> &str {
-        &self.name
+        self.io.name()
     }
     fn period(&self) -> Duration {
-        self.period
+        self.io.period()
     }
     fn tick(&mut self, now: Timestamp) {
         let t = now.as_secs_f64();
-        drain(&self.client, &mut self.mail);
-        for m in &self.mail {
+        for m in self.io.drain() {
             let Some(v) = mail_value(&m.value) else {
                 continue;
             };
@@ -208,46 +240,36 @@ impl App for SimApp {
                 batch.push(Var::new(name, Value::Double(v), "", now));
             }
         }
-        post_many(&self.client, batch);
+        post_many(&self.io.client, batch);
     }
 }
 
 /// The marine PID app.
 pub struct PidApp {
-    name: String,
-    client: Client,
+    io: AppIo,
     pid: MarinePid,
-    period: Duration,
-    mail: Vec<Arc<Var>>,
 }
 
 impl PidApp {
     /// A PID app over `pid`.
     pub fn new(name: &str, client: Client, pid: MarinePid, period: Duration) -> Self {
-        for v in pid.subscriptions() {
-            client.subscribe(v, Duration::ZERO);
-        }
         PidApp {
-            name: name.to_string(),
-            client,
+            io: AppIo::new(name, client, period, pid.subscriptions()),
             pid,
-            period,
-            mail: Vec::new(),
         }
     }
 }
 
 impl App for PidApp {
     fn name(&self) -> &str {
-        &self.name
+        self.io.name()
     }
     fn period(&self) -> Duration {
-        self.period
+        self.io.period()
     }
     fn tick(&mut self, now: Timestamp) {
         let t = now.as_secs_f64();
-        drain(&self.client, &mut self.mail);
-        for m in &self.mail {
+        for m in self.io.drain() {
             if let Some(input) = mail_value(&m.value).and_then(|v| PidInput::from_var(&m.name, v)) {
                 self.pid.on_mail(t, m.time.as_secs_f64(), input);
             }
@@ -260,51 +282,41 @@ impl App for PidApp {
             };
             Var::new(p.name, value, "", now)
         });
-        post_many(&self.client, batch);
+        post_many(&self.io.client, batch);
     }
 }
 
 /// The node reporter app.
 pub struct NodeReporterApp {
-    name: String,
-    client: Client,
+    io: AppIo,
     core: NodeReporter,
-    period: Duration,
-    mail: Vec<Arc<Var>>,
 }
 
 impl NodeReporterApp {
     /// A reporter app over `core`.
     pub fn new(name: &str, client: Client, core: NodeReporter, period: Duration) -> Self {
-        for v in core.subscriptions() {
-            client.subscribe(&v, Duration::ZERO);
-        }
         NodeReporterApp {
-            name: name.to_string(),
-            client,
+            io: AppIo::new(name, client, period, core.subscriptions()),
             core,
-            period,
-            mail: Vec::new(),
         }
     }
 }
 
 impl App for NodeReporterApp {
     fn name(&self) -> &str {
-        &self.name
+        self.io.name()
     }
     fn period(&self) -> Duration {
-        self.period
+        self.io.period()
     }
     fn tick(&mut self, now: Timestamp) {
-        drain(&self.client, &mut self.mail);
-        for m in &self.mail {
+        for m in self.io.drain() {
             if let Some(v) = mail_value(&m.value) {
                 self.core.on_mail(&m.name, v);
             }
         }
         for (var, report) in self.core.iterate(now.as_secs_f64()) {
-            post(&self.client, &var, Value::String(report), "", now);
+            post(&self.io.client, &var, Value::String(report), "", now);
         }
     }
 }
@@ -340,12 +352,9 @@ pub fn helm_value(v: &Value) -> Option<HValue> {
 
 /// pHelmIvP on the bus, over a [`HelmCore`].
 pub struct HelmApp {
-    name: String,
-    client: Client,
+    io: AppIo,
     core: Box<dyn HelmCore>,
-    period: Duration,
     subscribed: BTreeSet<String>,
-    mail: Vec<Arc<Var>>,
     ticks: u64,
 }
 
@@ -353,12 +362,9 @@ impl HelmApp {
     /// A helm app (process name usually `pHelmIvP`).
     pub fn new(name: &str, client: Client, core: Box<dyn HelmCore>, period: Duration) -> Self {
         let mut app = HelmApp {
-            name: name.to_string(),
-            client,
+            io: AppIo::new(name, client, period, [] as [&str; 0]),
             core,
-            period,
             subscribed: BTreeSet::new(),
-            mail: Vec::new(),
             ticks: 0,
         };
         app.update_subscriptions();
@@ -371,7 +377,7 @@ impl HelmApp {
             return;
         }
         for v in want.difference(&self.subscribed) {
-            self.client.subscribe(v, Duration::ZERO);
+            self.io.client.subscribe(v, Duration::ZERO);
         }
         self.subscribed = want;
     }
@@ -379,14 +385,13 @@ impl HelmApp {
 
 impl App for HelmApp {
     fn name(&self) -> &str {
-        &self.name
+        self.io.name()
     }
     fn period(&self) -> Duration {
-        self.period
+        self.io.period()
     }
     fn tick(&mut self, now: Timestamp) {
-        drain(&self.client, &mut self.mail);
-        let posts = self.core.tick(now.as_secs_f64(), &self.mail);
+        let posts = self.core.tick(now.as_secs_f64(), self.io.drain());
         let batch = posts.into_iter().map(|p| {
             let value = match p.value {
                 HValue::Double(d) => Value::Double(d),
@@ -396,7 +401,7 @@ impl App for HelmApp {
             v.source_aux = p.src_aux;
             v
         });
-        post_many(&self.client, batch);
+        post_many(&self.io.client, batch);
         // New registrations (behaviours' variables) are picked up on the first ticks,
         // then every 4th tick: asking the helm costs a set build per call.
         self.ticks += 1;
@@ -585,9 +590,7 @@ pub enum TimerScriptError {
 /// (at once without one) and posts each event when its time is reached. Not built:
 /// resets, random variables and time warps of the script.
 pub struct TimerScriptApp {
-    name: String,
-    client: Client,
-    period: Duration,
+    io: AppIo,
     events: Vec<TimerEvent>,
     condition: Option<Condition>,
     delay_start: f64,
@@ -595,7 +598,6 @@ pub struct TimerScriptApp {
     vars: VarTable,
     started_at: Option<f64>,
     next: usize,
-    mail: Vec<Arc<Var>>,
 }
 
 impl TimerScriptApp {
@@ -632,15 +634,9 @@ impl TimerScriptApp {
             }
         }
         events.sort_by(|a: &TimerEvent, b| a.time.total_cmp(&b.time));
-        if let Some(c) = &condition {
-            for v in c.vars() {
-                client.subscribe(&v, Duration::ZERO);
-            }
-        }
+        let vars = condition.iter().flat_map(|c| c.vars());
         Ok(TimerScriptApp {
-            name: name.to_string(),
-            client,
-            period,
+            io: AppIo::new(name, client, period, vars),
             events,
             condition,
             delay_start,
@@ -648,7 +644,6 @@ impl TimerScriptApp {
             vars: VarTable::default(),
             started_at: None,
             next: 0,
-            mail: Vec::new(),
         })
     }
 
@@ -698,15 +693,14 @@ fn parse_event(spec: &str) -> Result<TimerEvent, TimerScriptError> {
 
 impl App for TimerScriptApp {
     fn name(&self) -> &str {
-        &self.name
+        self.io.name()
     }
     fn period(&self) -> Duration {
-        self.period
+        self.io.period()
     }
     fn tick(&mut self, now: Timestamp) {
         let t = now.as_secs_f64();
-        drain(&self.client, &mut self.mail);
-        for m in &self.mail {
+        for m in self.io.drain() {
             self.vars.set(&m.name, &m.value);
         }
         if self.paused {
@@ -730,7 +724,7 @@ impl App for TimerScriptApp {
                 HValue::Double(d) => Value::Double(*d),
                 HValue::Str(s) => Value::String(s.clone()),
             };
-            post(&self.client, &e.var, value, "", now);
+            post(&self.io.client, &e.var, value, "", now);
             self.next += 1;
         }
     }
