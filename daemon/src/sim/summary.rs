@@ -34,8 +34,8 @@ pub struct VehicleRecord {
     pub mission: Vec<Change>,
     /// `BHV_ERROR` posts.
     pub bhv_errors: Vec<Change>,
-    /// `BHV_WARNING` posts (distinct texts).
-    pub bhv_warnings: Vec<String>,
+    /// `BHV_WARNING` posts: distinct texts with the time each was first posted.
+    pub bhv_warnings: Vec<(f64, String)>,
     /// Highest `IVPHELM_ITER` seen.
     pub helm_iterations: u64,
     /// Track: `(t, x, y)` at each nav post where the vehicle moved ≥ 0.25 m (and the last).
@@ -162,8 +162,8 @@ impl VehicleRecord {
             "BHV_ERROR" => self.bhv_errors.push((t, text(&v.value))),
             "BHV_WARNING" => {
                 let s = text(&v.value);
-                if !self.bhv_warnings.contains(&s) {
-                    self.bhv_warnings.push(s);
+                if !self.bhv_warnings.iter().any(|(_, w)| *w == s) {
+                    self.bhv_warnings.push((t, s));
                 }
             }
             name if name.starts_with("VIEW_") => {
@@ -310,8 +310,11 @@ impl fmt::Display for Summary {
                     v.bhv_errors[0].1
                 )?;
             }
-            if !v.bhv_warnings.is_empty() {
-                writeln!(f, "    BHV_WARNING      {}", v.bhv_warnings.join(" | "))?;
+            // With the time: a warning at the helm's first iterations is often a
+            // behaviour's start-up report (the reference's waypoint posts one from its
+            // constructor, before its points are set), not a problem of the run.
+            for (t, w) in &v.bhv_warnings {
+                writeln!(f, "    BHV_WARNING      at {t:.1} s: {w}")?;
             }
         }
         if let Some((a, b, d, t)) = &self.closest {
