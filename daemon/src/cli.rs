@@ -478,6 +478,22 @@ fn run_check(args: CheckArgs) -> Result<(), CliError> {
                     b.params.len()
                 );
             }
+            // The helm's behaviour files, beside the .moos as pHelmIvP reads them.
+            let dir = args.file.parent().unwrap_or(std::path::Path::new("."));
+            for b in m
+                .blocks
+                .iter()
+                .filter(|b| b.name.eq_ignore_ascii_case("pHelmIvP"))
+            {
+                for f in b.values("behaviors") {
+                    if f.contains("$(") || f.contains("%(") {
+                        println!("  {f}: not checked (nsplug macros; run `backseat nsplug` first)");
+                        continue;
+                    }
+                    let s = backseat_helm::mission::check_bhv_file(&dir.join(f.trim()))?;
+                    print!("{s}");
+                }
+            }
         }
         "toml" => {
             let cfg = RawConfig::load(&args.file)?.validate()?;
@@ -763,6 +779,21 @@ mod tests {
             "Community = abe\nsim = yes\n"
         );
         run_check(CheckArgs { file: out }).unwrap();
+        // A helm block's behaviour file is checked too, relative to the .moos.
+        let moos = d.join("m.moos");
+        std::fs::write(
+            &moos,
+            "ProcessConfig = pHelmIvP\n{\n behaviors = t.bhv\n}\n",
+        )
+        .unwrap();
+        run_check(CheckArgs { file: moos.clone() }).unwrap();
+        std::fs::write(
+            &moos,
+            "ProcessConfig = pHelmIvP\n{\n behaviors = gone.bhv\n}\n",
+        )
+        .unwrap();
+        let e = run_check(CheckArgs { file: moos }).unwrap_err();
+        assert!(error_report(&e).contains("gone.bhv"), "{e}");
         std::fs::remove_dir_all(&d).unwrap();
     }
 }
