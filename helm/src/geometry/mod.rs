@@ -292,32 +292,20 @@ impl<'a> Iterator for SplitTop<'a> {
         let rest = &self.s[start..];
         let mut depth: usize = 0;
         let mut quoted = false;
-        if self.sep.is_ascii() {
-            // Every character that matters is ASCII, and no byte of a multi-byte
-            // character is: scanning bytes finds the same split points.
-            let sep = self.sep as u8;
-            for (i, &b) in rest.as_bytes().iter().enumerate() {
-                match b {
-                    b'"' => quoted = !quoted,
-                    b'{' if !quoted => depth += 1,
-                    b'}' if !quoted => depth = depth.saturating_sub(1),
-                    b if b == sep && !quoted && depth == 0 => {
-                        self.start = Some(start + i + 1);
-                        return Some((start, &rest[..i]));
-                    }
-                    _ => {}
-                }
-            }
-            self.start = None;
-            return Some((start, rest));
-        }
-        for (i, c) in rest.char_indices() {
-            match c {
-                '"' => quoted = !quoted,
-                '{' if !quoted => depth += 1,
-                '}' if !quoted => depth = depth.saturating_sub(1),
-                c if c == self.sep && !quoted && depth == 0 => {
-                    self.start = Some(start + i + c.len_utf8());
+        // Bytes, not chars: the quote and braces are ASCII, and no byte of a multi-byte
+        // character equals an ASCII one or a character's first byte (UTF-8 is
+        // self-synchronising), so matching the separator's encoding where its first
+        // byte appears finds the same split points as comparing characters.
+        let mut buf = [0u8; 4];
+        let sep = self.sep.encode_utf8(&mut buf).as_bytes();
+        let bytes = rest.as_bytes();
+        for (i, &b) in bytes.iter().enumerate() {
+            match b {
+                b'"' => quoted = !quoted,
+                b'{' if !quoted => depth += 1,
+                b'}' if !quoted => depth = depth.saturating_sub(1),
+                _ if b == sep[0] && !quoted && depth == 0 && bytes[i..].starts_with(sep) => {
+                    self.start = Some(start + i + sep.len());
                     return Some((start, &rest[..i]));
                 }
                 _ => {}
