@@ -33,6 +33,12 @@ impl FlatPieces {
         self.coefs.clear();
     }
 
+    /// Fails as [`IvpFunction::from_flat`](crate::ivp::IvpFunction::from_flat) would
+    /// on a piece outside `domain`.
+    pub(crate) fn check_in(&self, domain: &crate::ivp::Domain) -> Result<(), crate::ivp::IvpError> {
+        crate::ivp::check_piece_bounds(domain, &self.bounds)
+    }
+
     /// Makes room for `n` more pieces.
     pub(crate) fn reserve(&mut self, n: usize) {
         self.bounds.reserve(n * 2 * self.dim);

@@ -166,27 +166,8 @@ impl ZaicPeak {
         if ix >= self.points {
             return c.minutil;
         }
-        let sd = if c.peakwidth <= 0.0 {
-            0.0
-        } else {
-            c.summitdelta
-        };
         let v = f64::from(ix) * self.delta + self.low;
-        let dist = self.summit_distance(c.summit, v);
-        let val = if dist <= c.peakwidth {
-            if sd <= 0.0 {
-                c.maxutil
-            } else {
-                c.maxutil - (sd / c.peakwidth) * dist
-            }
-        } else if dist <= c.peakwidth + c.basewidth {
-            let edge = c.maxutil - sd;
-            let slope = (edge - c.minutil) / c.basewidth;
-            edge - slope * (dist - c.peakwidth)
-        } else {
-            c.minutil
-        };
-        val.min(c.maxutil)
+        self.eval_prepared(&Prepared::new(c), v)
     }
 
     /// The combined utility at index `ix`: the max over components (`max = true`) or
@@ -217,9 +198,9 @@ impl ZaicPeak {
     }
 
     /// [`values`](Self::values) into `vals` (cleared first), reusing its storage.
-    /// Up to `FAST_COMPONENTS` (4) components, the per-component constants
-    /// [`eval_component`](Self::eval_component) derives are computed once instead of
-    /// at every index; the arithmetic per index is the same, so are the values.
+    /// Up to `FAST_COMPONENTS` (4) components, the per-component constants are
+    /// prepared once instead of at every index; the arithmetic per index is the same,
+    /// so are the values.
     pub fn values_into(&self, max: bool, vals: &mut Vec<f64>) {
         vals.clear();
         let n = self.components.len();
@@ -252,8 +233,8 @@ impl ZaicPeak {
         }
     }
 
-    /// [`eval_component`](Self::eval_component) at native value `v` (an in-domain
-    /// index's value) with the component's constants prepared.
+    /// A component's utility at native value `v` (an in-domain index's value), from its
+    /// prepared constants: what [`eval_component`](Self::eval_component) computes.
     #[inline]
     fn eval_prepared(&self, p: &Prepared, v: f64) -> f64 {
         let c = &p.c;
@@ -363,24 +344,13 @@ impl ZaicPeak {
     ) -> Result<(), BuildError> {
         segs.clear();
         self.extract_segments_with(max, vals, segs)?;
-        // The checks `IvpFunction::new` makes of one-dimensional pieces.
-        let top = self.domain.dim(0).max_index();
-        for (i, s) in segs.iter().enumerate() {
-            if s.lo > s.hi || s.hi > top {
-                return Err(crate::ivp::IvpError::PieceOutOfDomain {
-                    piece: i,
-                    dim: self.domain.dim(0).name().to_string(),
-                    lo: s.lo,
-                    hi: s.hi,
-                }
-                .into());
-            }
-        }
         out.reset(1);
         out.reserve(segs.len());
         for s in segs.iter() {
             out.push(&[s.lo], &[s.hi], &[s.slope], s.intercept);
         }
+        // The check making a function of them would make.
+        out.check_in(&self.domain)?;
         Ok(())
     }
 
@@ -397,8 +367,8 @@ impl ZaicPeak {
 /// one index at a time by [`ZaicPeak::eval_point`]).
 const FAST_COMPONENTS: usize = 4;
 
-/// A component with the constants [`ZaicPeak::eval_component`] derives from it,
-/// computed by the same expressions.
+/// A component with the constants its utility is computed from (see
+/// [`ZaicPeak::eval_component`]).
 #[derive(Debug, Clone, Copy, Default)]
 struct Prepared {
     c: PeakComponent,

@@ -45,6 +45,28 @@ pub struct IvpFunction {
     piece_max: Vec<f64>,
 }
 
+/// Checks that every piece of flat `bounds` (per piece `lo[0..dim]` then `hi[0..dim]`,
+/// `dim` the domain's size) lies inside `domain` with `lo ≤ hi`: the check
+/// [`IvpFunction::from_flat`] makes, for builders that hold pieces before making a
+/// function of them.
+pub(crate) fn check_piece_bounds(domain: &Domain, bounds: &[u32]) -> Result<(), IvpError> {
+    let dim = domain.len();
+    for (i, b) in bounds.chunks_exact(2 * dim.max(1)).enumerate() {
+        for d in 0..dim {
+            let (lo, hi) = (b[d], b[dim + d]);
+            if lo > hi || hi > domain.dim(d).max_index() {
+                return Err(IvpError::PieceOutOfDomain {
+                    piece: i,
+                    dim: domain.dim(d).name().to_string(),
+                    lo,
+                    hi,
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
 impl IvpFunction {
     /// A function from its pieces, which should partition the domain (every point in
     /// exactly one piece; see [`check_partition`](Self::check_partition)). The
@@ -86,20 +108,7 @@ impl IvpFunction {
                 expected: dim,
             });
         }
-        for i in 0..n {
-            let b = &bounds[i * 2 * dim..(i + 1) * 2 * dim];
-            for d in 0..dim {
-                let (lo, hi) = (b[d], b[dim + d]);
-                if lo > hi || hi > domain.dim(d).max_index() {
-                    return Err(IvpError::PieceOutOfDomain {
-                        piece: i,
-                        dim: domain.dim(d).name().to_string(),
-                        lo,
-                        hi,
-                    });
-                }
-            }
-        }
+        check_piece_bounds(&domain, &bounds)?;
         let mut f = IvpFunction {
             domain,
             bounds,

@@ -12,6 +12,7 @@ mod grid;
 mod piece;
 
 pub use domain::{Dim, DimSpec, Domain, Snap};
+pub(crate) use function::check_piece_bounds;
 pub use function::IvpFunction;
 pub use grid::Grid;
 pub use piece::{Piece, PieceRef};
