@@ -4,16 +4,14 @@
 //! `basewidth` 100, `summitdelta` 50, utilities 0..100; pwt = priority. Default
 //! `duration` 0 (quirk §14.3). `depth_mismatch_var` receives |depth − NAV_DEPTH|.
 
-use super::{parse_num, zaic_peak, Behavior, BehaviorCore, BhvCtx};
+use super::{parse_num, Behavior, BehaviorCore, BhvCtx, PeakShape};
 use crate::ivp::IvpFunction;
 
 /// BHV_ConstantDepth.
 #[derive(Debug, Clone)]
 pub struct ConstantDepth {
     depth: f64,
-    peakwidth: f64,
-    basewidth: f64,
-    summitdelta: f64,
+    shape: PeakShape,
     mismatch_var: Option<String>,
 }
 
@@ -22,9 +20,11 @@ impl ConstantDepth {
     pub fn new() -> Self {
         ConstantDepth {
             depth: 0.0,
-            peakwidth: 3.0,
-            basewidth: 100.0,
-            summitdelta: 50.0,
+            shape: PeakShape {
+                peakwidth: 3.0,
+                basewidth: 100.0,
+                summitdelta: 50.0,
+            },
             mismatch_var: None,
         }
     }
@@ -53,13 +53,10 @@ impl Behavior for ConstantDepth {
         let n = parse_num(value);
         match (param, n) {
             ("depth", Some(v)) => self.depth = v.max(0.0),
-            ("peakwidth", Some(v)) => self.peakwidth = v.max(0.0),
-            ("basewidth", Some(v)) => self.basewidth = v.max(0.0),
-            ("summitdelta", Some(v)) => self.summitdelta = v.clamp(0.0, 100.0),
             ("depth_mismatch_var", _) if !value.trim().is_empty() => {
                 self.mismatch_var = Some(value.trim().to_string())
             }
-            _ => return false,
+            _ => return self.shape.set_param(param, n),
         }
         true
     }
@@ -74,19 +71,7 @@ impl Behavior for ConstantDepth {
                 core.post(&var, (self.depth - v).abs());
             }
         }
-        let mut f = zaic_peak(
-            &core.domain,
-            "depth",
-            self.depth,
-            self.peakwidth,
-            self.basewidth,
-            self.summitdelta,
-            0.0,
-            100.0,
-            false,
-        )?;
-        f.set_pwt(core.pwt);
-        Some(f)
+        self.shape.objective(core, "depth", self.depth, false)
     }
     fn macro_value(&self, name: &str) -> Option<String> {
         (name == "DEPTH").then(|| crate::logic::format_double(self.depth))

@@ -6,16 +6,14 @@
 //! ≥ 0 the behaviour completes once |heading error| < thresh. `heading_mismatch_var`
 //! receives the absolute heading error each running iteration.
 
-use super::{parse_num, zaic_peak, Behavior, BehaviorCore, BhvCtx};
+use super::{parse_num, Behavior, BehaviorCore, BhvCtx, PeakShape};
 use crate::ivp::{IvpFunction, Snap};
 
 /// BHV_ConstantHeading.
 #[derive(Debug, Clone)]
 pub struct ConstantHeading {
     heading: f64,
-    peakwidth: f64,
-    basewidth: f64,
-    summitdelta: f64,
+    shape: PeakShape,
     complete_thresh: f64,
     mismatch_var: Option<String>,
 }
@@ -25,9 +23,11 @@ impl ConstantHeading {
     pub fn new() -> Self {
         ConstantHeading {
             heading: 0.0,
-            peakwidth: 10.0,
-            basewidth: 170.0,
-            summitdelta: 25.0,
+            shape: PeakShape {
+                peakwidth: 10.0,
+                basewidth: 170.0,
+                summitdelta: 25.0,
+            },
             complete_thresh: -1.0,
             mismatch_var: None,
         }
@@ -73,14 +73,11 @@ impl Behavior for ConstantHeading {
                     None => v,
                 };
             }
-            ("peakwidth", Some(v)) => self.peakwidth = v.max(0.0),
-            ("basewidth", Some(v)) => self.basewidth = v.max(0.0),
-            ("summitdelta", Some(v)) => self.summitdelta = v.clamp(0.0, 100.0),
             ("complete_thresh", Some(v)) => self.complete_thresh = v,
             ("heading_mismatch_var", _) if !value.trim().is_empty() => {
                 self.mismatch_var = Some(value.trim().to_string())
             }
-            _ => return false,
+            _ => return self.shape.set_param(param, n),
         }
         true
     }
@@ -97,19 +94,7 @@ impl Behavior for ConstantHeading {
                 return None;
             }
         }
-        let mut f = zaic_peak(
-            &core.domain,
-            "course",
-            self.heading,
-            self.peakwidth,
-            self.basewidth,
-            self.summitdelta,
-            0.0,
-            100.0,
-            true,
-        )?;
-        f.set_pwt(core.pwt);
-        Some(f)
+        self.shape.objective(core, "course", self.heading, true)
     }
     fn macro_value(&self, name: &str) -> Option<String> {
         (name == "HEADING").then(|| crate::logic::format_double(self.heading))

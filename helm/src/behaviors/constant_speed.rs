@@ -6,16 +6,14 @@
 //! `duration` it completes on its first running iteration. `speed_mismatch_var` names a
 //! variable that receives |speed − NAV_SPEED| every running iteration.
 
-use super::{parse_num, zaic_peak, Behavior, BehaviorCore, BhvCtx};
+use super::{parse_num, Behavior, BehaviorCore, BhvCtx, PeakShape};
 use crate::ivp::IvpFunction;
 
 /// BHV_ConstantSpeed.
 #[derive(Debug, Clone)]
 pub struct ConstantSpeed {
     speed: f64,
-    peakwidth: f64,
-    basewidth: f64,
-    summitdelta: f64,
+    shape: PeakShape,
     mismatch_var: Option<String>,
 }
 
@@ -24,9 +22,11 @@ impl ConstantSpeed {
     pub fn new() -> Self {
         ConstantSpeed {
             speed: 0.0,
-            peakwidth: 0.0,
-            basewidth: 0.2,
-            summitdelta: 0.0,
+            shape: PeakShape {
+                peakwidth: 0.0,
+                basewidth: 0.2,
+                summitdelta: 0.0,
+            },
             mismatch_var: None,
         }
     }
@@ -58,13 +58,10 @@ impl Behavior for ConstantSpeed {
                 let max = core.domain.get("speed").map(|d| d.high()).unwrap_or(v);
                 self.speed = v.max(0.0).min(max);
             }
-            ("peakwidth", Some(v)) => self.peakwidth = v.max(0.0),
-            ("basewidth", Some(v)) => self.basewidth = v.max(0.0),
-            ("summitdelta", Some(v)) => self.summitdelta = v.clamp(0.0, 100.0),
             ("speed_mismatch_var", _) if !value.trim().is_empty() => {
                 self.mismatch_var = Some(value.trim().to_string())
             }
-            _ => return false,
+            _ => return self.shape.set_param(param, n),
         }
         true
     }
@@ -75,19 +72,7 @@ impl Behavior for ConstantSpeed {
                 core.post(&var, (self.speed - v).abs());
             }
         }
-        let mut f = zaic_peak(
-            &core.domain,
-            "speed",
-            self.speed,
-            self.peakwidth,
-            self.basewidth,
-            self.summitdelta,
-            0.0,
-            100.0,
-            false,
-        )?;
-        f.set_pwt(core.pwt);
-        Some(f)
+        self.shape.objective(core, "speed", self.speed, false)
     }
     fn macro_value(&self, name: &str) -> Option<String> {
         (name == "SPEED").then(|| crate::logic::format_double(self.speed))

@@ -626,6 +626,56 @@ pub fn zaic_peak(
     z.extract(true).ok()
 }
 
+/// The ZAIC_PEAK shape of the Constant* behaviours (§8.4): `peakwidth`, `basewidth`
+/// and `summitdelta`, with their parameter rules, and the objective built from them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PeakShape {
+    /// Half-width of the plateau around the summit.
+    pub peakwidth: f64,
+    /// Width of the slope from the plateau's edge to the minimum.
+    pub basewidth: f64,
+    /// Utility drop across the plateau (0..100).
+    pub summitdelta: f64,
+}
+
+impl PeakShape {
+    /// Sets `peakwidth`/`basewidth` (negative → 0) or `summitdelta` (clamped to
+    /// 0..100) from the number `n`; `false` for any other parameter or no number.
+    pub fn set_param(&mut self, param: &str, n: Option<f64>) -> bool {
+        match (param, n) {
+            ("peakwidth", Some(v)) => self.peakwidth = v.max(0.0),
+            ("basewidth", Some(v)) => self.basewidth = v.max(0.0),
+            ("summitdelta", Some(v)) => self.summitdelta = v.clamp(0.0, 100.0),
+            _ => return false,
+        }
+        true
+    }
+
+    /// The objective over `var` peaking at `summit` (utilities 0..100, `wrap` for
+    /// course), with the behaviour's priority weight.
+    pub fn objective(
+        &self,
+        core: &BehaviorCore,
+        var: &str,
+        summit: f64,
+        wrap: bool,
+    ) -> Option<IvpFunction> {
+        let mut f = zaic_peak(
+            &core.domain,
+            var,
+            summit,
+            self.peakwidth,
+            self.basewidth,
+            self.summitdelta,
+            0.0,
+            100.0,
+            wrap,
+        )?;
+        f.set_pwt(core.pwt);
+        Some(f)
+    }
+}
+
 impl From<f64> for Value {
     fn from(d: f64) -> Value {
         Value::Double(d)
