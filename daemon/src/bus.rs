@@ -28,8 +28,6 @@
 //! used from any tokio task or thread; receiving is async (`tokio::sync::Notify`).
 
 use std::collections::{BTreeMap, BTreeSet, HashMap, VecDeque};
-
-use rustc_hash::FxHashMap;
 use std::fmt;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
@@ -37,6 +35,7 @@ use std::time::Duration;
 
 use backseat_protocols::moos::WildcardSpec;
 use bytes::Bytes;
+use rustc_hash::FxHashMap;
 use thiserror::Error;
 use tokio::sync::Notify;
 

@@ -611,17 +611,17 @@ pub async fn execute(cli: Cli, shutdown: impl Future<Output = ()>) -> Result<(),
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
     #[test]
     fn error_report_is_one_line_without_repeats() {
         let io = std::io::Error::new(std::io::ErrorKind::NotFound, "no such file");
-        let e = super::CliError::Io(io);
-        assert_eq!(super::error_report(&e), "MOOS server: no such file");
+        let e = CliError::Io(io);
+        assert_eq!(error_report(&e), "MOOS server: no such file");
         let bad: Result<f64, _> = "x".parse::<f64>();
-        let e = super::CliError::Usage(format!("--warp: {}", bad.unwrap_err()));
-        assert_eq!(super::error_report(&e), "--warp: invalid float literal");
+        let e = CliError::Usage(format!("--warp: {}", bad.unwrap_err()));
+        assert_eq!(error_report(&e), "--warp: invalid float literal");
     }
-
-    use super::*;
 
     #[tokio::test]
     async fn run_serves_and_stops_on_shutdown() {

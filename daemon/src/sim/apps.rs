@@ -51,11 +51,6 @@ fn mail_value(v: &Value) -> Option<MailValue<'_>> {
     }
 }
 
-fn drain(client: &Client, buf: &mut Vec<Arc<Var>>) {
-    buf.clear();
-    client.try_recv_many(buf, usize::MAX);
-}
-
 /// Publishes a batch as `client`, logging (not failing on) rejected writes.
 fn post_many(client: &Client, batch: impl IntoIterator<Item = Var>) {
     for e in client.publish_many(batch) {
@@ -111,7 +106,8 @@ impl AppIo {
 
     /// Takes the mail queued since the last call, in arrival order.
     fn drain(&mut self) -> &[Arc<Var>] {
-        drain(&self.client, &mut self.mail);
+        self.mail.clear();
+        self.client.try_recv_many(&mut self.mail, usize::MAX);
         &self.mail
     }
 }
@@ -147,8 +143,10 @@ pub struct SimApp {
     io: AppIo,
     model: VehicleModel,
     pid: Option<MarinePid>,
-    /// `(prefix, names, ground-truth names)`, rebuilt if the model's prefix changes.
-    names: Option<(String, NavNames, NavNames)>,
+    /// The posted names of the model's prefix and of its ground truth (`<P>_GT`); the
+    /// prefix is fixed when the model is built.
+    names: NavNames,
+    gt_names: NavNames,
 }
 
 impl SimApp {
@@ -163,11 +161,13 @@ impl SimApp {
     ) -> Self {
         let pid_inputs = pid.iter().flat_map(|p| p.subscriptions());
         let vars = SIM_INPUTS.iter().copied().chain(pid_inputs);
+        let prefix = model.prefix();
         SimApp {
             io: AppIo::new(name, client, period, vars),
+            names: NavNames::new(prefix),
+            gt_names: NavNames::new(&format!("{prefix}_GT")),
             model,
             pid,
-            names: None,
         }
     }
 
@@ -214,17 +214,9 @@ impl App for SimApp {
         let Some(nav) = self.model.iterate(t) else {
             return;
         };
-        let prefix = self.model.prefix();
-        if self.names.as_ref().is_none_or(|(p, _, _)| p != prefix) {
-            let gt = NavNames::new(&format!("{prefix}_GT"));
-            self.names = Some((prefix.to_string(), NavNames::new(prefix), gt));
-        }
-        let Some((_, names, gt_names)) = &self.names else {
-            return;
-        };
         let extras = self.model.posts_depth_extras();
         let mut batch: Vec<Var> = Vec::with_capacity(20);
-        for (name, v) in nav.variables(names, extras) {
+        for (name, v) in nav.variables(&self.names, extras) {
             batch.push(Var::new(name, Value::Double(v), "", now));
         }
         if extras {
@@ -236,7 +228,7 @@ impl App for SimApp {
             ));
         }
         if let Some(gt) = self.model.nav_gt() {
-            for (name, v) in gt.variables(gt_names, false) {
+            for (name, v) in gt.variables(&self.gt_names, false) {
                 batch.push(Var::new(name, Value::Double(v), "", now));
             }
         }

@@ -25,8 +25,8 @@
 //! fields). `goals_mandatory` treats every behaviour as a goal behaviour (no behaviour
 //! here is a constraint).
 
+use std::cell::RefCell;
 use std::collections::{BTreeMap, BTreeSet};
-use std::sync::Mutex;
 
 use super::behavior_set::{build_from_spec, produce, spawn_from_template, Slot, UpdateResult};
 use super::config::HelmConfig;
@@ -91,7 +91,7 @@ pub struct Helm {
     /// an update that reached a behaviour's parameters.
     subs_generation: u64,
     /// The last [`Helm::subscriptions`] result and the generation it was made at.
-    subs_cache: Mutex<Option<(u64, BTreeSet<String>)>>,
+    subs_cache: RefCell<Option<(u64, BTreeSet<String>)>>,
 }
 
 /// `DESIRED_*` name of a decision variable (course is renamed heading, §4.5 step 21).
@@ -252,7 +252,7 @@ impl Helm {
             last_map_clear: None,
             state: HelmState::Park,
             subs_generation: 0,
-            subs_cache: Mutex::new(None),
+            subs_cache: RefCell::new(None),
         }
     }
 
@@ -289,10 +289,7 @@ impl Helm {
     /// changes); the daemon asks every few ticks.
     pub fn subscriptions(&self) -> BTreeSet<String> {
         let gen = self.subs_generation;
-        // A poisoned lock only loses the cache: the set is then built afresh.
-        let Ok(mut cache) = self.subs_cache.lock() else {
-            return self.build_subscriptions();
-        };
+        let mut cache = self.subs_cache.borrow_mut();
         if let Some((g, set)) = cache.as_ref() {
             if *g == gen {
                 return set.clone();

@@ -42,10 +42,7 @@ impl Dedup {
         match value {
             Value::Str(s) => match self.strings.get_mut(key) {
                 Some(old) if old == s => return false,
-                Some(old) => {
-                    old.clear();
-                    old.push_str(s);
-                }
+                Some(old) => old.clone_from(s),
                 None => {
                     self.strings.insert(key.to_string(), s.clone());
                 }
