@@ -31,3 +31,32 @@ pub fn shared_dir(what: &str) -> Option<PathBuf> {
         None
     }
 }
+
+/// The Python interpreter of the peer venv (`tests/peers/setup.sh`):
+/// `$BACKSEAT_PEERS_PYTHON`, else `$BACKSEAT_PEERS_VENV/bin/python`, else
+/// `/var/tmp/backseat-peers-venv/bin/python`. `None` (after printing a skip message naming
+/// `what`) where none exists; CI always creates it.
+pub fn peer_python(what: &str) -> Option<PathBuf> {
+    let p = if let Some(p) = std::env::var_os("BACKSEAT_PEERS_PYTHON") {
+        PathBuf::from(p)
+    } else {
+        let venv = std::env::var_os("BACKSEAT_PEERS_VENV")
+            .map(PathBuf::from)
+            .unwrap_or_else(|| PathBuf::from("/var/tmp/backseat-peers-venv"));
+        venv.join("bin/python")
+    };
+    if p.exists() {
+        Some(p)
+    } else {
+        println!(
+            "skipping {what}: no peer venv ({} not found; run tests/peers/setup.sh)",
+            p.display()
+        );
+        None
+    }
+}
+
+/// The `tests/peers` directory of this checkout (the Python peers' scripts).
+pub fn peers_dir() -> PathBuf {
+    manifest_dir().join("peers")
+}
