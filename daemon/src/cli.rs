@@ -254,6 +254,9 @@ pub enum CliError {
     /// The simulation.
     #[error(transparent)]
     Sim(#[from] crate::sim::SimError),
+    /// Loading a mission.
+    #[error(transparent)]
+    Load(#[from] crate::mission::MissionError),
     /// The helm (replay).
     #[error(transparent)]
     Helm(#[from] backseat_helm::engine::Error),
@@ -277,7 +280,7 @@ pub fn error_report(e: &(dyn std::error::Error + 'static)) -> String {
 
 /// The helm `backseat sim` uses: the helm engine.
 pub fn sim_helm() -> crate::sim::HelmFactory {
-    crate::sim::engine_helm::engine_helm()
+    crate::apps::engine_helm::engine_helm()
 }
 
 fn parse_kv(s: &str) -> Result<(String, String), CliError> {
@@ -337,7 +340,7 @@ pub fn sim_options(args: &SimArgs) -> Result<crate::sim::SimOptions, CliError> {
 async fn run_sim(args: SimArgs, shutdown: impl Future<Output = ()>) -> Result<(), CliError> {
     use std::io::IsTerminal;
     if let Some(dir) = &args.write_example {
-        let files = crate::sim::mission::write_example(dir)?;
+        let files = crate::mission::bundled::write_example(dir)?;
         for f in files {
             println!("wrote {}", f.display());
         }

@@ -5,13 +5,14 @@
 #![deny(unsafe_code)]
 
 pub mod alog;
+pub mod apps;
 pub mod bus;
 pub mod cli;
 pub mod clock;
 pub mod config;
 pub mod control;
+pub mod geodesy;
+pub mod mission;
 pub mod moos;
-pub mod node_reporter;
-pub mod plot;
 pub mod sim;
 pub mod vehicle;

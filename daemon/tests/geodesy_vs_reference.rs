@@ -4,7 +4,7 @@
 //! X/Y with [`Geodesy`] at the mission's datum must give the same LAT/LON to within the
 //! X/Y rounding. Skips when the fixtures are absent.
 
-use backseat::vehicle::Geodesy;
+use backseat::geodesy::Geodesy;
 use backseat_helm::geometry::NodeReport;
 
 mod common;

@@ -16,7 +16,8 @@
 //! Skips when the fixtures are absent.
 
 use backseat::control::{MailValue, MarinePid, MarinePidConfig, PidInput, PostValue};
-use backseat::vehicle::{Geodesy, SimConfig, SimVariant, VehicleModel};
+use backseat::geodesy::Geodesy;
+use backseat::vehicle::{SimConfig, SimVariant, VehicleModel};
 use backseat_helm::geometry::angle::angle_diff;
 
 mod common;

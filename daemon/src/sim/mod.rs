@@ -1,58 +1,45 @@
 //! `backseat sim`: run one or more simulated vehicles through a MOOS mission in simulated
 //! time (spec §4.11–§4.12, §9.6, §11, §12.8, §13).
 //!
-//! A mission is a `.moos` file (nsplug applied, spec §5.8) and the `.bhv` files its
-//! pHelmIvP block names. For each vehicle the sim makes one [`Bus`] on a shared mock
-//! clock and starts the applications of the mission's Antler list that it implements
-//! (uSimMarineV22/uSimMarine, pMarinePIDV22/pMarinePID, pHelmIvP, pNodeReporter, a
-//! uTimerScript subset), each at its `AppTick`, launched `MSBetweenLaunches` apart as
-//! pAntler does. Everything else in the list is reported as not simulated. The
-//! [`runner`] then ticks them, logs every write to an `.alog`, makes the deploy pokes and
-//! stops when the mission ends; [`plot`](crate::plot) draws the tracks.
-//!
-//! * [`apps`]: the app adapters (and the [`HelmCore`] trait the helm plugs into).
-//! * [`engine_helm`]: the helm engine as a [`HelmCore`].
-//! * [`runner`]: the deterministic scheduler.
-//! * [`summary`]: what happened.
-//! * [`mission`]: the bundled default mission.
+//! For each vehicle the sim loads the mission ([`crate::mission`]), makes one [`Bus`] on a
+//! shared mock clock and starts the applications of the mission's Antler list that backseat
+//! implements ([`crate::apps::setup`]), each at its `AppTick`. The
+//! [`Runner`] then ticks them, logs every write to an `.alog`,
+//! makes the deploy pokes and stops when the mission ends; [`plot`] draws the tracks and
+//! [`summary`] says what happened.
 //!
 //! Determinism: the clock starts at a fixed epoch ([`SimOptions::start_epoch`]), the
 //! schedule is fixed, and nothing reads the wall clock except the optional pacing; the
 //! same mission, seed and flags give byte-identical logs.
 
-pub mod apps;
-pub mod engine_helm;
-pub mod mission;
-pub mod runner;
+pub mod plot;
 pub mod summary;
 
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::path::PathBuf;
 use std::time::Duration;
 
 use backseat_helm::logic::Condition;
-use backseat_helm::mission::nsplug::{self, IncludeSource, Macros};
-use backseat_helm::mission::{parse_bhv, parse_moos, MissionSpec, MoosFile, ProcessConfig};
 
 use crate::alog::AlogWriter;
-use crate::bus::{Bus, BusConfig, ClientOptions};
+use crate::apps::runner::{self, VehicleRun};
+use crate::apps::setup::{add_apps, AppSetup};
+use crate::bus::{Bus, BusConfig};
 use crate::clock::{Clock, Timestamp};
-use crate::control::{MarinePid, MarinePidConfig};
-use crate::node_reporter::{NodeReporter, NodeReporterConfig};
-use crate::vehicle::{Geodesy, SimConfig, VehicleModel};
+use crate::mission::{load_vehicle, mission_name, LoadOptions};
 
-pub use apps::{HelmCore, HelmPost, ScriptedHelm};
-pub use runner::{Pace, Poke, PokeWhen, RunOutcome, Runner, StopRule};
+pub use crate::apps::helm::{no_helm, scripted_helm};
+pub use crate::apps::runner::{Pace, Poke, PokeWhen, RunOutcome, Runner, StopRule};
+pub use crate::apps::{HelmCore, HelmFactory, HelmPost, HelmSetup, ScriptedHelm};
+pub use crate::mission::{MissionError, MissionSource, VehicleSpec};
 pub use summary::{Summary, VehicleRecord};
 
 /// Errors of `backseat sim`.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
-    /// A mission file could not be read, expanded or parsed.
+    /// Loading the mission or setting up its apps.
     #[error(transparent)]
-    Mission(#[from] backseat_helm::mission::Error),
-    /// Reading or writing a file.
+    Mission(#[from] MissionError),
+    /// Writing a file.
     #[error("{path}: {source}")]
     Io {
         /// The file.
@@ -60,19 +47,6 @@ pub enum SimError {
         /// Cause.
         source: std::io::Error,
     },
-    /// An application's configuration block is unusable.
-    #[error("{vehicle}: {app}: {msg}")]
-    App {
-        /// Vehicle.
-        vehicle: String,
-        /// Application.
-        app: String,
-        /// What is wrong.
-        msg: String,
-    },
-    /// The mission cannot be set up (a missing bundled file, no app the sim runs).
-    #[error("{0}")]
-    Setup(String),
     /// A bad option value.
     #[error("{0}")]
     Usage(String),
@@ -82,66 +56,6 @@ pub enum SimError {
     /// Bus setup.
     #[error("bus: {0}")]
     Bus(#[from] crate::bus::BusError),
-}
-
-/// Where the mission comes from.
-#[derive(Debug, Clone, PartialEq)]
-pub enum MissionSource {
-    /// The bundled default mission ([`mission`]).
-    Bundled,
-    /// A `.moos` file; `.bhv` and `#include` files are looked up next to it.
-    File(PathBuf),
-}
-
-/// One vehicle of a multi-vehicle run: its name (macro `VNAME`) and nsplug macros.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct VehicleSpec {
-    /// Name.
-    pub name: String,
-    /// Macros for this vehicle's expansion of the mission files.
-    pub macros: Vec<(String, String)>,
-}
-
-impl VehicleSpec {
-    /// Parse `NAME[:K=V[;K=V...]]` or `NAME=K=V[;K=V...]` (semicolons separate macros,
-    /// since values such as `START_POS=x=0,y=0` contain commas).
-    pub fn parse(s: &str) -> Result<VehicleSpec, SimError> {
-        let (name, rest) = match s.find([':', '=']) {
-            Some(i) => (&s[..i], &s[i + 1..]),
-            None => (s, ""),
-        };
-        let name = name.trim();
-        if name.is_empty() || name.contains(char::is_whitespace) {
-            return Err(SimError::Usage(format!("--vehicle {s}: bad vehicle name")));
-        }
-        let mut macros = vec![("VNAME".to_string(), name.to_string())];
-        for m in rest.split(';').map(str::trim).filter(|m| !m.is_empty()) {
-            let (k, v) = m
-                .split_once('=')
-                .ok_or_else(|| SimError::Usage(format!("--vehicle {s}: `{m}` is not K=V")))?;
-            macros.push((k.trim().to_string(), v.trim().to_string()));
-        }
-        Ok(VehicleSpec {
-            name: name.to_string(),
-            macros,
-        })
-    }
-}
-
-/// Makes a helm for a vehicle from its pHelmIvP block and parsed behaviours.
-pub type HelmFactory =
-    Arc<dyn Fn(HelmSetup<'_>) -> Result<Box<dyn HelmCore>, String> + Send + Sync>;
-
-/// What a [`HelmFactory`] gets.
-pub struct HelmSetup<'a> {
-    /// Vehicle (community) name: the helm's ownship.
-    pub community: &'a str,
-    /// The pHelmIvP block.
-    pub block: &'a ProcessConfig,
-    /// The behaviour files, parsed and merged.
-    pub mission: MissionSpec,
-    /// Seed for any randomness.
-    pub seed: u64,
 }
 
 /// Options of a run.
@@ -224,140 +138,6 @@ pub struct SimRun {
     pub outcome: RunOutcome,
 }
 
-/// Include lookup for the mission: the bundled files, or the mission's directory then `.`.
-enum Source {
-    Bundled(BTreeMap<String, String>),
-    Dir(nsplug::FsSource),
-}
-
-impl IncludeSource for Source {
-    fn load(&self, name: &str) -> Option<(String, String)> {
-        match self {
-            Source::Bundled(m) => m.load(name),
-            Source::Dir(d) => d.load(name),
-        }
-    }
-}
-
-struct Loaded {
-    moos: MoosFile,
-    bhv: MissionSpec,
-    name: String,
-}
-
-fn read(path: &Path) -> Result<String, SimError> {
-    std::fs::read_to_string(path).map_err(|source| SimError::Io {
-        path: path.to_path_buf(),
-        source,
-    })
-}
-
-fn load_vehicle(opts: &SimOptions, v: Option<&VehicleSpec>) -> Result<Loaded, SimError> {
-    let mut macros = Macros::new();
-    for (k, val) in opts
-        .macros
-        .iter()
-        .chain(v.iter().flat_map(|v| v.macros.iter()))
-    {
-        macros.set(k, val);
-    }
-    let nopts = nsplug::Options::default();
-    let (text, file, src, dir) = match &opts.mission {
-        MissionSource::Bundled => (
-            mission::MOOS.to_string(),
-            mission::MOOS_NAME.to_string(),
-            Source::Bundled(mission::files()),
-            None,
-        ),
-        MissionSource::File(p) => {
-            let dir = p.parent().map(Path::to_path_buf).unwrap_or_default();
-            let dir = if dir.as_os_str().is_empty() {
-                PathBuf::from(".")
-            } else {
-                dir
-            };
-            (
-                read(p)?,
-                p.display().to_string(),
-                Source::Dir(nsplug::FsSource::new(std::slice::from_ref(&dir))),
-                Some(dir),
-            )
-        }
-    };
-    let expanded = nsplug::expand(&text, &file, &macros, &nopts, &src)?;
-    let moos = parse_moos(&expanded, &file)?;
-    let mut bhv = MissionSpec::default();
-    if let Some(helm) = moos.block("pHelmIvP") {
-        let named: Vec<String> = if opts.bhv_files.is_empty() {
-            helm.values("behaviors")
-                .map(|b| b.trim().to_string())
-                .collect()
-        } else {
-            Vec::new()
-        };
-        for p in &opts.bhv_files {
-            let name = p.display().to_string();
-            let expanded = nsplug::expand(&read(p)?, &name, &macros, &nopts, &src)?;
-            bhv.extend(parse_bhv(&expanded, &name)?);
-        }
-        for b in &named {
-            let b = b.as_str();
-            let (btext, bname) = match (&src, &dir) {
-                (Source::Bundled(m), _) => (
-                    m.get(b).cloned().ok_or_else(|| {
-                        SimError::Setup(format!("bundled mission has no file {b}"))
-                    })?,
-                    b.to_string(),
-                ),
-                (_, Some(d)) => {
-                    let p = d.join(b);
-                    (read(&p)?, p.display().to_string())
-                }
-                (_, None) => (read(Path::new(b))?, b.to_string()),
-            };
-            let expanded = nsplug::expand(&btext, &bname, &macros, &nopts, &src)?;
-            bhv.extend(parse_bhv(&expanded, &bname)?);
-        }
-    }
-    let name = v
-        .map(|v| v.name.clone())
-        .or_else(|| moos.community().map(str::to_string))
-        .unwrap_or_else(|| "vehicle".into());
-    Ok(Loaded { moos, bhv, name })
-}
-
-/// The mission's name: the `.moos` file stem.
-pub fn mission_name(src: &MissionSource) -> String {
-    match src {
-        MissionSource::Bundled => mission::NAME.to_string(),
-        MissionSource::File(p) => p
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "mission".into()),
-    }
-}
-
-fn pairs(pc: &ProcessConfig) -> Vec<(String, String)> {
-    // MOOS hands apps each line with every blank removed.
-    let strip = |s: &str| s.chars().filter(|c| !c.is_whitespace()).collect::<String>();
-    pc.params
-        .iter()
-        .map(|p| (strip(&p.key), strip(&p.value)))
-        .collect()
-}
-
-fn apptick(pc: &ProcessConfig) -> Option<f64> {
-    pc.get("AppTick").and_then(|v| v.trim().parse().ok())
-}
-
-fn app_err(vehicle: &str, app: &str, msg: impl ToString) -> SimError {
-    SimError::App {
-        vehicle: vehicle.to_string(),
-        app: app.to_string(),
-        msg: msg.to_string(),
-    }
-}
-
 /// Build and run the simulation.
 pub fn run(
     opts: &SimOptions,
@@ -402,8 +182,19 @@ pub fn build(opts: &SimOptions) -> Result<(Runner, Summary), SimError> {
             source,
         })?;
     }
+    let load = LoadOptions {
+        source: &opts.mission,
+        macros: &opts.macros,
+        bhv_files: &opts.bhv_files,
+    };
+    let setup = AppSetup {
+        helm: &opts.helm,
+        seed: opts.seed,
+        start_epoch: opts.start_epoch,
+        simulate_vehicle: true,
+    };
     for spec in specs {
-        let l = load_vehicle(opts, spec)?;
+        let l = load_vehicle(&load, spec)?;
         if names.contains(&l.name) {
             return Err(SimError::Usage(format!("vehicle {} given twice", l.name)));
         }
@@ -432,8 +223,8 @@ pub fn build(opts: &SimOptions) -> Result<(Runner, Summary), SimError> {
             }
             None => None,
         };
-        let mut v = runner::VehicleRun::new(&l.name, bus.clone(), alog)?;
-        add_apps(opts, &l, &bus, &mut v, &mut summary.notes)?;
+        let mut v = VehicleRun::new(&l.name, bus.clone(), alog)?;
+        add_apps(&setup, &l, &bus, &mut v, &mut summary.notes)?;
         runner.add_vehicle(v);
     }
     let deploy: Vec<String> = opts
@@ -470,7 +261,7 @@ pub fn finish(
     summary.vehicles = runner.vehicles.iter().map(|v| v.record.clone()).collect();
     if let Some(d) = &opts.out_dir {
         let path = d.join(format!("{}.svg", summary.mission));
-        let svg = crate::plot::render(&summary.mission, &summary.vehicles);
+        let svg = plot::render(&summary.mission, &summary.vehicles);
         std::fs::write(&path, svg).map_err(|source| SimError::Io {
             path: path.clone(),
             source,
@@ -478,138 +269,6 @@ pub fn finish(
         summary.files.push(path);
     }
     Ok(SimRun { summary, outcome })
-}
-
-const LAUNCH_GAP_DEFAULT_MS: u64 = 100;
-
-fn add_apps(
-    opts: &SimOptions,
-    l: &Loaded,
-    bus: &Bus,
-    v: &mut runner::VehicleRun,
-    notes: &mut Vec<String>,
-) -> Result<(), SimError> {
-    let antler = l.moos.block("ANTLER");
-    let gap = antler
-        .and_then(|a| a.get("MSBetweenLaunches"))
-        .and_then(|s| s.trim().parse::<u64>().ok())
-        .unwrap_or(LAUNCH_GAP_DEFAULT_MS);
-    let runs: Vec<String> = match antler {
-        Some(a) => a.antler_runs().into_iter().map(|(app, _)| app).collect(),
-        None => l.moos.blocks.iter().map(|b| b.name.clone()).collect(),
-    };
-    let geodesy = l
-        .moos
-        .origin()
-        .and_then(|(lat, lon)| Geodesy::new(lat, lon).ok());
-    let start = opts.start_epoch;
-    let mut skipped = Vec::new();
-    let mut started = 0;
-    for (i, app) in runs.iter().enumerate() {
-        let offset = Duration::from_millis(gap.saturating_mul(i as u64));
-        let empty = ProcessConfig {
-            name: app.clone(),
-            line: 0,
-            params: Vec::new(),
-        };
-        let block = l.moos.block(app).unwrap_or(&empty);
-        let p = pairs(block);
-        let period = apps::app_period(apptick(block));
-        let connect = |n: &str| bus.connect(n, ClientOptions::default());
-        let vname = l.name.as_str();
-        match app.as_str() {
-            "uSimMarineV22" | "uSimMarine" => {
-                let cfg = if app == "uSimMarine" {
-                    SimConfig::from_legacy_pairs(&p)
-                } else {
-                    SimConfig::from_pairs(&p)
-                }
-                .map_err(|e| app_err(vname, app, e))?;
-                if !cfg.unsupported.is_empty() {
-                    notes.push(format!(
-                        "{vname}: {app}: not simulated: {}",
-                        cfg.unsupported.join(", ")
-                    ));
-                }
-                let pid = cfg.pid.clone().map(MarinePid::new);
-                let model = VehicleModel::new(&cfg, geodesy, start);
-                let a = apps::SimApp::new(app, connect(app)?, model, pid, period);
-                v.add_app(Box::new(a), false, offset);
-            }
-            "pMarinePIDV22" | "pMarinePID" => {
-                let p: Vec<(String, String)> = p
-                    .into_iter()
-                    .filter(|(k, _)| !k.eq_ignore_ascii_case("active_start"))
-                    .collect();
-                let cfg = MarinePidConfig::from_pairs(&p).map_err(|e| app_err(vname, app, e))?;
-                let a = apps::PidApp::new(app, connect(app)?, MarinePid::new(cfg), period);
-                v.add_app(Box::new(a), false, offset);
-            }
-            "pNodeReporter" => {
-                let cfg = NodeReporterConfig::from_pairs(vname, &p)
-                    .map_err(|e| app_err(vname, app, e))?;
-                if !cfg.ignored.is_empty() {
-                    notes.push(format!(
-                        "{vname}: {app}: ignored: {}",
-                        cfg.ignored.join(", ")
-                    ));
-                }
-                let core = NodeReporter::new(cfg, geodesy);
-                let a = apps::NodeReporterApp::new(app, connect(app)?, core, period);
-                v.add_app(Box::new(a), false, offset);
-            }
-            "pHelmIvP" => {
-                let core = (opts.helm)(HelmSetup {
-                    community: vname,
-                    block,
-                    mission: l.bhv.clone(),
-                    seed: opts.seed,
-                })
-                .map_err(|e| app_err(vname, app, e))?;
-                let a = apps::HelmApp::new(app, connect(app)?, core, period);
-                v.add_app(Box::new(a), true, offset);
-            }
-            "uTimerScript" => {
-                match apps::TimerScriptApp::from_pairs(app, connect(app)?, period, &p) {
-                    Ok(a) => v.add_app(Box::new(a), false, offset),
-                    Err(e) => notes.push(format!("{vname}: {e}; uTimerScript not started")),
-                }
-            }
-            "MOOSDB" => {
-                let a = apps::DbApp::new(bus.clone(), Duration::from_secs(1));
-                v.add_app(Box::new(a), false, offset);
-                started -= 1;
-            }
-            "pLogger" => {
-                started -= 1;
-            }
-            other => {
-                skipped.push(other.to_string());
-                started -= 1;
-            }
-        }
-        started += 1;
-    }
-    if !skipped.is_empty() {
-        notes.push(format!("{}: not simulated: {}", l.name, skipped.join(", ")));
-    }
-    if started == 0 {
-        return Err(SimError::Setup(format!(
-            "{}: the mission starts none of the apps backseat sim runs",
-            l.name
-        )));
-    }
-    Ok(())
-}
-
-/// A [`HelmFactory`] that always fails with `msg` (for builds without a helm engine).
-pub fn no_helm(msg: &'static str) -> HelmFactory {
-    Arc::new(move |_| Err(msg.to_string()))
-}
-
-/// A [`HelmFactory`] of [`ScriptedHelm`]s with the given legs.
-pub fn scripted_helm(legs: Vec<(f64, f64, f64)>) -> HelmFactory {
-    Arc::new(move |_| Ok(Box::new(ScriptedHelm::new(legs.clone())) as Box<dyn HelmCore>))
 }
 
 #[cfg(test)]
@@ -650,7 +309,10 @@ mod tests {
             MissionSource::File("/nonexistent/x.moos".into()),
             scripted_helm(vec![]),
         );
-        assert!(matches!(build(&o), Err(SimError::Io { .. })));
+        assert!(matches!(
+            build(&o),
+            Err(SimError::Mission(MissionError::Io { .. }))
+        ));
         let mut o = SimOptions::new(MissionSource::Bundled, no_helm("no helm here"));
         o.until = Some("((".into());
         assert!(matches!(build(&o), Err(SimError::Usage(_))));

@@ -5,15 +5,12 @@
 //!
 //! * [`model`]: the kinematic model and the nav values it posts.
 //! * [`thrust_map`]: thrust → speed.
-//! * [`geodesy`]: local x/y ↔ lat/lon (MOOS's UTM-based `CMOOSGeodesy`).
 //! * [`config`]: building the simulator from `ProcessConfig = uSimMarineV22` pairs.
 
 pub mod config;
-pub mod geodesy;
 pub mod model;
 pub mod thrust_map;
 
 pub use config::{SimConfig, SimVariant, StartPose};
-pub use geodesy::{Geodesy, GeodesyError};
 pub use model::{NavNames, NavOutput, NodeState, TurnSpeedMap, VehicleModel, NAV_MODULO};
 pub use thrust_map::{ThrustMap, ThrustMapError};

@@ -37,8 +37,8 @@ use backseat_helm::geometry::{fmt_num, snap_to_step};
 use crate::control::marine_pid::{MailValue, MarinePid, PidInput};
 
 use super::config::{drift_vector_xy, SimConfig, SimVariant, StartPose};
-use super::geodesy::Geodesy;
 use super::thrust_map::ThrustMap;
+use crate::geodesy::Geodesy;
 
 /// Nav is posted when `iteration % NAV_MODULO == 0` (iterations count from 1).
 pub const NAV_MODULO: u64 = 2;

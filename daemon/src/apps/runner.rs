@@ -24,11 +24,11 @@ use std::time::{Duration, Instant};
 
 use backseat_helm::logic::{Condition, Value as HValue};
 
-use super::apps::{App, VarTable};
-use super::summary::VehicleRecord;
+use super::{App, VarTable};
 use crate::alog::AlogWriter;
 use crate::bus::{Bus, Client, Value, Var};
 use crate::clock::{MockClock, Timestamp};
+use crate::sim::summary::VehicleRecord;
 
 /// When a poke is made.
 #[derive(Debug, Clone)]

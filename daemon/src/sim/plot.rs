@@ -10,7 +10,7 @@ use std::fmt::Write as _;
 use backseat_helm::geometry::format::{parse_circle, parse_point, parse_polygon, parse_seglist};
 use backseat_helm::geometry::{fmt_num, ObjectParams};
 
-use crate::sim::VehicleRecord;
+use super::summary::VehicleRecord;
 
 const PALETTE: [&str; 6] = [
     "#d9480f", "#1971c2", "#2f9e44", "#9c36b5", "#e8590c", "#0c8599",

@@ -8,8 +8,7 @@ use backseat_helm::engine::{Helm, HelmConfig, Mail};
 
 use crate::bus::Var;
 
-use super::apps::{helm_value, HelmCore, HelmPost};
-use super::{HelmFactory, HelmSetup};
+use super::{helm_value, HelmCore, HelmFactory, HelmPost, HelmSetup};
 
 /// pHelmIvP's engine behind the [`HelmCore`] interface.
 pub struct EngineHelm {

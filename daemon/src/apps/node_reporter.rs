@@ -18,8 +18,13 @@
 
 use backseat_helm::geometry::NodeReport;
 
+use std::time::Duration;
+
+use super::{mail_value, post, App, AppIo};
+use crate::bus::{Client, Value};
+use crate::clock::Timestamp;
 use crate::control::MailValue;
-use crate::vehicle::Geodesy;
+use crate::geodesy::Geodesy;
 
 /// Errors building the reporter configuration.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -315,6 +320,41 @@ impl NodeReporter {
             self.index += 1;
         }
         out
+    }
+}
+
+/// The node reporter app.
+pub struct NodeReporterApp {
+    io: AppIo,
+    core: NodeReporter,
+}
+
+impl NodeReporterApp {
+    /// A reporter app over `core`.
+    pub fn new(name: &str, client: Client, core: NodeReporter, period: Duration) -> Self {
+        NodeReporterApp {
+            io: AppIo::new(name, client, period, core.subscriptions()),
+            core,
+        }
+    }
+}
+
+impl App for NodeReporterApp {
+    fn name(&self) -> &str {
+        self.io.name()
+    }
+    fn period(&self) -> Duration {
+        self.io.period()
+    }
+    fn tick(&mut self, now: Timestamp) {
+        for m in self.io.drain() {
+            if let Some(v) = mail_value(&m.value) {
+                self.core.on_mail(&m.name, v);
+            }
+        }
+        for (var, report) in self.core.iterate(now.as_secs_f64()) {
+            post(&self.io.client, &var, Value::String(report), "", now);
+        }
     }
 }
 
