@@ -1,9 +1,25 @@
-//! Device IO for backseat.
+//! Device IO for backseat (STYLE §2.5, platforms spec §7).
 //!
-//! Drivers own the transports (serial ports, SocketCAN, MAVLink over UDP or
-//! serial) and feed the sans-IO codecs of `backseat-protocols`. Every driver is
-//! generic over its link and has a simulated loopback twin, so the whole daemon
-//! runs without hardware. Nothing is implemented here yet; the crate exists so
-//! the dependency graph (daemon → drivers → protocols) is fixed from the start.
+//! Drivers own the transports (serial ports and ptys, TCP, UDP, SocketCAN, MAVLink) and
+//! feed the sans-IO codecs of `backseat-protocols`. Each takes plain channel ends
+//! ([`driver::DriverIo`]) and never sees the daemon's bus: it sends typed
+//! [`backseat_protocols::msg::Reading`]s and sends the latest
+//! [`backseat_protocols::msg::Setpoint`] to its device. Every driver has a twin, a
+//! simulated device speaking the real bytes, beside it in its family's module.
+//!
+//! * [`driver`]: the driver interface and its channels.
+//! * [`link`]: link strings (`serial:/dev/ttyUSB0:4800`, `tcp:HOST:PORT`, ...) and opening them.
+//! * [`backoff`]: the reconnect-with-backoff loop every driver uses.
+//! * [`pty`]: pseudo-terminals for twins and tests.
+//! * [`testio`]: readers that return partial reads, for tests.
 #![warn(missing_docs)]
 #![deny(unsafe_code)]
+
+pub mod backoff;
+pub mod driver;
+pub mod link;
+pub mod pty;
+pub mod testio;
+
+pub use driver::{Driver, DriverError, DriverId, DriverIo, DriverTask, ErrorKind};
+pub use link::LinkConfig;
