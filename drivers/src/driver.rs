@@ -256,6 +256,18 @@ impl From<Closed> for DriverError {
     }
 }
 
+/// Which setpoints a driver turns into commands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Accepts {
+    /// None: a sensor (GPS, compass).
+    Nothing,
+    /// [`Setpoint::Thrust`]: the driver drives thrusters itself (ESCs, a front seat taking
+    /// per-thruster commands such as the Heron's `$PYDIR`).
+    Thrust,
+    /// [`Setpoint::Course`]: the vehicle runs its own loops (an autopilot, most front seats).
+    Course,
+}
+
 /// A driver's running task.
 pub type DriverTask = Pin<Box<dyn Future<Output = Result<(), DriverError>> + Send>>;
 
@@ -266,6 +278,10 @@ pub trait Driver: Send + Sync {
     fn kind(&self) -> &'static str;
     /// A one-line description of the link (`serial:/dev/ttyUSB0:4800`).
     fn describe(&self) -> String;
+    /// Which setpoints it takes. The platform adapter gives every driver that accepts
+    /// something the matching form of the current command ([`Setpoint::Stop`] whenever the
+    /// back seat may not command).
+    fn accepts(&self) -> Accepts;
     /// Start the driver.
     fn start(&self, io: DriverIo) -> DriverTask;
 }

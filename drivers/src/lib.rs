@@ -12,6 +12,7 @@
 //! * [`backoff`]: the reconnect-with-backoff loop every driver uses.
 //! * [`pty`]: pseudo-terminals for twins and tests.
 //! * [`testio`]: readers that return partial reads, for tests.
+//! * [`twin`]: the simulated vehicle as twins see it.
 #![warn(missing_docs)]
 #![deny(unsafe_code)]
 
@@ -20,6 +21,7 @@ pub mod driver;
 pub mod link;
 pub mod pty;
 pub mod testio;
+pub mod twin;
 
-pub use driver::{Driver, DriverError, DriverId, DriverIo, DriverTask, ErrorKind};
+pub use driver::{Accepts, Driver, DriverError, DriverId, DriverIo, DriverTask, ErrorKind};
 pub use link::LinkConfig;
