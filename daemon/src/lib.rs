@@ -14,5 +14,6 @@ pub mod control;
 pub mod geodesy;
 pub mod mission;
 pub mod moos;
+pub mod platform;
 pub mod sim;
 pub mod vehicle;
