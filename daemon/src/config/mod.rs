@@ -1,32 +1,35 @@
-//! The daemon's TOML configuration, in two stages (STYLE §3, §5.7): a
-//! [`RawConfig`] mirroring the file (`deny_unknown_fields`, defaults), then a
-//! validated [`Config`] with real types. This file owns the `[moos]` section
-//! (spec §12: MOOSDB port, community, time warp, client timeout; plus the
-//! bridge to an existing MOOSDB).
+//! The vehicle configuration (`backseat run -c vehicle.toml`), in two stages (STYLE §3,
+//! §5.7): a [`RawConfig`] mirroring the file (`deny_unknown_fields`, defaults), then a
+//! validated [`Config`] with real types. Every error names the file, the line and the
+//! key at fault: syntax, unknown keys and wrong types come from the TOML parser with
+//! their line and column; values that parse but cannot work are located afterwards
+//! ([`locate`]) from the key's position in the document.
 //!
-//! ```toml
-//! [moos]
-//! host = "127.0.0.1"      # serve here (never 0.0.0.0 unless written here)
-//! port = 9000             # the MOOS default; 0 = any free port
-//! community = "backseat"
-//! # connect = "10.0.0.2:9000"   # be a client of that MOOSDB instead of serving
-//! name = "backseat"       # client name when connecting
-//! client_timeout = 5.0    # seconds; 0 = never time out
-//! queue_capacity = 65536  # messages per client
-//! time_warp = 1.0
-//! subscribe = ["*"]       # bridge: remote variables mirrored locally
-//! publish = ["*"]         # bridge: local variables posted remotely
-//! ```
+//! Sections (each in its own module; `systemd/vehicle.toml.example` documents every key):
+//! * [`vehicle`]: `[vehicle]`, `[mission]`, `[helm]`: who the vehicle is, its datum, its
+//!   mission (`.moos` + `.bhv`, or the bundled one) and helm overrides.
+//! * [`platform`]: `[platform]`, `[[driver]]`, `[mixer]`, `[controller]`, `[sim]`: the
+//!   vehicle side, the safety thresholds, the drivers and their links.
+//! * [`moos`]: `[moos]`: the MOOS server or the bridge to a MOOSDB.
+//! * [`logging`]: `[logging]`, `[faults]`: logs, their rotation, test-only fault hooks.
+//!
+//! With no file at all, [`RawConfig::default`] is the embedded default: the bundled
+//! mission on the simulated vehicle, MOOS served on 127.0.0.1:9000.
 
-use std::net::{IpAddr, Ipv4Addr, SocketAddr};
+pub mod logging;
+pub mod moos;
+pub mod platform;
+pub mod vehicle;
+
 use std::path::{Path, PathBuf};
-use std::time::Duration;
 
 use serde::Deserialize;
 use thiserror::Error;
 
-use crate::moos::bridge::BridgeConfig;
-use crate::moos::server::ServerConfig;
+pub use logging::{FaultsConfig, LoggingConfig, RawFaults, RawLogging};
+pub use moos::{parse_host_port, MoosConfig, MoosMode, RawMoosConfig};
+pub use platform::{DriverSpec, PlatformConfig, PlatformKind, RawMixer, RawPlatform};
+pub use vehicle::{HelmOverrides, MissionConfig, RawHelm, RawMission, RawVehicle, VehicleConfig};
 
 /// Configuration errors, naming the key at fault.
 #[derive(Debug, Error)]
@@ -44,178 +47,114 @@ pub enum ConfigError {
     #[error("{0}")]
     Toml(#[from] toml::de::Error),
     /// A value that parses but is not acceptable.
-    #[error("invalid `{key}` = {value:?}: {reason}")]
+    #[error("invalid `{key}` = {value}: {reason}")]
     Invalid {
-        /// Dotted key, e.g. `moos.port`.
-        key: &'static str,
+        /// Dotted key, e.g. `moos.port` or `driver[1].link`.
+        key: String,
         /// The value given.
         value: String,
         /// What is wrong.
-        reason: &'static str,
+        reason: String,
     },
+    /// An error located in a file.
+    #[error("{}{}: {source}", file.display(), line.map(|l| format!(": line {l}")).unwrap_or_default())]
+    InFile {
+        /// The file.
+        file: PathBuf,
+        /// The line of the key at fault, when found.
+        line: Option<usize>,
+        /// The error.
+        source: Box<ConfigError>,
+    },
+}
+
+impl ConfigError {
+    /// An invalid value of `key`.
+    pub fn invalid(key: &str, value: impl ToString, reason: impl Into<String>) -> ConfigError {
+        ConfigError::Invalid {
+            key: key.to_string(),
+            value: value.to_string(),
+            reason: reason.into(),
+        }
+    }
+
+    /// The dotted key at fault, for an [`ConfigError::Invalid`] (through any location).
+    pub fn key(&self) -> Option<&str> {
+        match self {
+            ConfigError::Invalid { key, .. } => Some(key),
+            ConfigError::InFile { source, .. } => source.key(),
+            _ => None,
+        }
+    }
 }
 
 /// The file as written.
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawConfig {
+    /// `[vehicle]`.
+    #[serde(default)]
+    pub vehicle: RawVehicle,
+    /// `[mission]`.
+    #[serde(default)]
+    pub mission: RawMission,
+    /// `[helm]`.
+    #[serde(default)]
+    pub helm: RawHelm,
+    /// `[platform]`.
+    #[serde(default)]
+    pub platform: RawPlatform,
+    /// `[[driver]]`: each table is checked by its driver kind's own config.
+    #[serde(default)]
+    pub driver: Vec<toml::Table>,
+    /// `[mixer]`.
+    #[serde(default)]
+    pub mixer: RawMixer,
+    /// `[controller]`: pMarinePIDV22 parameters over the mission's block.
+    #[serde(default)]
+    pub controller: toml::Table,
+    /// `[sim]`: uSimMarineV22 parameters over the mission's block (platform `sim`).
+    #[serde(default)]
+    pub sim: toml::Table,
     /// `[moos]`.
     #[serde(default)]
     pub moos: RawMoosConfig,
-}
-
-/// `[moos]` as written.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct RawMoosConfig {
-    /// Listen address (IP, or `localhost`).
-    pub host: String,
-    /// Listen port.
-    pub port: u16,
-    /// Community name.
-    pub community: String,
-    /// `host:port` of a MOOSDB to join instead of serving.
-    pub connect: Option<String>,
-    /// Our client name when connecting.
-    pub name: String,
-    /// Client timeout, seconds (0 = none).
-    pub client_timeout: f64,
-    /// Per-client queue bound, messages.
-    pub queue_capacity: usize,
-    /// MOOS time warp.
-    pub time_warp: f64,
-    /// Bridge: remote patterns mirrored locally.
-    pub subscribe: Vec<String>,
-    /// Bridge: local patterns posted remotely.
-    pub publish: Vec<String>,
-}
-
-impl Default for RawMoosConfig {
-    fn default() -> Self {
-        RawMoosConfig {
-            host: "127.0.0.1".into(),
-            port: crate::moos::DEFAULT_PORT,
-            community: "backseat".into(),
-            connect: None,
-            name: "backseat".into(),
-            client_timeout: 5.0,
-            queue_capacity: 65536,
-            time_warp: 1.0,
-            subscribe: vec!["*".into()],
-            publish: vec!["*".into()],
-        }
-    }
-}
-
-/// How the bus meets MOOS.
-#[derive(Debug, Clone)]
-pub enum MoosMode {
-    /// Serve the bus as a MOOSDB on this address.
-    Serve(SocketAddr),
-    /// Join an existing MOOSDB.
-    Connect(BridgeConfig),
-}
-
-/// Validated `[moos]`.
-#[derive(Debug, Clone)]
-pub struct MoosConfig {
-    /// Serve or connect.
-    pub mode: MoosMode,
-    /// Community name.
-    pub community: String,
-    /// MOOS time warp (> 0).
-    pub time_warp: f64,
-    /// Server settings (used when serving).
-    pub server: ServerConfig,
+    /// `[logging]`.
+    #[serde(default)]
+    pub logging: RawLogging,
+    /// `[faults]`.
+    #[serde(default)]
+    pub faults: RawFaults,
 }
 
 /// The validated configuration.
 #[derive(Debug, Clone)]
 pub struct Config {
+    /// `[vehicle]`.
+    pub vehicle: VehicleConfig,
+    /// `[mission]`.
+    pub mission: MissionConfig,
+    /// `[helm]`.
+    pub helm: HelmOverrides,
+    /// `[platform]`, `[[driver]]`, `[mixer]`, `[controller]`, `[sim]`.
+    pub platform: PlatformConfig,
     /// `[moos]`.
     pub moos: MoosConfig,
+    /// `[logging]`.
+    pub logging: LoggingConfig,
+    /// `[faults]`.
+    pub faults: FaultsConfig,
 }
 
-fn invalid(key: &'static str, value: impl ToString, reason: &'static str) -> ConfigError {
-    ConfigError::Invalid {
-        key,
-        value: value.to_string(),
-        reason,
-    }
-}
-
-/// Parse a `host:port` string (IP or name, port required).
-pub fn parse_host_port(s: &str) -> Option<(String, u16)> {
-    let (h, p) = s.rsplit_once(':')?;
-    let h = h.trim_start_matches('[').trim_end_matches(']');
-    if h.is_empty() {
-        return None;
-    }
-    Some((h.to_owned(), p.parse().ok()?))
-}
-
-impl RawMoosConfig {
-    /// Validate.
-    pub fn validate(self) -> Result<MoosConfig, ConfigError> {
-        let ip: IpAddr = if self.host == "localhost" {
-            IpAddr::V4(Ipv4Addr::LOCALHOST)
-        } else {
-            self.host
-                .parse()
-                .map_err(|_| invalid("moos.host", &self.host, "not an IP address"))?
-        };
-        if self.community.is_empty() || self.community.contains(char::is_whitespace) {
-            return Err(invalid(
-                "moos.community",
-                &self.community,
-                "must be a non-empty word",
-            ));
-        }
-        if !(self.time_warp.is_finite() && self.time_warp > 0.0) {
-            return Err(invalid("moos.time_warp", self.time_warp, "must be > 0"));
-        }
-        if !(self.client_timeout.is_finite() && self.client_timeout >= 0.0) {
-            return Err(invalid(
-                "moos.client_timeout",
-                self.client_timeout,
-                "must be >= 0 seconds",
-            ));
-        }
-        if self.queue_capacity == 0 {
-            return Err(invalid("moos.queue_capacity", 0, "must be at least 1"));
-        }
-        let server = ServerConfig {
-            client_timeout: (self.client_timeout > 0.0)
-                .then(|| Duration::try_from_secs_f64(self.client_timeout).unwrap_or(Duration::MAX)),
-            queue_capacity: self.queue_capacity,
-            ..ServerConfig::default()
-        };
-        let mode = match self.connect {
-            Some(c) => {
-                if parse_host_port(&c).is_none() {
-                    return Err(invalid("moos.connect", c, "expected host:port"));
-                }
-                if self.name.is_empty() {
-                    return Err(invalid("moos.name", "", "must not be empty"));
-                }
-                MoosMode::Connect(BridgeConfig {
-                    addr: c,
-                    name: self.name,
-                    subscribe: self.subscribe,
-                    publish: self.publish,
-                    queue_capacity: self.queue_capacity,
-                    reconnect_delay: Duration::from_secs(1),
-                })
-            }
-            None => MoosMode::Serve(SocketAddr::new(ip, self.port)),
-        };
-        Ok(MoosConfig {
-            mode,
-            community: self.community,
-            time_warp: self.time_warp,
-            server,
-        })
-    }
+/// A configuration file as read: its text (for locating errors) and where it is.
+#[derive(Debug, Clone)]
+pub struct ConfigFile {
+    /// The file (`None`: the embedded default).
+    pub path: Option<PathBuf>,
+    /// Its text.
+    pub text: String,
+    /// Parsed.
+    pub raw: RawConfig,
 }
 
 impl RawConfig {
@@ -226,19 +165,134 @@ impl RawConfig {
 
     /// Read and parse a file.
     pub fn load(path: &Path) -> Result<RawConfig, ConfigError> {
-        let s = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+        Ok(ConfigFile::load(path)?.raw)
+    }
+
+    /// Validate into a [`Config`]; relative paths are taken from `base` (the config
+    /// file's directory).
+    pub fn validate_in(self, base: &Path) -> Result<Config, ConfigError> {
+        Ok(Config {
+            vehicle: self.vehicle.validate()?,
+            mission: self.mission.validate(base)?,
+            helm: self.helm.validate()?,
+            platform: platform::validate(
+                self.platform,
+                self.driver,
+                self.mixer,
+                &self.controller,
+                &self.sim,
+            )?,
+            moos: self.moos.validate()?,
+            logging: self.logging.validate(base)?,
+            faults: self.faults.validate(),
+        })
+    }
+
+    /// Validate, with relative paths taken from the current directory.
+    pub fn validate(self) -> Result<Config, ConfigError> {
+        self.validate_in(Path::new("."))
+    }
+}
+
+impl ConfigFile {
+    /// The embedded default (no file).
+    pub fn embedded() -> ConfigFile {
+        ConfigFile {
+            path: None,
+            text: String::new(),
+            raw: RawConfig::default(),
+        }
+    }
+
+    /// Read and parse `path`; a syntax or schema error names the file, line and key.
+    pub fn load(path: &Path) -> Result<ConfigFile, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
             path: path.to_owned(),
             source,
         })?;
-        RawConfig::from_toml(&s)
-    }
-
-    /// Validate into a [`Config`].
-    pub fn validate(self) -> Result<Config, ConfigError> {
-        Ok(Config {
-            moos: self.moos.validate()?,
+        let raw = RawConfig::from_toml(&text).map_err(|e| ConfigError::InFile {
+            file: path.to_owned(),
+            line: None,
+            source: Box::new(e),
+        })?;
+        Ok(ConfigFile {
+            path: Some(path.to_owned()),
+            text,
+            raw,
         })
     }
+
+    /// The directory relative paths are read from.
+    pub fn base_dir(&self) -> PathBuf {
+        match self.path.as_ref().and_then(|p| p.parent()) {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        }
+    }
+
+    /// Validate; an error names the file and the line of the key at fault.
+    pub fn validate(&self) -> Result<Config, ConfigError> {
+        self.raw
+            .clone()
+            .validate_in(&self.base_dir())
+            .map_err(|e| self.locate_error(e))
+    }
+
+    /// Attach the file and the line of `e`'s key (where it has one) to `e`.
+    pub fn locate_error(&self, e: ConfigError) -> ConfigError {
+        let Some(file) = self.path.clone() else {
+            return e;
+        };
+        if matches!(e, ConfigError::InFile { .. }) {
+            return e;
+        }
+        let line = e.key().and_then(|k| locate(&self.text, k));
+        ConfigError::InFile {
+            file,
+            line,
+            source: Box::new(e),
+        }
+    }
+}
+
+/// The 1-based line of dotted `key` (`platform.nav_stale_after`, `driver[1].link`,
+/// `driver[0]`) in TOML `text`: the key itself when present, else the closest table
+/// above it that is.
+pub fn locate(text: &str, key: &str) -> Option<usize> {
+    let doc = text.parse::<toml_edit::ImDocument<String>>().ok()?;
+    let mut table: &dyn toml_edit::TableLike = doc.as_table();
+    let mut best: Option<std::ops::Range<usize>> = None;
+    let mut parts = key.split('.').peekable();
+    while let Some(part) = parts.next() {
+        let (name, index) = match part.split_once('[') {
+            Some((n, rest)) => (n, rest.trim_end_matches(']').parse::<usize>().ok()),
+            None => (part, None),
+        };
+        let Some((k, item)) = table.get_key_value(name) else {
+            break;
+        };
+        best = k.span().or(best);
+        let item = match (index, item) {
+            (Some(i), toml_edit::Item::ArrayOfTables(a)) => match a.get(i) {
+                Some(t) => {
+                    best = t.span().or(best);
+                    if parts.peek().is_none() {
+                        break;
+                    }
+                    table = t;
+                    continue;
+                }
+                None => break,
+            },
+            (_, item) => item,
+        };
+        match item.as_table_like() {
+            Some(t) if parts.peek().is_some() => table = t,
+            _ => break,
+        }
+    }
+    let span = best?;
+    Some(text[..span.start.min(text.len())].matches('\n').count() + 1)
 }
 
 #[cfg(test)]
@@ -246,79 +300,52 @@ mod tests {
     use super::*;
 
     #[test]
-    fn defaults_serve_on_loopback_9000() {
-        let c = RawConfig::from_toml("").unwrap().validate().unwrap();
-        match c.moos.mode {
-            MoosMode::Serve(a) => assert_eq!(a, "127.0.0.1:9000".parse().unwrap()),
-            other => panic!("{other:?}"),
-        }
-        assert_eq!(c.moos.server.client_timeout, Some(Duration::from_secs(5)));
+    fn locates_keys_tables_and_driver_entries() {
+        let text = "\
+# comment
+[vehicle]
+name = \"abe\"
+
+[platform]
+type = \"drivers\"
+nav_stale_after = -1.0
+
+[[driver]]
+name = \"gps\"
+
+[[driver]]
+name = \"esc\"
+link = \"serial:/dev/ttyACM0:115200\"
+";
+        assert_eq!(locate(text, "vehicle.name"), Some(3));
+        assert_eq!(locate(text, "platform.nav_stale_after"), Some(7));
+        assert_eq!(locate(text, "platform.missing"), Some(5));
+        assert_eq!(locate(text, "driver[1].link"), Some(14));
+        assert_eq!(locate(text, "driver[1]"), Some(12));
+        assert_eq!(locate(text, "driver[0].name"), Some(10));
+        assert_eq!(locate(text, "nothing.here"), None);
+        assert_eq!(locate("not = [toml", "x"), None);
     }
 
     #[test]
-    fn connect_mode() {
-        let c = RawConfig::from_toml("[moos]\nconnect = \"127.0.0.1:9001\"\nname = \"bs\"\n")
-            .unwrap()
-            .validate()
-            .unwrap();
-        match c.moos.mode {
-            MoosMode::Connect(b) => {
-                assert_eq!(b.addr, "127.0.0.1:9001");
-                assert_eq!(b.name, "bs");
-            }
-            other => panic!("{other:?}"),
-        }
+    fn errors_name_file_line_and_key() {
+        let dir = std::env::temp_dir().join(format!("backseat-cfg-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("vehicle.toml");
+        std::fs::write(&p, "[platform]\ntype = \"sim\"\nnav_stale_after = 0.0\n").unwrap();
+        let e = ConfigFile::load(&p).unwrap().validate().unwrap_err().to_string();
+        assert!(e.contains("vehicle.toml: line 3"), "{e}");
+        assert!(e.contains("platform.nav_stale_after"), "{e}");
+        std::fs::write(&p, "[platfrom]\ntype = \"sim\"\n").unwrap();
+        let e = ConfigFile::load(&p).unwrap_err().to_string();
+        assert!(e.contains("vehicle.toml") && e.contains("line 1") && e.contains("platfrom"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
-    fn unknown_key_names_key_and_line() {
-        let e = RawConfig::from_toml("[moos]\nport = 9000\nprot = 1\n").unwrap_err();
-        let s = e.to_string();
-        assert!(s.contains("prot") && s.contains("line 3"), "{s}");
-    }
-
-    #[test]
-    fn invalid_values_name_key() {
-        for (toml, key) in [
-            ("[moos]\nhost = \"boat\"\n", "moos.host"),
-            ("[moos]\nconnect = \"nohost\"\n", "moos.connect"),
-            ("[moos]\ntime_warp = 0.0\n", "moos.time_warp"),
-            ("[moos]\nqueue_capacity = 0\n", "moos.queue_capacity"),
-            ("[moos]\ncommunity = \"\"\n", "moos.community"),
-        ] {
-            let e = RawConfig::from_toml(toml).unwrap().validate().unwrap_err();
-            assert!(e.to_string().contains(key), "{e}");
-        }
-        // Huge but finite numbers are accepted without panicking.
-        let c = RawConfig::from_toml("[moos]\nclient_timeout = 1e300\ntime_warp = 1e300\n")
-            .unwrap()
-            .validate()
-            .unwrap();
-        assert_eq!(c.moos.server.client_timeout, Some(Duration::MAX));
-        let _ = crate::clock::Clock::wall_warped(c.moos.time_warp).now();
-        let e = RawConfig::from_toml("[moos]\nport = 70000\n").unwrap_err();
-        assert!(e.to_string().contains("port"), "{e}");
-    }
-
-    proptest::proptest! {
-        #[test]
-        fn arbitrary_text_never_panics(s in "(\\[moos\\]\n)?[a-z_ =\"0-9.:\n]{0,80}") {
-            if let Ok(raw) = RawConfig::from_toml(&s) {
-                let _ = raw.validate();
-            }
-        }
-
-        #[test]
-        fn host_port_never_panics(s in ".{0,30}") {
-            let _ = parse_host_port(&s);
-        }
-    }
-
-    #[test]
-    fn host_port() {
-        assert_eq!(parse_host_port("a:1"), Some(("a".into(), 1)));
-        assert_eq!(parse_host_port("[::1]:9000"), Some(("::1".into(), 9000)));
-        assert_eq!(parse_host_port(":1"), None);
-        assert_eq!(parse_host_port("a"), None);
+    fn the_embedded_default_is_valid() {
+        let c = ConfigFile::embedded().validate().unwrap();
+        assert_eq!(c.platform.kind, PlatformKind::Sim);
+        assert!(matches!(c.moos.mode, MoosMode::Serve(a) if a.to_string() == "127.0.0.1:9000"));
     }
 }
