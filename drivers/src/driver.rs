@@ -179,12 +179,19 @@ impl DriverIo {
         *self.shutdown.borrow()
     }
 
-    /// Resolves when shutdown is signalled (or the daemon side is gone).
+    /// Resolves when shutdown is signalled (or the daemon side is gone). Inside a
+    /// `select!` that also uses other fields of the [`DriverIo`], call
+    /// [`shutdown_signalled`] on `&mut io.shutdown` instead.
     pub async fn shutdown_signalled(&mut self) {
-        while !*self.shutdown.borrow() {
-            if self.shutdown.changed().await.is_err() {
-                return;
-            }
+        shutdown_signalled(&mut self.shutdown).await
+    }
+}
+
+/// Resolves when `rx` says shutdown (or its sender is gone).
+pub async fn shutdown_signalled(rx: &mut watch::Receiver<bool>) {
+    while !*rx.borrow() {
+        if rx.changed().await.is_err() {
+            return;
         }
     }
 }

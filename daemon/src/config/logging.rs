@@ -67,7 +67,11 @@ impl RawLogging {
             ));
         }
         if self.max_files == 0 {
-            return Err(ConfigError::invalid("logging.max_files", 0, "must be at least 1"));
+            return Err(ConfigError::invalid(
+                "logging.max_files",
+                0,
+                "must be at least 1",
+            ));
         }
         if tracing_subscriber::EnvFilter::try_new(&self.level).is_err() {
             return Err(ConfigError::invalid(

@@ -333,12 +333,19 @@ link = \"serial:/dev/ttyACM0:115200\"
         std::fs::create_dir_all(&dir).unwrap();
         let p = dir.join("vehicle.toml");
         std::fs::write(&p, "[platform]\ntype = \"sim\"\nnav_stale_after = 0.0\n").unwrap();
-        let e = ConfigFile::load(&p).unwrap().validate().unwrap_err().to_string();
+        let e = ConfigFile::load(&p)
+            .unwrap()
+            .validate()
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("vehicle.toml: line 3"), "{e}");
         assert!(e.contains("platform.nav_stale_after"), "{e}");
         std::fs::write(&p, "[platfrom]\ntype = \"sim\"\n").unwrap();
         let e = ConfigFile::load(&p).unwrap_err().to_string();
-        assert!(e.contains("vehicle.toml") && e.contains("line 1") && e.contains("platfrom"), "{e}");
+        assert!(
+            e.contains("vehicle.toml") && e.contains("line 1") && e.contains("platfrom"),
+            "{e}"
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

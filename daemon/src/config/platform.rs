@@ -264,9 +264,7 @@ impl RawMixer {
         let kind = match (self.kind.as_str(), self.mode.as_str()) {
             ("vectored", _) => MixerKind::Vectored,
             ("differential", "normal") => MixerKind::Differential(DifferentialMode::Normal),
-            ("differential", "aggressive") => {
-                MixerKind::Differential(DifferentialMode::Aggressive)
-            }
+            ("differential", "aggressive") => MixerKind::Differential(DifferentialMode::Aggressive),
             ("differential", "rotate") => MixerKind::Differential(DifferentialMode::Rotate),
             ("differential", m) => {
                 return Err(ConfigError::invalid(
@@ -304,9 +302,17 @@ impl RawMixer {
         for (i, t) in self.thruster.into_iter().enumerate() {
             let key = |k: &str| format!("mixer.thruster[{i}].{k}");
             if !(t.deadband.is_finite() && (0.0..1.0).contains(&t.deadband)) {
-                return Err(ConfigError::invalid(&key("deadband"), t.deadband, "must be in 0…1"));
+                return Err(ConfigError::invalid(
+                    &key("deadband"),
+                    t.deadband,
+                    "must be in 0…1",
+                ));
             }
-            if !(t.min.is_finite() && t.max.is_finite() && -1.0 <= t.min && t.min <= t.max && t.max <= 1.0)
+            if !(t.min.is_finite()
+                && t.max.is_finite()
+                && -1.0 <= t.min
+                && t.min <= t.max
+                && t.max <= 1.0)
             {
                 return Err(ConfigError::invalid(
                     &key("min"),
@@ -315,7 +321,11 @@ impl RawMixer {
                 ));
             }
             if !(t.slew_per_s.is_finite() && t.slew_per_s >= 0.0) {
-                return Err(ConfigError::invalid(&key("slew_per_s"), t.slew_per_s, "must be >= 0"));
+                return Err(ConfigError::invalid(
+                    &key("slew_per_s"),
+                    t.slew_per_s,
+                    "must be >= 0",
+                ));
             }
             thrusters.push(ThrusterStage {
                 reverse: t.reverse,
@@ -342,8 +352,16 @@ fn driver_spec(index: usize, mut table: toml::Table) -> Result<DriverSpec, Confi
     let take = |table: &mut toml::Table, k: &str| -> Result<String, ConfigError> {
         match table.remove(k) {
             Some(toml::Value::String(s)) if !s.is_empty() => Ok(s),
-            Some(other) => Err(ConfigError::invalid(&key(k), other, "must be a non-empty string")),
-            None => Err(ConfigError::invalid(&key(k), "(missing)", "every [[driver]] needs one")),
+            Some(other) => Err(ConfigError::invalid(
+                &key(k),
+                other,
+                "must be a non-empty string",
+            )),
+            None => Err(ConfigError::invalid(
+                &key(k),
+                "(missing)",
+                "every [[driver]] needs one",
+            )),
         }
     };
     let name = take(&mut table, "name")?;
@@ -385,7 +403,11 @@ pub fn validate(
     };
     let rate = p.control_rate_hz;
     if !(rate.is_finite() && (1.0..=400.0).contains(&rate)) {
-        return Err(ConfigError::invalid("platform.control_rate_hz", rate, "must be 1…400 Hz"));
+        return Err(ConfigError::invalid(
+            "platform.control_rate_hz",
+            rate,
+            "must be 1…400 Hz",
+        ));
     }
     let mut specs = Vec::new();
     for (i, t) in drivers.into_iter().enumerate() {
@@ -461,12 +483,23 @@ mod tests {
         assert_eq!(p.nav_stale_after, Duration::from_millis(1500));
         assert_eq!(p.drivers[1].name, "escs");
         assert_eq!(p.drivers[1].kind, "dronecan");
-        assert_eq!(p.drivers[1].table.get("rate_hz").and_then(|v| v.as_integer()), Some(50));
+        assert_eq!(
+            p.drivers[1]
+                .table
+                .get("rate_hz")
+                .and_then(|v| v.as_integer()),
+            Some(50)
+        );
         assert!(!p.drivers[0].table.contains_key("name"));
-        assert_eq!(p.mixer.kind, MixerKind::Differential(DifferentialMode::Aggressive));
+        assert_eq!(
+            p.mixer.kind,
+            MixerKind::Differential(DifferentialMode::Aggressive)
+        );
         assert!(p.mixer.thrusters[0].reverse);
         assert!(p.controller.contains(&("yaw_pid_kp".into(), "1.2".into())));
-        assert!(p.controller.contains(&("active_start".into(), "true".into())));
+        assert!(p
+            .controller
+            .contains(&("active_start".into(), "true".into())));
     }
 
     #[test]

@@ -77,7 +77,11 @@ impl RawVehicle {
         let kind = self.kind.map(|n| word("vehicle.type", &n)).transpose()?;
         if let Some(l) = self.length {
             if !(l.is_finite() && l > 0.0) {
-                return Err(ConfigError::invalid("vehicle.length", l, "must be > 0 metres"));
+                return Err(ConfigError::invalid(
+                    "vehicle.length",
+                    l,
+                    "must be > 0 metres",
+                ));
             }
         }
         let datum = match (self.lat_origin, self.lon_origin) {
@@ -222,7 +226,11 @@ impl RawHelm {
     pub fn validate(self) -> Result<HelmOverrides, ConfigError> {
         if let Some(t) = self.tick_hz {
             if !(t.is_finite() && t > 0.0 && t <= 100.0) {
-                return Err(ConfigError::invalid("helm.tick_hz", t, "must be in (0, 100] Hz"));
+                return Err(ConfigError::invalid(
+                    "helm.tick_hz",
+                    t,
+                    "must be in (0, 100] Hz",
+                ));
             }
         }
         for (i, d) in self.domain.iter().enumerate() {
@@ -276,7 +284,10 @@ mod tests {
         for (toml, key) in [
             ("[vehicle]\nname = \"a b\"\n", "vehicle.name"),
             ("[vehicle]\nlength = -1\n", "vehicle.length"),
-            ("[vehicle]\nlat_origin = 95\nlon_origin = 0\n", "vehicle.lat_origin"),
+            (
+                "[vehicle]\nlat_origin = 95\nlon_origin = 0\n",
+                "vehicle.lat_origin",
+            ),
             ("[vehicle]\nlat_origin = 40\n", "vehicle.lon_origin"),
             ("[mission]\nmoos = \"x.bhv\"\n", "mission.moos"),
             ("[mission]\nmacros = { A = [1] }\n", "mission.macros.A"),

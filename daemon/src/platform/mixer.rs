@@ -147,8 +147,16 @@ impl Mixer {
     /// as 0, so nothing non-finite is ever commanded.
     pub fn mix(&mut self, t: f64, thrust_pct: f64, rudder_deg: f64) -> ThrustCommand {
         let c = &self.cfg;
-        let max_t = if c.max_thrust > 0.0 { c.max_thrust } else { 100.0 };
-        let max_r = if c.max_rudder > 0.0 { c.max_rudder } else { 100.0 };
+        let max_t = if c.max_thrust > 0.0 {
+            c.max_thrust
+        } else {
+            100.0
+        };
+        let max_r = if c.max_rudder > 0.0 {
+            c.max_rudder
+        } else {
+            100.0
+        };
         let th = finite_or_zero(thrust_pct).clamp(-max_t, max_t);
         let ru = finite_or_zero(rudder_deg).clamp(-max_r, max_r);
         let (raw, rudders): (Vec<f64>, Vec<f64>) = match c.kind {

@@ -4,8 +4,12 @@
 //! controller's outputs into setpoints, and the [`safety`] core decides when anything but
 //! a stop may go out.
 //!
+//! * [`adapter`]: the task between the drivers and the bus.
 //! * [`safety`]: the front-seat state machine (STANDBY/LISTEN/COMMAND/HELM_ERROR/FS_ERROR).
 //! * [`mixer`]: thrust/rudder to per-thruster commands.
+//! * [`sim`]: the simulated vehicle as a platform, shared with the twins.
 
+pub mod adapter;
 pub mod mixer;
 pub mod safety;
+pub mod sim;
