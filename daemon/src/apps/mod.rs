@@ -8,6 +8,7 @@
 //! * [`node_reporter`]: pNodeReporter (`NODE_REPORT_LOCAL`).
 //! * [`helm`]: pHelmIvP over any [`HelmCore`]; [`engine_helm`] is the helm engine as one.
 //! * [`timer_script`]: a uTimerScript subset.
+//! * [`logger`]: where the runner's logger writes (rotating `.alog` files for `run`).
 //! * [`db`]: the MOOSDB's own periodic posts, where no MOOS server runs.
 //!
 //! A tick reads all queued mail (MOOS `OnNewMail`), then iterates (MOOS `Iterate`).
@@ -15,6 +16,7 @@
 pub mod db;
 pub mod engine_helm;
 pub mod helm;
+pub mod logger;
 pub mod node_reporter;
 pub mod pid;
 pub mod runner;

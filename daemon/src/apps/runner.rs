@@ -13,21 +13,32 @@
 //!   state and nav is flowing (and at least `deploy_after` has passed); further pokes at
 //!   a delay after deploy or after a condition first holds.
 //! * Pacing: as fast as possible, or `warp` × real time (sleeping on the wall clock, which
-//!   affects nothing but the pace).
+//!   affects nothing but the pace) — or, in `backseat run`, on the wall clock itself
+//!   ([`RunnerClock::Wall`]): apps tick when their time comes on the (warped) wall clock,
+//!   and a tick that is late is not caught up in a burst (the next one is a period later).
+//! * Supervision: every tick runs under `catch_unwind`. An app that panics is reported
+//!   (`BACKSEAT_FAULT`, `BACKSEAT_TASKS`) and dropped, and rebuilt from its factory after a
+//!   backoff (1 s, doubling to 30 s of clock time); the other apps keep ticking. A helm
+//!   that is down makes the platform's safety core leave COMMAND (no `IVPHELM_STATE`).
+//! * The helm heartbeat ([`Runner::on_helm_tick`]) is called after every helm tick: the
+//!   service sends systemd's `WATCHDOG=1` from it, so a stalled helm trips the watchdog.
+//! * Test fault hooks ([`Runner::enable_test_faults`]): `BACKSEAT_TEST_FAULT=helm_stall`
+//!   stalls the app loop inside the helm's tick (until shutdown);
+//!   `BACKSEAT_TEST_FAULT=panic:APP` makes that app panic on its next tick.
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
-use std::io::Write;
+use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use backseat_helm::logic::{Condition, Value as HValue};
 
+use super::logger::LogSink;
 use super::{App, VarTable};
-use crate::alog::AlogWriter;
 use crate::bus::{Bus, Client, Value, Var};
-use crate::clock::{MockClock, Timestamp};
+use crate::clock::{Clock, MockClock, Timestamp};
 use crate::sim::summary::VehicleRecord;
 
 /// When a poke is made.
@@ -123,11 +134,13 @@ pub struct VehicleRun {
     /// Its bus.
     pub bus: Bus,
     /// Its apps, in tick-tie order.
-    pub apps: Vec<Box<dyn App>>,
+    apps: Vec<AppSlot>,
     offsets: Vec<Duration>,
     logger: Client,
     relay: Option<Client>,
-    alog: Option<AlogWriter<Box<dyn Write + Send>>>,
+    faults: Option<Client>,
+    alog: Option<Box<dyn LogSink>>,
+    fatal_log_errors: bool,
     /// What happened.
     pub record: VehicleRecord,
     cond_vars: VarTable,
@@ -146,7 +159,7 @@ impl VehicleRun {
     pub fn new(
         name: &str,
         bus: Bus,
-        alog: Option<AlogWriter<Box<dyn Write + Send>>>,
+        alog: Option<Box<dyn LogSink>>,
     ) -> Result<Self, crate::bus::BusError> {
         let logger = bus.connect(
             "pLogger",
@@ -163,7 +176,9 @@ impl VehicleRun {
             offsets: Vec::new(),
             logger,
             relay: None,
+            faults: None,
             alog,
+            fatal_log_errors: true,
             record: VehicleRecord::new(name),
             cond_vars: VarTable::default(),
             drove: false,
@@ -180,8 +195,87 @@ impl VehicleRun {
     /// `offset` after the start (pAntler's launch gap).
     pub fn add_app(&mut self, app: Box<dyn App>, is_helm: bool, offset: Duration) {
         self.has_helm |= is_helm;
-        self.apps.push(app);
+        self.apps.push(AppSlot {
+            name: app.name().to_string(),
+            period: app.period(),
+            app: Some(app),
+            factory: None,
+            is_helm,
+            restarts: 0,
+            restart_at: None,
+            panic_next: false,
+        });
         self.offsets.push(offset);
+    }
+
+    /// Add an app built by `factory`, which is called again to rebuild it after a panic.
+    pub fn add_supervised(
+        &mut self,
+        mut factory: AppFactory,
+        is_helm: bool,
+        offset: Duration,
+    ) -> Result<(), String> {
+        let app = factory()?;
+        self.add_app(app, is_helm, offset);
+        if let Some(slot) = self.apps.last_mut() {
+            slot.factory = Some(factory);
+        }
+        Ok(())
+    }
+
+    /// Treat a failing log as a fault to report, not as the end of the run (`run`).
+    pub fn set_log_errors_fatal(&mut self, fatal: bool) {
+        self.fatal_log_errors = fatal;
+    }
+
+    /// The names of the apps, in tick-tie order.
+    pub fn app_names(&self) -> Vec<String> {
+        self.apps.iter().map(|a| a.name.clone()).collect()
+    }
+}
+
+/// Builds (and after a panic rebuilds) an app.
+pub type AppFactory = Box<dyn FnMut() -> Result<Box<dyn App>, String> + Send>;
+
+/// One app of a vehicle and its supervision state.
+struct AppSlot {
+    name: String,
+    period: Duration,
+    /// `None` while it is down after a panic.
+    app: Option<Box<dyn App>>,
+    factory: Option<AppFactory>,
+    is_helm: bool,
+    restarts: u32,
+    restart_at: Option<Timestamp>,
+    panic_next: bool,
+}
+
+/// The clock a [`Runner`] ticks on.
+#[derive(Debug, Clone)]
+pub enum RunnerClock {
+    /// Simulated time: the runner sets it to each event's time (`backseat sim`).
+    Mock(MockClock),
+    /// The (warped) wall clock: the runner waits for each event's time (`backseat run`).
+    Wall(Clock),
+}
+
+impl RunnerClock {
+    fn now(&self) -> Timestamp {
+        match self {
+            RunnerClock::Mock(m) => m.now(),
+            RunnerClock::Wall(c) => c.now(),
+        }
+    }
+}
+
+/// A panic payload as text.
+fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
+    if let Some(s) = p.downcast_ref::<&str>() {
+        (*s).to_string()
+    } else if let Some(s) = p.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "panic".to_string()
     }
 }
 
@@ -220,7 +314,7 @@ pub struct RunOutcome {
 
 /// The scheduler.
 pub struct Runner {
-    mock: MockClock,
+    clock: RunnerClock,
     start: Timestamp,
     /// The vehicles.
     pub vehicles: Vec<VehicleRun>,
@@ -230,14 +324,21 @@ pub struct Runner {
     stop: StopRule,
     pace: Pace,
     cancel: Arc<AtomicBool>,
+    helm_tick: Option<Box<dyn FnMut() + Send>>,
+    test_faults: bool,
 }
 
 impl Runner {
     /// A runner over `mock` (shared by every vehicle's bus clock), starting now.
     pub fn new(mock: MockClock, stop: StopRule, pace: Pace) -> Self {
-        let start = mock.now();
+        Runner::with_clock(RunnerClock::Mock(mock), stop, pace)
+    }
+
+    /// A runner on `clock`, starting now. On [`RunnerClock::Wall`] the pace is the clock's.
+    pub fn with_clock(clock: RunnerClock, stop: StopRule, pace: Pace) -> Self {
+        let start = clock.now();
         Runner {
-            mock,
+            clock,
             start,
             vehicles: Vec::new(),
             pokes: Vec::new(),
@@ -246,7 +347,19 @@ impl Runner {
             stop,
             pace,
             cancel: Arc::new(AtomicBool::new(false)),
+            helm_tick: None,
+            test_faults: false,
         }
+    }
+
+    /// Call `f` after every tick of a helm (the service's watchdog heartbeat).
+    pub fn on_helm_tick(&mut self, f: impl FnMut() + Send + 'static) {
+        self.helm_tick = Some(Box::new(f));
+    }
+
+    /// Honour `BACKSEAT_TEST_FAULT` on every vehicle's bus (tests only).
+    pub fn enable_test_faults(&mut self) {
+        self.test_faults = true;
     }
 
     /// The simulated start time.
@@ -318,6 +431,14 @@ impl Runner {
         let mut next_progress = 0.0;
         let mut ticks = 0u64;
         let mut relay_buf: Vec<Arc<Var>> = Vec::new();
+        let mut stall = false;
+        if self.test_faults {
+            for v in &mut self.vehicles {
+                let f = v.bus.connect("backseat_faults", Default::default())?;
+                f.subscribe(TEST_FAULT_VAR, Duration::ZERO);
+                v.faults = Some(f);
+            }
+        }
         let max_end = self
             .stop
             .duration
@@ -336,29 +457,54 @@ impl Runner {
                 stop_reason = "interrupted".into();
                 break;
             }
-            if let Pace::Warp(w) = self.pace {
-                let due = Duration::from_secs_f64((self.secs(now) / w).max(0.0));
-                let el = wall0.elapsed();
-                if due > el {
-                    std::thread::sleep(due - el);
+            let now = match &self.clock {
+                RunnerClock::Mock(m) => {
+                    if let Pace::Warp(w) = self.pace {
+                        let due = Duration::from_secs_f64((self.secs(now) / w).max(0.0));
+                        let el = wall0.elapsed();
+                        if due > el {
+                            std::thread::sleep(due - el);
+                        }
+                    }
+                    m.set(now);
+                    now
                 }
-            }
-            self.mock.set(now);
+                RunnerClock::Wall(c) => {
+                    if !wait_until(c, now, &self.cancel) {
+                        stop_reason = "interrupted".into();
+                        break;
+                    }
+                    c.now()
+                }
+            };
             ticks += 1;
+            if self.test_faults {
+                poll_test_faults(&mut self.vehicles, &mut stall);
+            }
             // Indexing invariant for this loop: every (vi, ai) in the heap was pushed from
             // `self.vehicles[vi].apps[ai]` / `first_ns[vi][ai]` above, the vehicle list is not
             // changed while running, and i, j, a, b range over 0..n = self.vehicles.len();
             // `fired_at` and `done` were sized n at the start of the run.
-            let app = &mut self.vehicles[vi].apps[ai];
-            app.tick(now);
-            let period_ns = i64::try_from(app.period().as_nanos())
-                .unwrap_or(i64::MAX)
-                .max(1);
+            let period = tick_app(
+                &mut self.vehicles[vi],
+                ai,
+                now,
+                stall,
+                &self.cancel,
+                &mut self.helm_tick,
+            );
+            let period_ns = i64::try_from(period.as_nanos()).unwrap_or(i64::MAX).max(1);
+            let mut k_next = k as i64 + 1;
+            if matches!(self.clock, RunnerClock::Wall(_)) {
+                // Late on the wall clock: the next tick is the first slot still ahead.
+                let behind = now.as_nanos().saturating_sub(first_ns[vi][ai]) / period_ns + 1;
+                k_next = k_next.max(behind);
+            }
             heap.push(Reverse((
-                first_ns[vi][ai].saturating_add(period_ns.saturating_mul(k as i64 + 1)),
+                first_ns[vi][ai].saturating_add(period_ns.saturating_mul(k_next)),
                 vi,
                 ai,
-                k + 1,
+                k_next as u64,
             )));
 
             let t = self.secs(now);
@@ -373,10 +519,16 @@ impl Runner {
                     let mt = m.time.saturating_since(self.start).as_secs_f64().max(0.0);
                     v.record.observe(mt, m);
                     if let Some(a) = v.alog.as_mut() {
-                        a.record(m).map_err(|source| RunError::Log {
-                            vehicle: v.name.clone(),
-                            source,
-                        })?;
+                        if let Err(source) = a.record(m) {
+                            if v.fatal_log_errors {
+                                return Err(RunError::Log {
+                                    vehicle: v.name.clone(),
+                                    source,
+                                });
+                            }
+                            tracing::error!(vehicle = %v.name, error = %source, "log write failed; logging stopped");
+                            v.alog = None;
+                        }
                     }
                     match m.name.as_str() {
                         "IVPHELM_STATE" => {
@@ -536,13 +688,27 @@ impl Runner {
         }
         for v in &mut self.vehicles {
             if let Some(a) = v.alog.as_mut() {
-                a.flush().map_err(|source| RunError::Log {
-                    vehicle: v.name.clone(),
-                    source,
-                })?;
+                // Whatever was written since the last tick (the shutdown's own posts).
+                v.mail.clear();
+                v.logger.try_recv_many(&mut v.mail, usize::MAX);
+                for m in &v.mail {
+                    if let Err(e) = a.record(m) {
+                        tracing::error!(vehicle = %v.name, error = %e, "log write failed");
+                        break;
+                    }
+                }
+                if let Err(source) = a.flush() {
+                    if v.fatal_log_errors {
+                        return Err(RunError::Log {
+                            vehicle: v.name.clone(),
+                            source,
+                        });
+                    }
+                    tracing::error!(vehicle = %v.name, error = %source, "log flush failed");
+                }
             }
         }
-        let end = self.mock.now();
+        let end = self.clock.now();
         Ok(RunOutcome {
             sim_secs: self.secs(end),
             wall_secs: wall0.elapsed().as_secs_f64(),
@@ -552,6 +718,161 @@ impl Runner {
             ticks,
         })
     }
+}
+
+/// The test-only fault variable.
+pub const TEST_FAULT_VAR: &str = "BACKSEAT_TEST_FAULT";
+
+/// Wait on the wall clock until `due` (in steps, so a cancel is seen within 50 ms);
+/// false if cancelled.
+fn wait_until(clock: &Clock, due: Timestamp, cancel: &AtomicBool) -> bool {
+    loop {
+        if cancel.load(Ordering::Relaxed) {
+            return false;
+        }
+        let now = clock.now();
+        if now >= due {
+            return true;
+        }
+        let wall = due.saturating_since(now).as_secs_f64() / clock.warp().max(1e-9);
+        std::thread::sleep(Duration::from_secs_f64(wall.min(0.05)));
+    }
+}
+
+fn poll_test_faults(vehicles: &mut [VehicleRun], stall: &mut bool) {
+    for v in vehicles {
+        let Some(f) = &v.faults else { continue };
+        let mut mail = Vec::new();
+        f.try_recv_many(&mut mail, usize::MAX);
+        for m in mail {
+            let Some(s) = m.value.as_str() else { continue };
+            let s = s.trim();
+            if s == "helm_stall" {
+                tracing::warn!("test fault: stalling the helm loop");
+                *stall = true;
+            } else if let Some(app) = s.strip_prefix("panic:") {
+                if let Some(slot) = v.apps.iter_mut().find(|a| a.name == app) {
+                    tracing::warn!(app, "test fault: the app panics on its next tick");
+                    slot.panic_next = true;
+                }
+            }
+        }
+    }
+}
+
+fn post_fault(v: &VehicleRun, now: Timestamp, text: String) {
+    tracing::error!(vehicle = %v.name, fault = %text, "task fault");
+    let _ = v.bus.publish(Var::new(
+        "BACKSEAT_FAULT",
+        Value::String(text),
+        "backseat",
+        now,
+    ));
+    let tasks: Vec<String> = v
+        .apps
+        .iter()
+        .map(|a| match (&a.app, a.restarts) {
+            (Some(_), 0) => format!("{}=ok", a.name),
+            (Some(_), n) => format!("{}=ok(restarts={n})", a.name),
+            (None, n) => format!("{}=down(restarts={n})", a.name),
+        })
+        .collect();
+    let _ = v.bus.publish(Var::new(
+        "BACKSEAT_TASKS",
+        Value::String(tasks.join(",")),
+        "backseat",
+        now,
+    ));
+}
+
+/// Tick app `ai` of `v` under supervision; its period.
+fn tick_app(
+    v: &mut VehicleRun,
+    ai: usize,
+    now: Timestamp,
+    stall: bool,
+    cancel: &AtomicBool,
+    helm_tick: &mut Option<Box<dyn FnMut() + Send>>,
+) -> Duration {
+    let Some(slot) = v.apps.get_mut(ai) else {
+        return Duration::from_secs(1);
+    };
+    let period = slot.period;
+    if slot.app.is_none() {
+        if slot.restart_at.is_some_and(|t| now >= t) {
+            let rebuilt = slot.factory.as_mut().map(|f| f());
+            let text = match rebuilt {
+                Some(Ok(app)) => {
+                    slot.app = Some(app);
+                    slot.restart_at = None;
+                    format!(
+                        "task={},event=restarted,restarts={}",
+                        slot.name, slot.restarts
+                    )
+                }
+                Some(Err(e)) => {
+                    slot.restarts += 1;
+                    slot.restart_at = Some(now + restart_delay(slot.restarts));
+                    format!("task={},event=restart_failed,error={e}", slot.name)
+                }
+                None => {
+                    slot.restart_at = None;
+                    format!("task={},event=not_restartable", slot.name)
+                }
+            };
+            post_fault(v, now, text);
+        }
+        return period;
+    }
+    if stall && slot.is_helm {
+        // The test hook: a helm loop that never returns (until shutdown).
+        while !cancel.load(Ordering::Relaxed) {
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        return period;
+    }
+    let inject = std::mem::take(&mut slot.panic_next);
+    let r = match slot.app.as_mut() {
+        Some(app) => catch_unwind(AssertUnwindSafe(|| {
+            if inject {
+                panic!("test fault: injected panic");
+            }
+            app.tick(now);
+        })),
+        None => Ok(()),
+    };
+    match r {
+        Ok(()) => {
+            if slot.is_helm {
+                if let Some(f) = helm_tick.as_mut() {
+                    f();
+                }
+            }
+        }
+        Err(p) => {
+            let msg = panic_text(&*p);
+            // Dropping the app closes its bus client, so a rebuilt one can take the name.
+            slot.app = None;
+            slot.restarts += 1;
+            slot.restart_at = slot
+                .factory
+                .is_some()
+                .then(|| now + restart_delay(slot.restarts));
+            let text = format!(
+                "task={},event=panic,restarts={},message={}",
+                slot.name,
+                slot.restarts,
+                msg.replace(',', ";")
+            );
+            post_fault(v, now, text);
+        }
+    }
+    period
+}
+
+/// Backoff before restart `n` (1-based): 1 s doubling, at most 30 s.
+fn restart_delay(n: u32) -> Duration {
+    Duration::from_secs(1u64 << n.saturating_sub(1).min(5)).min(Duration::from_secs(30))
 }
 
 fn poke(v: &mut VehicleRun, p: &Poke, now: Timestamp) {

@@ -216,10 +216,9 @@ pub fn build(opts: &SimOptions) -> Result<(Runner, Summary), SimError> {
                 let w: Box<dyn std::io::Write + Send> =
                     Box::new(std::io::BufWriter::with_capacity(1 << 16, f));
                 summary.files.push(path.clone());
-                Some(
-                    AlogWriter::new(w, &fname, opts.start_epoch)
-                        .map_err(|source| SimError::Io { path, source })?,
-                )
+                let a = AlogWriter::new(w, &fname, opts.start_epoch)
+                    .map_err(|source| SimError::Io { path, source })?;
+                Some(Box::new(a) as Box<dyn crate::apps::logger::LogSink>)
             }
             None => None,
         };
