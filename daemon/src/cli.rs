@@ -17,9 +17,9 @@ use clap::{Args, Parser, Subcommand};
 use thiserror::Error;
 use tracing::info;
 
-use crate::bus::{Bus, BusConfig};
+use crate::bus::Bus;
 use crate::clock::Clock;
-use crate::config::{ConfigError, MoosConfig, MoosMode, RawConfig};
+use crate::config::{ConfigError, ConfigFile, MoosConfig, MoosMode, RawConfig};
 use crate::moos::tools::{self, Assignment, ScopeOptions, ToolError};
 use crate::moos::{bridge, server};
 
@@ -30,6 +30,18 @@ pub struct Cli {
     /// What to do.
     #[command(subcommand)]
     pub command: Command,
+}
+
+impl Cli {
+    /// The tracing filter the command's config asks for (`[logging] level` of `run -c`).
+    pub fn log_level(&self) -> Option<String> {
+        match &self.command {
+            Command::Run(RunArgs {
+                config: Some(p), ..
+            }) => RawConfig::load(p).ok().map(|r| r.logging.level),
+            _ => None,
+        }
+    }
 }
 
 /// Subcommands.
@@ -111,6 +123,12 @@ pub struct SimArgs {
     /// Write the bundled mission (.moos + .bhv) into DIR and exit.
     #[arg(long, value_name = "DIR")]
     pub write_example: Option<PathBuf>,
+    /// Run the vehicle through a platform's real driver and its twin (speaking the real
+    /// bytes over a pty, a socket or an in-process CAN bus) instead of the mission's
+    /// simulator app: `sim` (the platform framework with the simulated vehicle), or a
+    /// driver family's twin. Paced at `--warp` (default 10): real transports take real time.
+    #[arg(long, value_name = "NAME")]
+    pub platform: Option<String>,
     /// Serve each vehicle's bus over the MOOS protocol on 127.0.0.1, vehicle i on PORT+i
     /// (0 = any free port), so MOOS tools can watch or poke a `--warp` run. Writes from
     /// such clients make the log depend on them.
@@ -148,7 +166,10 @@ pub struct CheckArgs {
 /// `backseat run`.
 #[derive(Debug, Args)]
 pub struct RunArgs {
-    /// Configuration file (TOML).
+    /// The vehicle configuration (TOML; see systemd/vehicle.toml.example). Without it the
+    /// embedded default runs: the bundled mission on the simulated vehicle, MOOS on
+    /// 127.0.0.1:9000, waiting for `backseat poke 127.0.0.1:9000 DEPLOY=true
+    /// MOOS_MANUAL_OVERRIDE=false`.
     #[arg(short = 'c', long = "config")]
     pub config: Option<PathBuf>,
     /// MOOS options (override the file).
@@ -177,8 +198,14 @@ pub struct MoosArgs {
 }
 
 impl MoosArgs {
-    /// Apply the flags over a file's `[moos]` section and validate.
+    /// Apply the flags over a file's `[moos]` section and validate it.
     pub fn apply(&self, mut raw: RawConfig) -> Result<MoosConfig, ConfigError> {
+        self.apply_raw(&mut raw);
+        raw.moos.validate()
+    }
+
+    /// Apply the flags over a file's `[moos]` section.
+    pub fn apply_raw(&self, raw: &mut RawConfig) {
         let m = &mut raw.moos;
         if let Some(h) = &self.host {
             m.host.clone_from(h);
@@ -195,7 +222,6 @@ impl MoosArgs {
         if let Some(w) = self.time_warp {
             m.time_warp = w;
         }
-        raw.moos.validate()
     }
 }
 
@@ -260,6 +286,9 @@ pub enum CliError {
     /// The helm (replay).
     #[error(transparent)]
     Helm(#[from] backseat_helm::engine::Error),
+    /// The daemon.
+    #[error(transparent)]
+    Daemon(#[from] crate::service::daemon::DaemonError),
 }
 
 /// An error and its causes on one line, `outer: cause: root`, leaving out a cause whose
@@ -345,6 +374,9 @@ async fn run_sim(args: SimArgs, shutdown: impl Future<Output = ()>) -> Result<()
             println!("wrote {}", f.display());
         }
         return Ok(());
+    }
+    if let Some(name) = args.platform.clone() {
+        return run_sim_platform(args, name, shutdown).await;
     }
     let opts = sim_options(&args)?;
     let (mut runner, base) = crate::sim::build(&opts)?;
@@ -499,8 +531,38 @@ fn run_check(args: CheckArgs) -> Result<(), CliError> {
             }
         }
         "toml" => {
-            let cfg = RawConfig::load(&args.file)?.validate()?;
-            println!("{cfg:?}");
+            let file = ConfigFile::load(&args.file)?;
+            let cfg = file.validate()?;
+            let notes = match crate::service::daemon::check(&cfg, &sim_helm()) {
+                Ok(n) => n,
+                Err(crate::service::daemon::DaemonError::Config(e)) => {
+                    return Err(file.locate_error(e).into())
+                }
+                Err(e) => return Err(e.into()),
+            };
+            println!(
+                "vehicle: {}",
+                cfg.vehicle
+                    .name
+                    .as_deref()
+                    .unwrap_or("(the mission's Community)")
+            );
+            println!(
+                "mission: {}",
+                crate::mission::mission_name(&cfg.mission.source)
+            );
+            println!("platform: {}", cfg.platform.kind.as_str());
+            for d in &cfg.platform.drivers {
+                println!("  driver {} ({})", d.name, d.kind);
+            }
+            match &cfg.moos.mode {
+                MoosMode::Serve(a) => println!("moos: serving on {a}"),
+                MoosMode::Connect(b) => println!("moos: joining {}", b.addr),
+                MoosMode::Off => println!("moos: off"),
+            }
+            for n in notes {
+                println!("  {n}");
+            }
         }
         _ => {
             return Err(CliError::Usage(format!(
@@ -526,28 +588,145 @@ pub async fn run_moos(
             server::serve(listener, bus, cfg.server.clone(), shutdown).await?;
         }
         MoosMode::Connect(b) => bridge::run(bus, b.clone(), shutdown).await,
+        MoosMode::Off => shutdown.await,
     }
+    Ok(())
+}
+
+/// `backseat run`: the daemon on the wall clock until `shutdown`.
+async fn run_daemon(args: RunArgs, shutdown: impl Future<Output = ()>) -> Result<(), CliError> {
+    use crate::apps::runner::StopRule;
+    use crate::service::daemon::{self, DaemonClock, DaemonSpec};
+    let mut file = match &args.config {
+        Some(p) => ConfigFile::load(p)?,
+        None => ConfigFile::embedded(),
+    };
+    args.moos.apply_raw(&mut file.raw);
+    let config = file.validate()?;
+    let clock = Clock::wall_warped(config.moos.time_warp);
+    let spec = DaemonSpec {
+        config,
+        clock: DaemonClock::Wall(clock),
+        helm: sim_helm(),
+        seed: 1,
+        stop: StopRule::default(),
+        deploy: Vec::new(),
+        pokes: Vec::new(),
+        twins: None,
+        notifier: std::sync::Arc::new(crate::service::notify::Notifier::from_env()),
+        on_bound: Some(Box::new(|a| eprintln!("backseat: serving MOOS on {a}"))),
+    };
+    let report = daemon::run(spec, shutdown).await?;
+    for l in &report.logs {
+        eprintln!("backseat: wrote {}", l.display());
+    }
+    Ok(())
+}
+
+/// `backseat sim --platform NAME`: the daemon on simulated time paced at the warp, with
+/// the twins of `NAME`.
+async fn run_sim_platform(
+    args: SimArgs,
+    name: String,
+    shutdown: impl Future<Output = ()>,
+) -> Result<(), CliError> {
+    use crate::service::daemon::{self, DaemonClock, DaemonSpec};
+    if args.fast {
+        return Err(CliError::Usage(
+            "--platform runs real transports in real time: use --warp N, not --fast".into(),
+        ));
+    }
+    let opts = sim_options(&args)?;
+    if !opts.vehicles.is_empty() {
+        return Err(CliError::Usage(
+            "--platform runs one vehicle; --vehicle is for the plain sim".into(),
+        ));
+    }
+    let twins = crate::platform::twins::setup(&name).map_err(CliError::Usage)?;
+    let warp = match opts.pace {
+        crate::sim::Pace::Warp(w) => w,
+        crate::sim::Pace::Fast => 10.0,
+    };
+    let mut raw = RawConfig::default();
+    raw.mission.moos = args.mission.clone();
+    raw.mission.bhv.clone_from(&args.bhv);
+    for (k, v) in &opts.macros {
+        raw.mission
+            .macros
+            .insert(k.clone(), toml::Value::String(v.clone()));
+    }
+    raw.logging.dir = match &opts.out_dir {
+        Some(d) => d.display().to_string(),
+        None => String::new(),
+    };
+    let mut config = raw.validate()?;
+    config.moos.mode = match args.moos_port {
+        Some(p) => MoosMode::Serve(std::net::SocketAddr::from(([127, 0, 0, 1], p))),
+        None => MoosMode::Off,
+    };
+    let until = match &opts.until {
+        Some(c) => Some(
+            backseat_helm::logic::Condition::parse(c)
+                .map_err(|e| CliError::Usage(format!("--until {c}: {e}")))?,
+        ),
+        None => None,
+    };
+    let mut deploy = Vec::new();
+    for d in opts
+        .deploy
+        .clone()
+        .unwrap_or_else(|| vec!["DEPLOY=true".into(), "MOOS_MANUAL_OVERRIDE=false".into()])
+    {
+        deploy.push(
+            crate::sim::Poke::parse(&d, crate::sim::PokeWhen::Deploy)
+                .ok_or_else(|| CliError::Usage(format!("deploy poke `{d}` is not VAR=VALUE")))?,
+        );
+    }
+    let spec = DaemonSpec {
+        config,
+        clock: DaemonClock::Simulated {
+            start_epoch: opts.start_epoch,
+            warp,
+        },
+        helm: opts.helm.clone(),
+        seed: opts.seed,
+        stop: crate::sim::StopRule {
+            until,
+            duration: Some(opts.duration),
+            on_mission_end: true,
+            linger: opts.linger,
+        },
+        deploy,
+        pokes: opts.pokes.clone(),
+        twins: Some(twins),
+        notifier: std::sync::Arc::new(crate::service::notify::Notifier::disabled()),
+        on_bound: Some(Box::new(|a| eprintln!("serving the bus over MOOS on {a}"))),
+    };
+    let report = daemon::run(spec, shutdown).await?;
+    let mut summary = crate::sim::Summary {
+        mission: crate::mission::mission_name(&opts.mission),
+        seed: opts.seed,
+        ..Default::default()
+    };
+    if let Some(o) = &report.outcome {
+        summary.sim_secs = o.sim_secs;
+        summary.wall_secs = o.wall_secs;
+        summary.deploy_at = o.deploy_at;
+        summary.stop_reason = o.stop_reason.clone();
+    }
+    summary.vehicles = report.records;
+    summary.files = report.logs;
+    summary.notes.push(format!(
+        "platform {name}: driver and twin over their real transport"
+    ));
+    print!("{summary}");
     Ok(())
 }
 
 /// Execute a parsed command line; `shutdown` ends long-running commands.
 pub async fn execute(cli: Cli, shutdown: impl Future<Output = ()>) -> Result<(), CliError> {
     match cli.command {
-        Command::Run(args) => {
-            let raw = match &args.config {
-                Some(p) => RawConfig::load(p)?,
-                None => RawConfig::default(),
-            };
-            let moos = args.moos.apply(raw)?;
-            let clock = Clock::wall_warped(moos.time_warp);
-            let bus = Bus::new(
-                clock,
-                BusConfig {
-                    community: moos.community.clone(),
-                },
-            );
-            run_moos(bus, &moos, shutdown).await
-        }
+        Command::Run(args) => run_daemon(args, shutdown).await,
         Command::Poke(args) => {
             let assignments = args
                 .assignments

@@ -15,5 +15,6 @@ pub mod geodesy;
 pub mod mission;
 pub mod moos;
 pub mod platform;
+pub mod service;
 pub mod sim;
 pub mod vehicle;

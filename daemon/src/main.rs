@@ -1,5 +1,5 @@
 //! The `backseat` binary: a thin wrapper over the `backseat` library
-//! (argument parsing, logging setup, Ctrl-C as the shutdown signal).
+//! (argument parsing, logging setup, SIGTERM/SIGINT as the shutdown signal).
 //!
 //! It uses mimalloc as the global allocator: every bus write allocates its
 //! variable's name, source and value, and glibc's malloc/free were a fifth of
@@ -16,18 +16,16 @@ static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 #[tokio::main]
 async fn main() -> std::process::ExitCode {
     let cli = backseat::cli::Cli::parse();
+    // RUST_LOG wins over the config's `[logging] level`, which wins over `info`.
+    let level = cli.log_level().unwrap_or_else(|| "info".into());
     tracing_subscriber::fmt()
         .with_env_filter(
-            EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info")),
+            EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(level)),
         )
         .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .init();
-    let shutdown = async {
-        // If the signal handler cannot be installed, run until killed.
-        if tokio::signal::ctrl_c().await.is_err() {
-            std::future::pending::<()>().await;
-        }
-    };
+    let shutdown = backseat::service::signals::shutdown();
     match backseat::cli::execute(cli, shutdown).await {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {

@@ -23,6 +23,10 @@ pub trait LogSink: Send {
     fn dropped(&self) -> u64 {
         0
     }
+    /// The files written so far (where the sink knows them).
+    fn files(&self) -> Vec<PathBuf> {
+        Vec::new()
+    }
 }
 
 impl<W: Write + Send> LogSink for AlogWriter<W> {
@@ -96,11 +100,7 @@ impl RotatingAlog {
     }
 
     fn open(&mut self, log_start: f64) -> io::Result<()> {
-        let stamp = crate::alog::format_ctime(unix_now())
-            .split_whitespace()
-            .collect::<Vec<_>>()
-            .join("_")
-            .replace(':', "");
+        let stamp = compact_utc(unix_now());
         self.seq += 1;
         let name = format!("{}_{stamp}_{:03}.alog", self.cfg.prefix, self.seq);
         let path = self.cfg.dir.join(&name);
@@ -153,6 +153,32 @@ fn is_ours(p: &Path, prefix: &str) -> bool {
         && p.file_name()
             .and_then(|n| n.to_str())
             .is_some_and(|n| n.starts_with(prefix))
+}
+
+/// `YYYYMMDDTHHMMSS` (UTC) of Unix seconds `t`, for file names that sort by time.
+pub fn compact_utc(t: f64) -> String {
+    let s = if t.is_finite() {
+        t.floor().clamp(0.0, 1e12) as i64
+    } else {
+        0
+    };
+    let (days, tod) = (s.div_euclid(86_400), s.rem_euclid(86_400));
+    // Civil date from days since 1970-01-01 (proleptic Gregorian).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}{m:02}{d:02}T{:02}{:02}{:02}",
+        tod / 3600,
+        (tod / 60) % 60,
+        tod % 60
+    )
 }
 
 fn unix_now() -> f64 {
@@ -214,6 +240,10 @@ impl LogSink for RotatingAlog {
     fn dropped(&self) -> u64 {
         self.dropped
     }
+
+    fn files(&self) -> Vec<PathBuf> {
+        self.files.clone()
+    }
 }
 
 #[cfg(test)]
@@ -221,6 +251,13 @@ mod tests {
     use super::*;
     use crate::bus::Value;
     use crate::clock::Timestamp;
+
+    #[test]
+    fn compact_stamps() {
+        assert_eq!(compact_utc(0.0), "19700101T000000");
+        assert_eq!(compact_utc(1_797_000_000.0), "20261211T144000");
+        assert_eq!(compact_utc(951_782_400.0), "20000229T000000");
+    }
 
     #[test]
     fn rotates_by_size_and_keeps_the_newest_files() {

@@ -352,6 +352,15 @@ impl Runner {
         }
     }
 
+    /// The log files every vehicle's sink has written.
+    pub fn log_files(&self) -> Vec<std::path::PathBuf> {
+        self.vehicles
+            .iter()
+            .filter_map(|v| v.alog.as_ref())
+            .flat_map(|a| a.files())
+            .collect()
+    }
+
     /// Call `f` after every tick of a helm (the service's watchdog heartbeat).
     pub fn on_helm_tick(&mut self, f: impl FnMut() + Send + 'static) {
         self.helm_tick = Some(Box::new(f));

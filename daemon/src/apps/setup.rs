@@ -8,7 +8,6 @@ use std::time::Duration;
 
 use backseat_helm::mission::ProcessConfig;
 
-use super::app_period;
 use super::db::DbApp;
 use super::helm::{HelmApp, HelmFactory, HelmSetup};
 use super::node_reporter::{NodeReporter, NodeReporterApp, NodeReporterConfig};
@@ -16,6 +15,7 @@ use super::pid::PidApp;
 use super::runner::VehicleRun;
 use super::sim_marine::SimApp;
 use super::timer_script::TimerScriptApp;
+use super::{app_period, App};
 use crate::bus::{Bus, ClientOptions};
 use crate::control::{MarinePid, MarinePidConfig};
 use crate::geodesy::Geodesy;
@@ -34,6 +34,66 @@ pub struct AppSetup<'a> {
     /// Start the mission's vehicle simulator (uSimMarineV22 / uSimMarine). False where a
     /// platform provides the vehicle side.
     pub simulate_vehicle: bool,
+    /// Post the MOOSDB's own variables from an app (false where a MOOS server does).
+    pub db_app: bool,
+    /// pMarinePIDV22 parameters over the mission's block (`[controller]`).
+    pub pid_overrides: &'a [(String, String)],
+    /// uSimMarineV22 parameters over the mission's block (`[sim]`).
+    pub sim_overrides: &'a [(String, String)],
+    /// pNodeReporter parameters over the mission's block (from `[vehicle]`).
+    pub node_overrides: &'a [(String, String)],
+    /// pHelmIvP's AppTick, Hz (`[helm] tick_hz`).
+    pub helm_tick: Option<f64>,
+    /// Decision domain lines replacing the helm block's (`[helm] domain`).
+    pub helm_domain: &'a [String],
+}
+
+impl<'a> AppSetup<'a> {
+    /// The settings of `backseat sim`: the mission as it is, simulated vehicle included.
+    pub fn mission_as_is(helm: &'a HelmFactory, seed: u64, start_epoch: f64) -> Self {
+        AppSetup {
+            helm,
+            seed,
+            start_epoch,
+            simulate_vehicle: true,
+            db_app: true,
+            pid_overrides: &[],
+            sim_overrides: &[],
+            node_overrides: &[],
+            helm_tick: None,
+            helm_domain: &[],
+        }
+    }
+}
+
+/// The PID's pairs with the overrides after them (later keys win), without
+/// `active_start`, which the bus app handles as MOOS does (the helm's override rules).
+fn pid_pairs(
+    mut p: Vec<(String, String)>,
+    overrides: &[(String, String)],
+) -> Vec<(String, String)> {
+    p.extend(overrides.iter().cloned());
+    p.into_iter()
+        .filter(|(k, _)| !k.eq_ignore_ascii_case("active_start"))
+        .collect()
+}
+
+/// The helm's block with the config's overrides: `[helm] domain` replaces its `domain`
+/// lines.
+fn helm_block(block: &ProcessConfig, opts: &AppSetup<'_>) -> ProcessConfig {
+    let mut b = block.clone();
+    if !opts.helm_domain.is_empty() {
+        b.params
+            .retain(|p| !p.key.trim().eq_ignore_ascii_case("domain"));
+        for d in opts.helm_domain {
+            b.params.push(backseat_helm::mission::MoosParam {
+                key: "domain".into(),
+                value: d.clone(),
+                line: 0,
+            });
+        }
+    }
+    b
 }
 
 const LAUNCH_GAP_DEFAULT_MS: u64 = 100;
@@ -71,10 +131,16 @@ pub fn add_apps(
             params: Vec::new(),
         };
         let block = l.moos.block(app).unwrap_or(&empty);
-        let p = pairs(block);
+        let mut p = pairs(block);
         let period = app_period(apptick(block));
-        let connect = |n: &str| bus.connect(n, ClientOptions::default());
         let vname = l.name.as_str();
+        let name = app.clone();
+        let bus = bus.clone();
+        let connect = move |bus: &Bus, n: &str| {
+            bus.connect(n, ClientOptions::default())
+                .map_err(|e| e.to_string())
+        };
+        let err = |e: String| app_err(vname, app, e);
         match app.as_str() {
             "uSimMarineV22" | "uSimMarine" if !opts.simulate_vehicle => {
                 notes.push(format!(
@@ -83,6 +149,7 @@ pub fn add_apps(
                 started -= 1;
             }
             "uSimMarineV22" | "uSimMarine" => {
+                p.extend(opts.sim_overrides.iter().cloned());
                 let cfg = if app == "uSimMarine" {
                     SimConfig::from_legacy_pairs(&p)
                 } else {
@@ -95,21 +162,37 @@ pub fn add_apps(
                         cfg.unsupported.join(", ")
                     ));
                 }
-                let pid = cfg.pid.clone().map(MarinePid::new);
-                let model = VehicleModel::new(&cfg, geodesy, start);
-                let a = SimApp::new(app, connect(app)?, model, pid, period);
-                v.add_app(Box::new(a), false, offset);
+                let make = move || -> Result<Box<dyn App>, String> {
+                    let pid = cfg.pid.clone().map(MarinePid::new);
+                    let model = VehicleModel::new(&cfg, geodesy, start);
+                    Ok(Box::new(SimApp::new(
+                        &name,
+                        connect(&bus, &name)?,
+                        model,
+                        pid,
+                        period,
+                    )))
+                };
+                v.add_supervised(Box::new(make), false, offset)
+                    .map_err(err)?;
             }
             "pMarinePIDV22" | "pMarinePID" => {
-                let p: Vec<(String, String)> = p
-                    .into_iter()
-                    .filter(|(k, _)| !k.eq_ignore_ascii_case("active_start"))
-                    .collect();
+                let p = pid_pairs(p, opts.pid_overrides);
                 let cfg = MarinePidConfig::from_pairs(&p).map_err(|e| app_err(vname, app, e))?;
-                let a = PidApp::new(app, connect(app)?, MarinePid::new(cfg), period);
-                v.add_app(Box::new(a), false, offset);
+                let make = move || -> Result<Box<dyn App>, String> {
+                    let pid = MarinePid::new(cfg.clone());
+                    Ok(Box::new(PidApp::new(
+                        &name,
+                        connect(&bus, &name)?,
+                        pid,
+                        period,
+                    )))
+                };
+                v.add_supervised(Box::new(make), false, offset)
+                    .map_err(err)?;
             }
             "pNodeReporter" => {
+                p.extend(opts.node_overrides.iter().cloned());
                 let cfg = NodeReporterConfig::from_pairs(vname, &p)
                     .map_err(|e| app_err(vname, app, e))?;
                 if !cfg.ignored.is_empty() {
@@ -118,28 +201,68 @@ pub fn add_apps(
                         cfg.ignored.join(", ")
                     ));
                 }
-                let core = NodeReporter::new(cfg, geodesy);
-                let a = NodeReporterApp::new(app, connect(app)?, core, period);
-                v.add_app(Box::new(a), false, offset);
+                let make = move || -> Result<Box<dyn App>, String> {
+                    let core = NodeReporter::new(cfg.clone(), geodesy);
+                    Ok(Box::new(NodeReporterApp::new(
+                        &name,
+                        connect(&bus, &name)?,
+                        core,
+                        period,
+                    )))
+                };
+                v.add_supervised(Box::new(make), false, offset)
+                    .map_err(err)?;
             }
             "pHelmIvP" => {
-                let core = (opts.helm)(HelmSetup {
-                    community: vname,
-                    block,
-                    mission: l.bhv.clone(),
-                    seed: opts.seed,
-                })
-                .map_err(|e| app_err(vname, app, e))?;
-                let a = HelmApp::new(app, connect(app)?, core, period);
-                v.add_app(Box::new(a), true, offset);
+                let block = helm_block(block, opts);
+                let period = app_period(opts.helm_tick.or_else(|| apptick(&block)));
+                let helm = opts.helm.clone();
+                let community = vname.to_string();
+                let mission = l.bhv.clone();
+                let seed = opts.seed;
+                let make = move || -> Result<Box<dyn App>, String> {
+                    let core = helm(HelmSetup {
+                        community: &community,
+                        block: &block,
+                        mission: mission.clone(),
+                        seed,
+                    })?;
+                    Ok(Box::new(HelmApp::new(
+                        &name,
+                        connect(&bus, &name)?,
+                        core,
+                        period,
+                    )))
+                };
+                v.add_supervised(Box::new(make), true, offset)
+                    .map_err(err)?;
             }
-            "uTimerScript" => match TimerScriptApp::from_pairs(app, connect(app)?, period, &p) {
-                Ok(a) => v.add_app(Box::new(a), false, offset),
-                Err(e) => notes.push(format!("{vname}: {e}; uTimerScript not started")),
-            },
+            "uTimerScript" => {
+                let first = connect(&bus, &name).map_err(err)?;
+                match TimerScriptApp::from_pairs(&name, first, period, &p) {
+                    Ok(built) => {
+                        // The first instance is the one just checked; a restart builds anew.
+                        let mut built = Some(built);
+                        let make = move || -> Result<Box<dyn App>, String> {
+                            if let Some(a) = built.take() {
+                                return Ok(Box::new(a));
+                            }
+                            let c = connect(&bus, &name)?;
+                            TimerScriptApp::from_pairs(&name, c, period, &p)
+                                .map(|a| Box::new(a) as Box<dyn App>)
+                                .map_err(|e| e.to_string())
+                        };
+                        v.add_supervised(Box::new(make), false, offset)
+                            .map_err(err)?;
+                    }
+                    Err(e) => notes.push(format!("{vname}: {e}; uTimerScript not started")),
+                }
+            }
             "MOOSDB" => {
-                let a = DbApp::new(bus.clone(), Duration::from_secs(1));
-                v.add_app(Box::new(a), false, offset);
+                if opts.db_app {
+                    let a = DbApp::new(bus.clone(), Duration::from_secs(1));
+                    v.add_app(Box::new(a), false, offset);
+                }
                 started -= 1;
             }
             "pLogger" => {

@@ -51,12 +51,15 @@ pub struct RawMoosConfig {
     pub publish: Vec<String>,
 }
 
+/// The community when none is configured (then the mission's Community names the vehicle).
+pub const DEFAULT_COMMUNITY: &str = "backseat";
+
 impl Default for RawMoosConfig {
     fn default() -> Self {
         RawMoosConfig {
             host: "127.0.0.1".into(),
             port: crate::moos::DEFAULT_PORT,
-            community: "backseat".into(),
+            community: DEFAULT_COMMUNITY.into(),
             connect: None,
             name: "backseat".into(),
             client_timeout: 5.0,
@@ -75,6 +78,8 @@ pub enum MoosMode {
     Serve(SocketAddr),
     /// Join an existing MOOSDB.
     Connect(BridgeConfig),
+    /// Neither (a `backseat sim --platform` run nobody attaches to).
+    Off,
 }
 
 /// Validated `[moos]`.

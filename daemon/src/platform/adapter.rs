@@ -85,8 +85,9 @@ pub struct AdapterConfig {
 pub struct AdapterIo {
     /// Readings from every driver.
     pub readings: mpsc::Receiver<Tagged>,
-    /// One setpoint sender per driver, by index.
-    pub setpoints: Vec<SetpointTx>,
+    /// One setpoint sender per driver, by index (shared with the driver's supervisor,
+    /// which subscribes each incarnation).
+    pub setpoints: Vec<Arc<SetpointTx>>,
     /// One request sender per driver, by index.
     pub requests: Vec<mpsc::Sender<Request>>,
     /// Becomes true at shutdown.
@@ -649,7 +650,7 @@ impl Adapter {
         (thrust, course, desc)
     }
 
-    fn issue(&mut self, txs: &[SetpointTx]) {
+    fn issue(&mut self, txs: &[Arc<SetpointTx>]) {
         let (thrust, course, desc) = self.setpoints();
         for (i, tx) in txs.iter().enumerate() {
             match self.cfg.drivers.get(i).map(|d| d.accepts) {

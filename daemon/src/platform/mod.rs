@@ -11,5 +11,7 @@
 
 pub mod adapter;
 pub mod mixer;
+pub mod registry;
 pub mod safety;
 pub mod sim;
+pub mod twins;

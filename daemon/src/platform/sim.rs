@@ -311,6 +311,9 @@ impl SimDriver {
                         for r in readings(&s) {
                             io.readings.send(r).await?;
                         }
+                        if health.rx_ok % 10 == 0 {
+                            io.readings.send(Reading::Link(health.clone())).await?;
+                        }
                     }
                 }
                 Some(_) = io.requests.recv() => {}

@@ -187,12 +187,7 @@ pub fn build(opts: &SimOptions) -> Result<(Runner, Summary), SimError> {
         macros: &opts.macros,
         bhv_files: &opts.bhv_files,
     };
-    let setup = AppSetup {
-        helm: &opts.helm,
-        seed: opts.seed,
-        start_epoch: opts.start_epoch,
-        simulate_vehicle: true,
-    };
+    let setup = AppSetup::mission_as_is(&opts.helm, opts.seed, opts.start_epoch);
     for spec in specs {
         let l = load_vehicle(&load, spec)?;
         if names.contains(&l.name) {
