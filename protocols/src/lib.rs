@@ -8,4 +8,6 @@
 #![warn(missing_docs)]
 #![deny(unsafe_code)]
 
+pub mod can;
+pub mod dronecan;
 pub mod moos;
