@@ -11,3 +11,5 @@
 pub mod can;
 pub mod dronecan;
 pub mod moos;
+pub mod slcan;
+pub mod vesc_can;
