@@ -41,8 +41,9 @@ pub enum Health {
 }
 
 impl Health {
-    fn from_bits(b: u64) -> Health {
-        match b & 3 {
+    /// The health with wire code `c` (its low 2 bits).
+    pub fn from_code(c: u8) -> Health {
+        match c & 3 {
             0 => Health::Ok,
             1 => Health::Warning,
             2 => Health::Error,
@@ -50,8 +51,9 @@ impl Health {
         }
     }
 
-    fn bits(self) -> u64 {
-        self as u64
+    /// The wire code, 0..=3.
+    pub fn code(self) -> u8 {
+        self as u8
     }
 }
 
@@ -74,25 +76,27 @@ pub enum Mode {
 }
 
 impl Mode {
-    fn from_bits(b: u64) -> Mode {
-        match b & 7 {
+    /// The mode with wire code `c` (its low 3 bits).
+    pub fn from_code(c: u8) -> Mode {
+        match c & 7 {
             0 => Mode::Operational,
             1 => Mode::Initialization,
             2 => Mode::Maintenance,
             3 => Mode::SoftwareUpdate,
             7 => Mode::Offline,
-            r => Mode::Reserved(r as u8),
+            r => Mode::Reserved(r),
         }
     }
 
-    fn bits(self) -> u64 {
+    /// The wire code (a `Reserved` value above 7 saturates on encoding).
+    pub fn code(self) -> u8 {
         match self {
             Mode::Operational => 0,
             Mode::Initialization => 1,
             Mode::Maintenance => 2,
             Mode::SoftwareUpdate => 3,
             Mode::Offline => 7,
-            Mode::Reserved(r) => u64::from(r),
+            Mode::Reserved(r) => r,
         }
     }
 }
@@ -128,8 +132,8 @@ impl DataType for NodeStatus {
 
     fn encode_bits(&self, w: &mut BitWriter<'_>, _tao: bool) -> Result<(), DsdlError> {
         w.write_unsigned(u64::from(self.uptime_sec), 32)?;
-        w.write_unsigned(self.health.bits(), 2)?;
-        w.write_unsigned(self.mode.bits(), 3)?;
+        w.write_unsigned(u64::from(self.health.code()), 2)?;
+        w.write_unsigned(u64::from(self.mode.code()), 3)?;
         w.write_unsigned(u64::from(self.sub_mode), 3)?;
         w.write_unsigned(u64::from(self.vendor_specific_status_code), 16)
     }
@@ -137,8 +141,8 @@ impl DataType for NodeStatus {
     fn decode_bits(r: &mut BitReader<'_>, _tao: bool) -> Result<Self, DsdlError> {
         Ok(NodeStatus {
             uptime_sec: r.read_unsigned(32, "uptime_sec")? as u32,
-            health: Health::from_bits(r.read_unsigned(2, "health")?),
-            mode: Mode::from_bits(r.read_unsigned(3, "mode")?),
+            health: Health::from_code(r.read_unsigned(2, "health")? as u8),
+            mode: Mode::from_code(r.read_unsigned(3, "mode")? as u8),
             sub_mode: r.read_unsigned(3, "sub_mode")? as u8,
             vendor_specific_status_code: r.read_unsigned(16, "vendor_specific_status_code")? as u16,
         })
@@ -350,8 +354,11 @@ mod tests {
 
     #[test]
     fn mode_codes() {
-        for b in 0..8 {
-            assert_eq!(Mode::from_bits(b).bits(), b);
+        for c in 0..8 {
+            assert_eq!(Mode::from_code(c).code(), c);
+        }
+        for c in 0..4 {
+            assert_eq!(Health::from_code(c).code(), c);
         }
     }
 
@@ -378,7 +385,7 @@ mod tests {
 
     fn response() -> impl Strategy<Value = GetNodeInfoResponse> {
         (
-            (any::<u32>(), 0u64..4, 0u64..8, 0u8..8, any::<u16>()),
+            (any::<u32>(), 0u8..4, 0u8..8, 0u8..8, any::<u16>()),
             (
                 any::<u8>(),
                 any::<u8>(),
@@ -397,8 +404,8 @@ mod tests {
             .prop_map(|(s, sw, hw, name)| GetNodeInfoResponse {
                 status: NodeStatus {
                     uptime_sec: s.0,
-                    health: Health::from_bits(s.1),
-                    mode: Mode::from_bits(s.2),
+                    health: Health::from_code(s.1),
+                    mode: Mode::from_code(s.2),
                     sub_mode: s.3,
                     vendor_specific_status_code: s.4,
                 },
@@ -425,8 +432,8 @@ mod tests {
             ..ProptestConfig::default()
         })]
         #[test]
-        fn node_status_round_trip(up in any::<u32>(), h in 0u64..4, m in 0u64..8, sub in 0u8..8, v in any::<u16>()) {
-            let s = NodeStatus { uptime_sec: up, health: Health::from_bits(h), mode: Mode::from_bits(m), sub_mode: sub, vendor_specific_status_code: v };
+        fn node_status_round_trip(up in any::<u32>(), h in 0u8..4, m in 0u8..8, sub in 0u8..8, v in any::<u16>()) {
+            let s = NodeStatus { uptime_sec: up, health: Health::from_code(h), mode: Mode::from_code(m), sub_mode: sub, vendor_specific_status_code: v };
             let mut buf = [0u8; 7];
             prop_assert_eq!(s.encode(&mut buf).unwrap(), 7);
             prop_assert_eq!(NodeStatus::decode(&buf).unwrap(), s);
