@@ -98,7 +98,10 @@ fn bench<T: DataType + PartialEq + std::fmt::Debug>(
 }
 
 fn slcan_row(n: usize, runs: usize) -> Row {
-    let frames = encode_all(&RawCommand::new(&[0, 4096, -2000, 8191]).expect("4 values"), n);
+    let frames = encode_all(
+        &RawCommand::new(&[0, 4096, -2000, 8191]).expect("4 values"),
+        n,
+    );
     let mut bytes = Vec::with_capacity(frames.len() * 28);
     let encode = rate(runs, frames.len(), || {
         bytes.clear();
