@@ -4,6 +4,8 @@
 //! at most `max_files` kept (the oldest removed), and a disk that fills up is not fatal:
 //! the file is closed, records are counted as dropped, and a new file is tried every
 //! `retry` seconds, so the daemon keeps driving the boat when its log disk is full.
+//! Records are flushed to the file at least once a second, so a killed daemon loses at
+//! most the last second of its log.
 
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
@@ -80,6 +82,7 @@ pub struct RotatingAlog {
     seq: u64,
     broken_since: Option<f64>,
     dropped: u64,
+    last_flush: std::time::Instant,
     /// Paths written so far, in order.
     pub files: Vec<PathBuf>,
 }
@@ -95,6 +98,7 @@ impl RotatingAlog {
             seq: 0,
             broken_since: None,
             dropped: 0,
+            last_flush: std::time::Instant::now(),
             files: Vec::new(),
         })
     }
@@ -221,6 +225,11 @@ impl LogSink for RotatingAlog {
         if let Err(e) = r {
             self.fail(t, &e);
             self.dropped += 1;
+        }
+        // A daemon can be killed at any moment: what was logged a second ago is on disk.
+        if self.last_flush.elapsed() >= std::time::Duration::from_secs(1) {
+            self.last_flush = std::time::Instant::now();
+            self.flush()?;
         }
         Ok(())
     }

@@ -27,6 +27,19 @@ pub enum ToolError {
     },
 }
 
+/// A client name unique to this call: the process id and a per-process count, so that
+/// calls in quick succession (the previous connection not yet closed on the server) are
+/// not refused as duplicates.
+fn unique_name(prefix: &str) -> String {
+    static N: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+    let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    if n == 0 {
+        format!("{prefix}_{}", std::process::id())
+    } else {
+        format!("{prefix}_{}_{n}", std::process::id())
+    }
+}
+
 /// One `VAR=VAL` argument: a number becomes a double unless written `VAR:=VAL`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Assignment {
@@ -108,7 +121,7 @@ pub async fn poke(
     timeout: Duration,
 ) -> Result<Vec<PokeResult>, ToolError> {
     let clock = Clock::wall();
-    let name = format!("backseat_poke_{}", std::process::id());
+    let name = unique_name("backseat_poke");
     let (mut tx, mut rx, _w) =
         client::connect(addr, &name, clock.now().as_secs_f64(), timeout).await?;
     let now = clock.now().as_secs_f64();
@@ -241,7 +254,7 @@ pub fn render(rows: &BTreeMap<String, Option<ScopeRow>>, t0: f64) -> String {
 /// (or once with `once`).
 pub async fn scope(addr: &str, opts: &ScopeOptions) -> Result<(), ToolError> {
     let clock = Clock::wall();
-    let name = format!("backseat_scope_{}", std::process::id());
+    let name = unique_name("backseat_scope");
     let (mut tx, mut rx, welcome) = client::connect(
         addr,
         &name,

@@ -5,12 +5,25 @@
 //!
 //! Sent with the `sd-notify` crate (plain `KEY=VALUE` datagrams to `$NOTIFY_SOCKET`);
 //! without a notify socket every call does nothing, so the same daemon runs outside
-//! systemd unchanged.
+//! systemd unchanged. The datagrams go out from a thread of their own: a notify socket
+//! that nobody reads blocks its sender once its queue is full, and that must never be
+//! the helm loop. A watchdog kick that finds the queue full is dropped (the next one
+//! follows half an interval later).
 
+use std::sync::mpsc::{sync_channel, SyncSender, TrySendError};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use sd_notify::NotifyState;
+
+/// One notification for the sender thread.
+#[derive(Debug)]
+enum Note {
+    Ready,
+    Stopping,
+    Status(String),
+    Watchdog,
+}
 
 /// The daemon's notifier. Cheap to share (`Arc`).
 #[derive(Debug)]
@@ -19,17 +32,46 @@ pub struct Notifier {
     watchdog_every: Option<Duration>,
     last_watchdog: Mutex<Option<Instant>>,
     last_status: Mutex<String>,
+    tx: Option<SyncSender<Note>>,
+}
+
+fn sender_thread() -> Option<SyncSender<Note>> {
+    let (tx, rx) = sync_channel::<Note>(64);
+    let spawned = std::thread::Builder::new()
+        .name("sd-notify".into())
+        .spawn(move || {
+            for n in rx {
+                let r = match &n {
+                    Note::Ready => sd_notify::notify(&[NotifyState::Ready]),
+                    Note::Stopping => sd_notify::notify(&[NotifyState::Stopping]),
+                    Note::Status(s) => sd_notify::notify(&[NotifyState::Status(s)]),
+                    Note::Watchdog => sd_notify::notify(&[NotifyState::Watchdog]),
+                };
+                if let Err(e) = r {
+                    tracing::warn!(error = %e, "sd_notify failed");
+                }
+            }
+        });
+    match spawned {
+        Ok(_) => Some(tx),
+        Err(e) => {
+            tracing::warn!(error = %e, "no sd_notify thread; notifications are off");
+            None
+        }
+    }
 }
 
 impl Notifier {
     /// From the environment systemd gives a service: `NOTIFY_SOCKET`, and
     /// `WATCHDOG_USEC`/`WATCHDOG_PID` for the watchdog (kicked at half its interval).
     pub fn from_env() -> Notifier {
+        let enabled = std::env::var_os("NOTIFY_SOCKET").is_some();
         Notifier {
-            enabled: std::env::var_os("NOTIFY_SOCKET").is_some(),
+            enabled,
             watchdog_every: sd_notify::watchdog_enabled().map(|d| d / 2),
             last_watchdog: Mutex::new(None),
             last_status: Mutex::new(String::new()),
+            tx: if enabled { sender_thread() } else { None },
         }
     }
 
@@ -40,6 +82,7 @@ impl Notifier {
             watchdog_every: None,
             last_watchdog: Mutex::new(None),
             last_status: Mutex::new(String::new()),
+            tx: None,
         }
     }
 
@@ -53,23 +96,27 @@ impl Notifier {
         self.watchdog_every
     }
 
-    fn send(&self, states: &[NotifyState<'_>]) {
-        if !self.enabled {
+    /// Queue `n` for the sender thread: waits for room only when `wait` (READY,
+    /// STOPPING); otherwise a full queue drops it.
+    fn send(&self, n: Note, wait: bool) {
+        let Some(tx) = &self.tx else {
             return;
-        }
-        if let Err(e) = sd_notify::notify(states) {
-            tracing::warn!(error = %e, "sd_notify failed");
+        };
+        if wait {
+            let _ = tx.send(n);
+        } else if let Err(TrySendError::Full(n)) = tx.try_send(n) {
+            tracing::debug!(note = ?n, "notify queue full; dropped");
         }
     }
 
     /// `READY=1`.
     pub fn ready(&self) {
-        self.send(&[NotifyState::Ready]);
+        self.send(Note::Ready, true);
     }
 
     /// `STOPPING=1`.
     pub fn stopping(&self) {
-        self.send(&[NotifyState::Stopping]);
+        self.send(Note::Stopping, true);
     }
 
     /// `STATUS=<s>`, when it differs from the last one sent.
@@ -79,7 +126,7 @@ impl Notifier {
             last.clear();
             last.push_str(s);
             drop(last);
-            self.send(&[NotifyState::Status(s)]);
+            self.send(Note::Status(s.to_string()), false);
         }
     }
 
@@ -94,7 +141,7 @@ impl Notifier {
         if due {
             *last = Some(Instant::now());
             drop(last);
-            self.send(&[NotifyState::Watchdog]);
+            self.send(Note::Watchdog, false);
         }
     }
 }

@@ -1,0 +1,342 @@
+//! `backseat run` as a real process, as systemd runs it (issue: the gateway daemon): a
+//! vehicle config on the sim platform with MOOS time warp, a notify socket of the test's
+//! own standing in for systemd. It must say READY=1 once its sockets are bound, send
+//! WATCHDOG=1 at half of WATCHDOG_USEC while the helm loop runs, change STATUS= on deploy,
+//! complete the bundled mission, survive a panicking app (restarted, the others keep
+//! going), stop the watchdog when the helm loop stalls, and on SIGTERM say STOPPING=1,
+//! log zero commands and exit 0 within 2 s.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use backseat::alog::parse_record;
+use backseat::moos::client::{self, register};
+use backseat::moos::tools::{poke, Assignment};
+use tokio::net::UnixDatagram;
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("backseat-run-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+struct Daemon {
+    child: Child,
+    moos: String,
+}
+
+impl Drop for Daemon {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Start `backseat run -c config` with NOTIFY_SOCKET and a 1 s watchdog; the MOOS address
+/// it reports on stderr.
+fn start(config: &Path, notify: &Path) -> Daemon {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_backseat"))
+        .args(["run", "-c"])
+        .arg(config)
+        .env("NOTIFY_SOCKET", notify)
+        .env("WATCHDOG_USEC", "1000000")
+        .env_remove("WATCHDOG_PID")
+        .env("RUST_LOG", "info")
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("backseat runs");
+    let err = child.stderr.take().expect("stderr");
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(err).lines().map_while(Result::ok) {
+            if let Some(a) = line.strip_prefix("backseat: serving MOOS on ") {
+                let _ = tx.send(a.trim().to_string());
+            }
+        }
+    });
+    let moos = rx
+        .recv_timeout(Duration::from_secs(30))
+        .expect("the daemon reports its MOOS address");
+    Daemon { child, moos }
+}
+
+/// Every datagram the daemon sent, with when it arrived (read by a background task, as
+/// systemd reads its notify socket at all times).
+#[derive(Clone, Default)]
+struct Notes(std::sync::Arc<std::sync::Mutex<Vec<(Instant, String)>>>);
+
+impl Notes {
+    fn listen(sock: UnixDatagram) -> Notes {
+        let n = Notes::default();
+        let log = n.0.clone();
+        tokio::spawn(async move {
+            let mut buf = vec![0u8; 4096];
+            while let Ok(k) = sock.recv(&mut buf).await {
+                let s = String::from_utf8_lossy(&buf[..k]).trim().to_string();
+                log.lock().unwrap().push((Instant::now(), s));
+            }
+        });
+        n
+    }
+
+    /// The datagrams received since `t`.
+    fn since(&self, t: Instant) -> Vec<String> {
+        self.0
+            .lock()
+            .unwrap()
+            .iter()
+            .filter(|(at, _)| *at >= t)
+            .map(|(_, s)| s.clone())
+            .collect()
+    }
+
+    /// Wait up to `d` for a datagram since `t` that satisfies `pred`.
+    async fn until(
+        &self,
+        t: Instant,
+        d: Duration,
+        pred: impl Fn(&str) -> bool,
+    ) -> (bool, Vec<String>) {
+        let end = Instant::now() + d;
+        loop {
+            let seen = self.since(t);
+            if seen.iter().any(|s| pred(s)) {
+                return (true, seen);
+            }
+            if Instant::now() >= end {
+                return (false, seen);
+            }
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+    }
+}
+
+async fn poke_one(addr: &str, assign: &str) {
+    let a = [Assignment::parse(assign).unwrap()];
+    let r = poke(addr, &a, Duration::from_secs(5)).await.expect("poke");
+    assert!(r.iter().all(|r| r.accepted), "{assign}: {r:?}");
+}
+
+/// Subscribe to `vars` and wait until `pred(name, value)` holds (at most `d`).
+async fn watch_for(
+    addr: &str,
+    vars: &[&str],
+    d: Duration,
+    mut pred: impl FnMut(&str, &str) -> bool,
+) -> bool {
+    static N: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+    let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let name = format!("watch_{}_{n}", std::process::id());
+    let Ok((mut tx, mut rx, _)) = client::connect(addr, &name, 0.0, Duration::from_secs(5)).await
+    else {
+        return false;
+    };
+    let mut regs: Vec<_> = vars.iter().map(|v| register(v, 0.0)).collect();
+    if tx.send(&mut regs).await.is_err() {
+        return false;
+    }
+    let end = tokio::time::Instant::now() + d;
+    // Like a libMOOS client, say something every second so the server keeps us.
+    let mut beat = tokio::time::interval(Duration::from_secs(1));
+    loop {
+        let msgs = tokio::select! {
+            r = tokio::time::timeout_at(end, rx.recv()) => match r {
+                Ok(Ok(m)) => m,
+                _ => return false,
+            },
+            _ = beat.tick() => {
+                if tx.send_timing(0.0).await.is_err() {
+                    return false;
+                }
+                continue;
+            }
+        };
+        for m in msgs {
+            let v = if m.data_type == backseat_protocols::moos::DataType::Double {
+                m.dval.to_string()
+            } else {
+                String::from_utf8_lossy(&m.sval).into_owned()
+            };
+            if pred(&m.key, &v) {
+                return true;
+            }
+        }
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn run_serves_notifies_completes_survives_faults_and_stops_cleanly() {
+    let dir = tmp("svc");
+    let notify = dir.join("notify.sock");
+    let notes = Notes::listen(UnixDatagram::bind(&notify).unwrap());
+    let cfg = dir.join("vehicle.toml");
+    let logs = dir.join("logs");
+    std::fs::write(
+        &cfg,
+        format!(
+            // Thresholds are in (warped) mission time: at warp 10, 5 s is half a second of
+            // wall time, which a loaded test machine's scheduler can still meet.
+            "[platform]\ntype = \"sim\"\nnav_stale_after = 5.0\ncommand_stale_after = 5.0\n\
+             [moos]\nport = 0\ntime_warp = 10\n\
+             [logging]\ndir = \"{}\"\n\
+             [faults]\ntest_hooks = true\n",
+            logs.display()
+        ),
+    )
+    .unwrap();
+    let mut d = start(&cfg, &notify);
+
+    let t_start = Instant::now();
+    // READY once the sockets are bound, and STATUS= with the platform state.
+    let (ready, seen) = notes
+        .until(t_start, Duration::from_secs(20), |s| s.contains("READY=1"))
+        .await;
+    assert!(ready, "no READY=1: {seen:?}");
+    // The helm loop runs (parked): WATCHDOG=1 about every 0.5 s.
+    let t = Instant::now();
+    tokio::time::sleep(Duration::from_millis(2200)).await;
+    let early = notes.since(t);
+    let kicks = early.iter().filter(|s| s.contains("WATCHDOG=1")).count();
+    assert!(
+        (3..=6).contains(&kicks),
+        "{kicks} watchdog kicks in 2.2 s: {early:?}"
+    );
+
+    // Deploy: STATUS= reaches COMMAND.
+    poke_one(&d.moos, "DEPLOY=true").await;
+    poke_one(&d.moos, "MOOS_MANUAL_OVERRIDE=false").await;
+    let (cmd, seen) = notes
+        .until(t_start, Duration::from_secs(10), |s| {
+            s.contains("STATUS=COMMAND") && s.contains("helm=DRIVE")
+        })
+        .await;
+    assert!(cmd, "no STATUS=COMMAND after deploy: {seen:?}");
+
+    // A panicking app is reported and restarted; the helm (and its watchdog) keeps going.
+    poke_one(&d.moos, "BACKSEAT_TEST_FAULT=panic:pNodeReporter").await;
+    let restarted = watch_for(
+        &d.moos,
+        &["BACKSEAT_FAULT"],
+        Duration::from_secs(15),
+        |k, v| k == "BACKSEAT_FAULT" && v.contains("task=pNodeReporter,event=restarted"),
+    )
+    .await;
+    assert!(restarted, "pNodeReporter was not restarted");
+
+    // The bundled mission completes (400 s of mission time at warp 10).
+    let done = watch_for(&d.moos, &["MISSION"], Duration::from_secs(120), |k, v| {
+        k == "MISSION" && v.eq_ignore_ascii_case("complete")
+    })
+    .await;
+    assert!(done, "the mission did not complete");
+
+    // A stalled helm loop: no more WATCHDOG=1.
+    poke_one(&d.moos, "BACKSEAT_TEST_FAULT=helm_stall").await;
+    tokio::time::sleep(Duration::from_millis(700)).await;
+    let t = Instant::now();
+    tokio::time::sleep(Duration::from_millis(2500)).await;
+    let stalled = notes.since(t);
+    assert!(
+        !stalled.iter().any(|s| s.contains("WATCHDOG=1")),
+        "watchdog still kicked while the helm stalled: {stalled:?}"
+    );
+
+    // SIGTERM: STOPPING=1, exit 0 within 2 s.
+    let t0 = Instant::now();
+    let pid = d.child.id().to_string();
+    assert!(Command::new("kill")
+        .args(["-TERM", &pid])
+        .status()
+        .unwrap()
+        .success());
+    let (stopping, seen) = notes
+        .until(t0, Duration::from_secs(2), |s| s.contains("STOPPING=1"))
+        .await;
+    assert!(stopping, "no STOPPING=1: {seen:?}");
+    let status = loop {
+        if let Some(s) = d.child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(2),
+            "did not exit within 2 s"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert!(status.success(), "exit status {status:?}");
+    assert!(t0.elapsed() < Duration::from_secs(2));
+
+    // The log holds the whole run and ends with the stop.
+    let files: Vec<PathBuf> = std::fs::read_dir(&logs)
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "alog"))
+        .collect();
+    assert_eq!(files.len(), 1, "{files:?}");
+    let text = std::fs::read_to_string(&files[0]).unwrap();
+    let recs: Vec<_> = text.lines().filter_map(parse_record).collect();
+    let setpoints: Vec<&str> = recs
+        .iter()
+        .filter(|r| r.var == "BACKSEAT_SETPOINT")
+        .map(|r| r.value.as_str())
+        .collect();
+    assert!(
+        setpoints.iter().any(|s| s.starts_with("thrust=")),
+        "{setpoints:?}"
+    );
+    assert_eq!(setpoints.last(), Some(&"stop"), "{setpoints:?}");
+    assert!(recs
+        .iter()
+        .any(|r| r.var == "BACKSEAT_STATE" && r.value == "STOPPED"));
+    assert!(recs
+        .iter()
+        .any(|r| r.var == "MISSION" && r.value == "complete"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_bad_config_stops_start_up_naming_file_line_and_key() {
+    let dir = tmp("bad");
+    let cfg = dir.join("vehicle.toml");
+    std::fs::write(&cfg, "[platform]\ntype = \"sim\"\nnav_stale_after = -3\n").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_backseat"))
+        .args(["run", "-c"])
+        .arg(&cfg)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("vehicle.toml: line 3") && err.contains("platform.nav_stale_after"),
+        "{err}"
+    );
+    // `check` reports the same without starting anything.
+    let out = Command::new(env!("CARGO_BIN_EXE_backseat"))
+        .arg("check")
+        .arg(&cfg)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    std::fs::write(&cfg, "[platform]\ntype = \"sim\"\n[moos]\nport = 0\n").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_backseat"))
+        .arg("check")
+        .arg(&cfg)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text} {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        text.contains("apps: ") && text.contains("pHelmIvP"),
+        "{text}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
