@@ -1,13 +1,16 @@
 //! The bus over the MOOS V10 wire protocol (spec §12): a MOOSDB-compatible
 //! server ([`server`]) that lets MOOS tools (uXMS, pMarineViewer, uPokeDB) join
 //! the daemon's bus, and a client ([`client`]) used to join an existing MOOSDB
-//! (the `[moos] connect` bridge, [`bridge`]) and by the `poke`/`scope` tools.
+//! (the `[moos] connect` bridge, [`bridge`]) and by the `poke`/`scope` tools,
+//! and a thread-based client that behaves as libMOOS's asynchronous client
+//! ([`libmoos`]) for tests and benchmarks.
 //!
 //! This file holds the conversions between bus [`Var`]s and wire
 //! [`Message`]s and the small helpers both sides share.
 
 pub mod bridge;
 pub mod client;
+pub mod libmoos;
 pub mod server;
 pub mod tools;
 

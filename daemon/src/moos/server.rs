@@ -296,7 +296,27 @@ async fn read_loop(
         if n == 0 {
             return Err(ConnError::Eof);
         }
+        ack_now(rd);
     }
+}
+
+/// Acknowledge what was just read at once (Linux `TCP_QUICKACK`, which the
+/// kernel clears again by itself, so it is set after every read).
+///
+/// Why: libMOOS clients keep Nagle on, so a client's next small packet waits
+/// until its previous one is acknowledged. Once the server has answered a
+/// client soon after reading from it (the timing echo, once a second), Linux
+/// treats the connection as interactive and delays its ACKs by up to 40 ms,
+/// hoping to piggyback them on a reply; a client publishing at 100 Hz or
+/// more then stalls for that long once a second (issue 9: the extra half
+/// millisecond of mean delivery delay).
+fn ack_now(rd: &OwnedReadHalf) {
+    #[cfg(any(target_os = "linux", target_os = "android"))]
+    if let Err(e) = socket2::SockRef::from(rd.as_ref()).set_tcp_quickack(true) {
+        debug!(error = %e, "TCP_QUICKACK not set");
+    }
+    #[cfg(not(any(target_os = "linux", target_os = "android")))]
+    let _ = rd;
 }
 
 fn flush(client: &Client, pending: &mut Vec<Var>) {
