@@ -358,7 +358,7 @@ struct Sub {
     client: ClientId,
     queue: Arc<Queue>,
     echo: bool,
-    interval_ns: i64,
+    interval_ns: i128,
     last_sent: Option<Timestamp>,
 }
 
@@ -397,7 +397,7 @@ struct ClientEntry {
     name: String,
     queue: Arc<Queue>,
     opts: ClientOptions,
-    filters: Vec<(WildcardSpec, i64)>,
+    filters: Vec<(WildcardSpec, i128)>,
     latency: Latency,
 }
 
@@ -436,8 +436,8 @@ impl fmt::Debug for Bus {
     }
 }
 
-fn secs_ns(d: Duration) -> i64 {
-    i64::try_from(d.as_nanos()).unwrap_or(i64::MAX)
+fn secs_ns(d: Duration) -> i128 {
+    i128::try_from(d.as_nanos()).unwrap_or(i128::MAX)
 }
 
 impl Bus {
@@ -974,7 +974,7 @@ fn subscribe_locked(
     queue: Arc<Queue>,
     echo: bool,
     name: &str,
-    interval_ns: i64,
+    interval_ns: i128,
     now: Timestamp,
 ) {
     let e = st.vars.entry(name.to_owned()).or_default();

@@ -6,56 +6,217 @@
 //! MOOS time appears as `f64` seconds only at the wire, through
 //! [`Timestamp::as_secs_f64`] and [`Timestamp::from_secs_f64`].
 //!
-//! Deviation: MOOS warps absolute time (Unix time × warp, so warp 10 gives
-//! ~1.8e10 s). That does not fit i64 nanoseconds beyond warp ≈ 5, so a warped
-//! [`Clock`] here starts at the real Unix time when it is made and then runs
-//! `warp` times faster: the same rate, a different absolute offset.
+//! **Range and exactness (issue 9).** MOOS warps absolute time: its clock is
+//! Unix time × warp (`MOOSLocalTime`), about 1.75e11 s at warp 100, past the
+//! 9.2e9 s that i64 nanoseconds hold. A [`Timestamp`] is therefore an `i128`
+//! of nanoseconds (±5.4e21 years). Both conversions are correctly rounded
+//! (nearest, ties to even), computed from the exact binary value of the
+//! double (integer arithmetic, no `s * 1e9` in floating point), so a time
+//! read from the wire goes back out as the same `f64`: always when
+//! |t| ≥ 2²³ s (every absolute MOOS time, whatever the warp: there one step of
+//! the double is more than a nanosecond), and for smaller times whenever the
+//! double is the nearest one to a whole number of nanoseconds (as every time
+//! written with at most 9 decimals is). The property tests below check both
+//! directions over the whole range.
+//!
+//! A warped wall [`Clock`] is MOOSDB's: Unix time × warp, so the skew a MOOS
+//! client computes against backseat is the one it computes against MOOSDB.
 
 use std::fmt;
 use std::ops::{Add, Sub};
-use std::sync::atomic::{AtomicI64, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
+
+const NS_PER_S: u128 = 1_000_000_000;
 
 /// A point in (MOOS) time: nanoseconds since the Unix epoch, possibly warped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default)]
-pub struct Timestamp(i64);
+pub struct Timestamp(i128);
+
+/// `m · 2^e` = the finite double `x` (sign apart): `None` for NaN and
+/// infinities, `(0, 0)` for zeros.
+fn decompose(x: f64) -> Option<(u64, i32)> {
+    let bits = x.to_bits();
+    let exp = ((bits >> 52) & 0x7ff) as i32;
+    let frac = bits & ((1u64 << 52) - 1);
+    match exp {
+        0x7ff => None,
+        0 => Some((frac, -1074)),
+        _ => Some((frac | (1u64 << 52), exp - 1075)),
+    }
+}
+
+/// `n / 2^k` rounded to nearest, ties to even (`k` ≥ 1).
+fn shr_round_even(n: u128, k: u32) -> u128 {
+    if k >= 128 {
+        // n < 2^128 ≤ half of 2^k only when k > 128; at k = 128 n/2^k < 1
+        // and rounds to 1 only above one half.
+        return u128::from(k == 128 && n > 1u128 << 127);
+    }
+    let q = n >> k;
+    let rem = n & ((1u128 << k) - 1);
+    let half = 1u128 << (k - 1);
+    if rem > half || (rem == half && q & 1 == 1) {
+        q + 1
+    } else {
+        q
+    }
+}
+
+/// `2^e` as a double, for `e` in the normal range.
+fn pow2(e: i32) -> f64 {
+    debug_assert!((-1022..=1023).contains(&e));
+    f64::from_bits(((e + 1023) as u64) << 52)
+}
+
+/// The double nearest to `n / 1e9` (ties to even), `n` > 0.
+fn nanos_to_secs(n: u128) -> f64 {
+    if n < 1 << 53 {
+        // Both operands exact: one correctly rounded division.
+        return n as f64 / 1e9;
+    }
+    // Find e with q = n / (1e9 · 2^e) in [2^52, 2^53], then round q. With
+    // L = bit length of n, e = L − 83 puts q in [2^52.1, 2^53.1).
+    let l = 128 - n.leading_zeros() as i32;
+    let mut e = l - 83;
+    loop {
+        let (num, den) = if e >= 0 {
+            (n, NS_PER_S << e)
+        } else {
+            (n << (-e), NS_PER_S)
+        };
+        let q = num / den;
+        if q >= 1 << 53 {
+            e += 1;
+            continue;
+        }
+        let r = num % den;
+        let up = 2 * r > den || (2 * r == den && q & 1 == 1);
+        let q = q + u128::from(up);
+        // q ≤ 2^53 is exact as a double; the scale is a power of two.
+        return q as f64 * pow2(e);
+    }
+}
 
 impl Timestamp {
     /// The epoch.
     pub const ZERO: Timestamp = Timestamp(0);
+    /// The latest representable time (for "never").
+    pub const MAX: Timestamp = Timestamp(i128::MAX);
+    /// The earliest representable time.
+    pub const MIN: Timestamp = Timestamp(i128::MIN);
 
     /// From nanoseconds since the epoch.
-    pub const fn from_nanos(ns: i64) -> Timestamp {
+    pub const fn from_nanos(ns: i128) -> Timestamp {
         Timestamp(ns)
     }
 
     /// Nanoseconds since the epoch.
-    pub const fn as_nanos(self) -> i64 {
+    pub const fn as_nanos(self) -> i128 {
         self.0
     }
 
-    /// From MOOS seconds (saturating; NaN maps to the epoch).
+    /// From MOOS seconds: the nearest nanosecond (ties to even). NaN maps to
+    /// the epoch; beyond ±1.7e29 s (and infinities) saturates.
     pub fn from_secs_f64(s: f64) -> Timestamp {
-        // `as` from f64 saturates and maps NaN to 0: no UB, no panic.
-        Timestamp((s * 1e9) as i64)
+        let Some((m, e)) = decompose(s) else {
+            return if s.is_nan() {
+                Timestamp::ZERO
+            } else if s > 0.0 {
+                Timestamp::MAX
+            } else {
+                Timestamp::MIN
+            };
+        };
+        // |s| · 1e9 = m · 1e9 · 2^e with m · 1e9 < 2^83.
+        let p = u128::from(m) * NS_PER_S;
+        let mag = if e >= 0 {
+            // Fits while p · 2^e < 2^127.
+            if p != 0 && p.leading_zeros() <= e as u32 {
+                return if s > 0.0 {
+                    Timestamp::MAX
+                } else {
+                    Timestamp::MIN
+                };
+            }
+            p << e
+        } else {
+            shr_round_even(p, e.unsigned_abs())
+        };
+        // mag < 2^127 here, so the cast is exact.
+        let v = mag as i128;
+        Timestamp(if s.is_sign_negative() { -v } else { v })
     }
 
-    /// As MOOS seconds.
+    /// As MOOS seconds: the double nearest to this time (ties to even).
     pub fn as_secs_f64(self) -> f64 {
-        self.0 as f64 / 1e9
+        let mag = nanos_to_secs_abs(self.0);
+        if self.0 < 0 {
+            -mag
+        } else {
+            mag
+        }
+    }
+
+    /// Seconds from `earlier` to `self` (negative if `earlier` is later),
+    /// from the exact difference.
+    pub fn secs_since(self, earlier: Timestamp) -> f64 {
+        Timestamp(self.0.saturating_sub(earlier.0)).as_secs_f64()
     }
 
     /// Time elapsed since `earlier`, zero if `earlier` is later.
     pub fn saturating_since(self, earlier: Timestamp) -> Duration {
-        u64::try_from(self.0.saturating_sub(earlier.0))
-            .map(Duration::from_nanos)
-            .unwrap_or(Duration::ZERO)
+        let d = self.0.saturating_sub(earlier.0);
+        if d <= 0 {
+            return Duration::ZERO;
+        }
+        let d = d as u128;
+        let secs = u64::try_from(d / NS_PER_S).unwrap_or(u64::MAX);
+        // The remainder is below 1e9.
+        Duration::new(secs, (d % NS_PER_S) as u32)
+    }
+
+    /// This time multiplied by `factor` (a MOOS time warp), rounded to the
+    /// nearest nanosecond from the exact product; saturates. A non-finite
+    /// factor gives the epoch.
+    pub fn scaled(self, factor: f64) -> Timestamp {
+        if factor == 1.0 {
+            return self;
+        }
+        let Some((m, e)) = decompose(factor) else {
+            return Timestamp::ZERO;
+        };
+        let neg = (self.0 < 0) != factor.is_sign_negative();
+        let a = self.0.unsigned_abs();
+        // a · m · 2^e, saturating where it leaves i128.
+        let Some(p) = a.checked_mul(u128::from(m)) else {
+            return if neg { Timestamp::MIN } else { Timestamp::MAX };
+        };
+        let mag = if e >= 0 {
+            if p != 0 && p.leading_zeros() <= e as u32 {
+                return if neg { Timestamp::MIN } else { Timestamp::MAX };
+            }
+            p << e
+        } else {
+            shr_round_even(p, e.unsigned_abs())
+        };
+        let Ok(v) = i128::try_from(mag) else {
+            return if neg { Timestamp::MIN } else { Timestamp::MAX };
+        };
+        Timestamp(if neg { -v } else { v })
     }
 }
 
-fn dur_ns(d: Duration) -> i64 {
-    i64::try_from(d.as_nanos()).unwrap_or(i64::MAX)
+fn nanos_to_secs_abs(ns: i128) -> f64 {
+    match ns.unsigned_abs() {
+        0 => 0.0,
+        n => nanos_to_secs(n),
+    }
+}
+
+fn dur_ns(d: Duration) -> i128 {
+    // A Duration holds < 2^64 s · 1e9 < 2^94 ns.
+    d.as_nanos() as i128
 }
 
 impl Add<Duration> for Timestamp {
@@ -78,65 +239,69 @@ impl fmt::Display for Timestamp {
     }
 }
 
-fn unix_now() -> Duration {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .unwrap_or(Duration::ZERO)
+/// Unix time now, in nanoseconds (zero before 1970).
+fn unix_now() -> Timestamp {
+    Timestamp(dur_ns(
+        SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .unwrap_or(Duration::ZERO),
+    ))
+}
+
+/// MOOSDB's clock now: Unix time × `warp` (`MOOSLocalTime`). A non-finite or
+/// non-positive warp is 1.
+pub fn moos_time_now(warp: f64) -> Timestamp {
+    unix_now().scaled(sane_warp(warp))
+}
+
+fn sane_warp(warp: f64) -> f64 {
+    if warp.is_finite() && warp > 0.0 {
+        warp
+    } else {
+        1.0
+    }
 }
 
 #[derive(Debug, Clone)]
 enum Source {
-    Wall { warp: f64, origin: Duration },
-    Mock(Arc<AtomicI64>),
+    Wall { warp: f64 },
+    Mock(Arc<Mutex<Timestamp>>),
 }
 
 /// A source of [`Timestamp`]s. Cheap to clone; mock clones share their time.
 #[derive(Debug, Clone)]
 pub struct Clock(Source);
 
+fn read(t: &Mutex<Timestamp>) -> Timestamp {
+    // A Timestamp is Copy and always valid: a poisoned lock still holds one.
+    *t.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 impl Clock {
     /// The system wall clock, unwarped.
     pub fn wall() -> Clock {
-        Clock(Source::Wall {
-            warp: 1.0,
-            origin: Duration::ZERO,
-        })
+        Clock(Source::Wall { warp: 1.0 })
     }
 
-    /// The wall clock with MOOS time warp: from the Unix time of this call it
-    /// runs `warp` times faster (a non-finite or non-positive warp is 1).
+    /// The wall clock with MOOS time warp, as MOOSDB keeps it: Unix time ×
+    /// `warp` (a non-finite or non-positive warp is 1).
     pub fn wall_warped(warp: f64) -> Clock {
-        let warp = if warp.is_finite() && warp > 0.0 {
-            warp
-        } else {
-            1.0
-        };
         Clock(Source::Wall {
-            warp,
-            origin: unix_now(),
+            warp: sane_warp(warp),
         })
     }
 
     /// A simulated clock starting at `start`, and the handle that moves it.
     pub fn mock(start: Timestamp) -> (Clock, MockClock) {
-        let t = Arc::new(AtomicI64::new(start.0));
+        let t = Arc::new(Mutex::new(start));
         (Clock(Source::Mock(t.clone())), MockClock(t))
     }
 
     /// The current time.
     pub fn now(&self) -> Timestamp {
         match &self.0 {
-            Source::Wall { warp, origin } => {
-                let d = unix_now();
-                if *warp == 1.0 {
-                    Timestamp(dur_ns(d))
-                } else {
-                    let run = d.saturating_sub(*origin).as_secs_f64() * warp;
-                    Timestamp(dur_ns(*origin))
-                        + Duration::try_from_secs_f64(run).unwrap_or(Duration::MAX)
-                }
-            }
-            Source::Mock(t) => Timestamp(t.load(Ordering::Acquire)),
+            Source::Wall { warp } => unix_now().scaled(*warp),
+            Source::Mock(t) => read(t),
         }
     }
 
@@ -156,28 +321,30 @@ impl Clock {
 
 /// Moves a mock [`Clock`] (and all its clones). Cloneable.
 #[derive(Debug, Clone)]
-pub struct MockClock(Arc<AtomicI64>);
+pub struct MockClock(Arc<Mutex<Timestamp>>);
 
 impl MockClock {
     /// Advance the simulated time by `d`.
     pub fn advance(&self, d: Duration) {
-        self.0.fetch_add(dur_ns(d), Ordering::AcqRel);
+        let mut t = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        *t = *t + d;
     }
 
     /// Set the simulated time.
     pub fn set(&self, t: Timestamp) {
-        self.0.store(t.0, Ordering::Release);
+        *self.0.lock().unwrap_or_else(|e| e.into_inner()) = t;
     }
 
     /// The simulated time.
     pub fn now(&self) -> Timestamp {
-        Timestamp(self.0.load(Ordering::Acquire))
+        read(&self.0)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
 
     #[test]
     fn mock_clones_share_time() {
@@ -197,7 +364,15 @@ mod tests {
         assert_eq!(t.as_nanos(), 1_250_000_000);
         assert_eq!(t.as_secs_f64(), 1.25);
         assert_eq!(Timestamp::from_secs_f64(f64::NAN), Timestamp::ZERO);
-        assert_eq!(Timestamp::from_secs_f64(1e300).as_nanos(), i64::MAX);
+        assert_eq!(Timestamp::from_secs_f64(1e300), Timestamp::MAX);
+        assert_eq!(Timestamp::from_secs_f64(f64::NEG_INFINITY), Timestamp::MIN);
+        assert_eq!(Timestamp::from_secs_f64(-0.0), Timestamp::ZERO);
+        assert_eq!(Timestamp::from_secs_f64(5e-324), Timestamp::ZERO);
+        assert_eq!(Timestamp::from_secs_f64(-1.25).as_nanos(), -1_250_000_000);
+        assert_eq!(Timestamp::from_secs_f64(-1.25).as_secs_f64(), -1.25);
+        // Ties go to even: 2^-10 s = 976562.5 ns.
+        assert_eq!(Timestamp::from_secs_f64(0.0009765625).as_nanos(), 976_562);
+        assert_eq!(Timestamp::from_secs_f64(0.0029296875).as_nanos(), 2_929_688);
         assert_eq!(
             (t + Duration::from_secs(1)).saturating_since(t),
             Duration::from_secs(1)
@@ -206,19 +381,133 @@ mod tests {
             t.saturating_since(t + Duration::from_secs(1)),
             Duration::ZERO
         );
+        assert_eq!(t.secs_since(t + Duration::from_millis(500)), -0.5);
+    }
+
+    /// The issue's numbers: warp 10 and 100 absolute times survive, where
+    /// i64 nanoseconds clamped them to 9.22e9 s.
+    #[test]
+    fn r9_warped_moos_times_do_not_saturate() {
+        for s in [17_971_232_189.071_94, 1.8e10, 1.75e11, 1.8e11 + 0.25] {
+            assert_eq!(Timestamp::from_secs_f64(s).as_secs_f64(), s);
+        }
+        let t = Timestamp::from_secs_f64(1.75e11);
+        assert_eq!((t + Duration::from_millis(1)).secs_since(t), 0.001);
     }
 
     #[test]
-    fn warped_wall_runs_faster() {
+    fn scaled_is_exact() {
+        let t = Timestamp::from_nanos(1_750_000_000_123_456_789);
+        assert_eq!(t.scaled(10.0).as_nanos(), 17_500_000_001_234_567_890);
+        assert_eq!(t.scaled(100.0).as_nanos(), 175_000_000_012_345_678_900);
+        assert_eq!(t.scaled(0.5).as_nanos(), 875_000_000_061_728_394);
+        assert_eq!(t.scaled(1.0), t);
+        assert_eq!(t.scaled(f64::NAN), Timestamp::ZERO);
+        assert_eq!(Timestamp::MAX.scaled(2.0), Timestamp::MAX);
+        assert_eq!(Timestamp::MAX.scaled(-2.0), Timestamp::MIN);
+    }
+
+    #[test]
+    fn warped_wall_is_unix_time_times_warp() {
         let plain = Clock::wall();
-        let warped = Clock::wall_warped(1000.0);
-        let (a0, w0) = (plain.now(), warped.now());
-        std::thread::sleep(Duration::from_millis(20));
-        let (a1, w1) = (plain.now(), warped.now());
-        let da = a1.saturating_since(a0).as_secs_f64();
-        let dw = w1.saturating_since(w0).as_secs_f64();
-        assert!(dw > 100.0 * da, "{dw} vs {da}");
-        assert!((w0.as_secs_f64() - a0.as_secs_f64()).abs() < 5.0);
+        let warped = Clock::wall_warped(100.0);
+        let a0 = plain.now();
+        let w = warped.now();
+        let a1 = plain.now();
+        assert!(
+            w >= a0.scaled(100.0) && w <= a1.scaled(100.0),
+            "{w} vs {a0}"
+        );
+        assert!(w.as_secs_f64() > 1.0e11);
         assert_eq!(Clock::wall_warped(-3.0).warp(), 1.0);
+        let m = moos_time_now(10.0);
+        assert!((m.as_secs_f64() / 10.0 - a1.as_secs_f64()).abs() < 5.0);
+    }
+
+    /// The nearest nanosecond to `x` from its exact decimal expansion (an
+    /// oracle independent of the integer arithmetic above).
+    fn oracle_nanos(x: f64) -> i128 {
+        let s = format!("{:.40}", x.abs());
+        let (int, frac) = s.split_once('.').unwrap();
+        let digits: Vec<u8> = frac.bytes().map(|b| b - b'0').collect();
+        let head: i128 = frac[..9].parse().unwrap();
+        let mut ns = int.parse::<i128>().unwrap() * 1_000_000_000 + head;
+        let rest = &digits[9..];
+        let first = rest[0];
+        let tail_nonzero = rest[1..].iter().any(|&d| d != 0);
+        let up = first > 5 || (first == 5 && (tail_nonzero || head % 2 == 1));
+        if up {
+            ns += 1;
+        }
+        if x.is_sign_negative() {
+            -ns
+        } else {
+            ns
+        }
+    }
+
+    fn any_time() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            // Absolute MOOS times from 2^23 s to past Unix time × 100, by bits
+            // (every binade equally) and by value.
+            (0x4160_0000_0000_0000u64..0x4250_0000_0000_0000u64).prop_map(f64::from_bits),
+            1.0e9f64..2.0e11,
+            // Warp 1, 10, 50, 100 magnitudes around today.
+            (
+                1.7e9f64..1.9e9,
+                prop::sample::select(vec![1.0, 10.0, 50.0, 100.0])
+            )
+                .prop_map(|(t, w)| t * w),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(4000))]
+
+        /// f64 → Timestamp → f64 gives back the same double over the whole
+        /// MOOS range, and both directions are correctly rounded.
+        #[test]
+        fn wire_times_round_trip(t in any_time(), neg in any::<bool>()) {
+            let t = if neg { -t } else { t };
+            let ts = Timestamp::from_secs_f64(t);
+            prop_assert_eq!(ts.as_nanos(), oracle_nanos(t));
+            prop_assert_eq!(ts.as_secs_f64().to_bits(), t.to_bits());
+        }
+
+        /// Nanoseconds → f64 is the correctly rounded quotient (Rust's
+        /// decimal parser is correctly rounded), over all of i128's MOOS-ish
+        /// range including warp-100 magnitudes.
+        #[test]
+        fn nanos_to_f64_correctly_rounded(
+            ns in prop_oneof![
+                0i128..(1i128 << 60),
+                (1i128 << 60)..(1i128 << 90),
+                any::<i64>().prop_map(i128::from),
+                (1.7e20f64..1.9e20).prop_map(|x| x as i128),
+            ],
+        ) {
+            let n = ns.unsigned_abs();
+            let text = format!("{}{}.{:09}", if ns < 0 { "-" } else { "" }, n / 1_000_000_000, n % 1_000_000_000);
+            let want: f64 = text.parse().unwrap();
+            prop_assert_eq!(Timestamp::from_nanos(ns).as_secs_f64().to_bits(), want.to_bits());
+        }
+
+        /// Small times written with at most 9 decimals round-trip too.
+        #[test]
+        fn decimal_times_round_trip(ns in -(1i128 << 62)..(1i128 << 62)) {
+            let n = ns.unsigned_abs();
+            let text = format!("{}{}.{:09}", if ns < 0 { "-" } else { "" }, n / 1_000_000_000, n % 1_000_000_000);
+            let x: f64 = text.parse().unwrap();
+            prop_assert_eq!(Timestamp::from_secs_f64(x).as_secs_f64().to_bits(), x.to_bits());
+        }
+
+        /// Arithmetic with durations never panics and is exact in range.
+        #[test]
+        fn duration_arithmetic(t in any_time(), ms in 0u64..10_000_000) {
+            let ts = Timestamp::from_secs_f64(t);
+            let d = Duration::from_millis(ms);
+            prop_assert_eq!((ts + d).saturating_since(ts), d);
+            prop_assert_eq!((ts + d) - d, ts);
+        }
     }
 }

@@ -295,8 +295,8 @@ impl Runner {
             *fired_at = vec![None; n];
             *done = vec![false; n];
         }
-        let mut heap: BinaryHeap<Reverse<(i64, usize, usize, u64)>> = BinaryHeap::new();
-        let mut first_ns: Vec<Vec<i64>> = Vec::new();
+        let mut heap: BinaryHeap<Reverse<(i128, usize, usize, u64)>> = BinaryHeap::new();
+        let mut first_ns: Vec<Vec<i128>> = Vec::new();
         for (vi, v) in self.vehicles.iter().enumerate() {
             let mut f = Vec::new();
             for ai in 0..v.apps.len() {
@@ -322,7 +322,7 @@ impl Runner {
             .stop
             .duration
             .map(|d| self.start + d)
-            .unwrap_or(Timestamp::from_nanos(i64::MAX));
+            .unwrap_or(Timestamp::MAX);
         while let Some(Reverse((t_ns, vi, ai, k))) = heap.pop() {
             let now = Timestamp::from_nanos(t_ns);
             if now > max_end {
@@ -351,11 +351,11 @@ impl Runner {
             // `fired_at` and `done` were sized n at the start of the run.
             let app = &mut self.vehicles[vi].apps[ai];
             app.tick(now);
-            let period_ns = i64::try_from(app.period().as_nanos())
-                .unwrap_or(i64::MAX)
+            let period_ns = i128::try_from(app.period().as_nanos())
+                .unwrap_or(i128::MAX)
                 .max(1);
             heap.push(Reverse((
-                first_ns[vi][ai].saturating_add(period_ns.saturating_mul(k as i64 + 1)),
+                first_ns[vi][ai].saturating_add(period_ns.saturating_mul(i128::from(k) + 1)),
                 vi,
                 ai,
                 k + 1,
