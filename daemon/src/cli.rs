@@ -112,8 +112,9 @@ pub struct SimArgs {
     #[arg(long, value_name = "DIR")]
     pub write_example: Option<PathBuf>,
     /// Serve each vehicle's bus over the MOOS protocol on 127.0.0.1, vehicle i on PORT+i
-    /// (0 = any free port), so MOOS tools can watch or poke a `--warp` run. Writes from
-    /// such clients make the log depend on them.
+    /// (0 = any free port), so MOOS tools can watch or poke a `--warp` run. The run is then
+    /// on MOOS time, Unix time × warp, as a MOOSDB's (so its log depends on when it ran);
+    /// writes from such clients make the log depend on them too.
     #[arg(long = "moos-port", value_name = "PORT")]
     pub moos_port: Option<u16>,
 }
@@ -346,7 +347,11 @@ async fn run_sim(args: SimArgs, shutdown: impl Future<Output = ()>) -> Result<()
         }
         return Ok(());
     }
-    let opts = sim_options(&args)?;
+    let mut opts = sim_options(&args)?;
+    if args.moos_port.is_some() {
+        // Real MOOS apps attach: run on their clock (issue 9).
+        crate::sim::use_moos_time(&mut opts);
+    }
     let (mut runner, base) = crate::sim::build(&opts)?;
     let cancel = runner.cancel_flag();
     let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);

@@ -648,3 +648,146 @@ async fn byte_at_a_time_client() {
     );
     s.stop().await;
 }
+
+/// Connect raw and handshake as `name` (async client), returning the stream.
+async fn raw_join(addr: SocketAddr, name: &str) -> (TcpStream, PacketFramer) {
+    let mut raw = TcpStream::connect(addr).await.unwrap();
+    raw.write_all(&handshake::preamble()).await.unwrap();
+    let mut b = BytesMut::new();
+    let hello = ClientHello {
+        name: name.into(),
+        asynchronous: true,
+        time: 0.0,
+    };
+    encode_packet(&[hello.to_message()], &mut b);
+    raw.write_all(&b).await.unwrap();
+    let mut framer = PacketFramer::new();
+    let w = read_packet(&mut raw, &mut framer).await;
+    assert_eq!(w[0].kind, MsgType::Welcome);
+    (raw, framer)
+}
+
+/// Wait until the bus has exactly `n` clients (connections cleaned up).
+async fn wait_clients(bus: &Bus, n: usize) {
+    tokio::time::timeout(T, async {
+        while bus.client_names().len() != n {
+            tokio::time::sleep(Duration::from_millis(5)).await;
+        }
+    })
+    .await
+    .unwrap_or_else(|_| panic!("clients {:?}, want {n}", bus.client_names()));
+}
+
+/// Issue 9's robustness list: garbage instead of a handshake, garbage and
+/// packet lengths 0, −1 and 2³¹−1 after one, and a socket that never says
+/// anything. Each bad connection is closed or its bytes skipped; the server
+/// keeps serving everyone else, loses nothing for them, and leaks no client.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn r9_garbage_bad_lengths_and_silent_sockets_hurt_no_one() {
+    let s = start(ServerConfig {
+        handshake_timeout: Duration::from_millis(300),
+        ..cfg()
+    })
+    .await;
+    let (mut tx_w, mut rx_w, _) = join(s.addr, "watcher").await;
+    tx_w.send(&mut [client::register("OK", 0.0)]).await.unwrap();
+    let (mut tx_p, _rx_p, _) = join(s.addr, "pub").await;
+    // Garbage instead of the protocol string: closed.
+    let mut junk = TcpStream::connect(s.addr).await.unwrap();
+    let garbage: Vec<u8> = (0..4096u32)
+        .map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8)
+        .collect();
+    let _ = junk.write_all(&garbage).await;
+    // A socket that never sends anything: closed after the handshake timeout.
+    let mut silent = TcpStream::connect(s.addr).await.unwrap();
+    // After a good handshake: packets declaring lengths 0, −1 and 2³¹−1, and
+    // garbage, then one good packet on the same connection.
+    let (mut bad, _f) = raw_join(s.addr, "bad").await;
+    for len in [0i32, -1, i32::MAX] {
+        let mut p = len.to_le_bytes().to_vec();
+        p.extend_from_slice(&[1, 0, 0, 0, 0]);
+        bad.write_all(&p).await.unwrap();
+    }
+    bad.write_all(&garbage).await.unwrap();
+    let mut b = BytesMut::new();
+    let mut m = Message::notify_double("OK", 7.0, 0.0);
+    m.source = "bad".into();
+    encode_packet(&[m], &mut b);
+    bad.write_all(&b).await.unwrap();
+    // Everyone else is served meanwhile.
+    for i in 0..50 {
+        tx_p.send(&mut [Message::notify_double("OK", f64::from(i), 0.0)])
+            .await
+            .unwrap();
+    }
+    let got = collect(&mut rx_w, "OK", 51).await;
+    let from_pub: Vec<f64> = got
+        .iter()
+        .filter(|m| m.source == "pub")
+        .map(|m| m.dval)
+        .collect();
+    assert_eq!(from_pub, (0..50).map(f64::from).collect::<Vec<_>>());
+    assert!(
+        got.iter().any(|m| m.source == "bad" && m.dval == 7.0),
+        "the good packet after the garbage was framed"
+    );
+    // The bad connections end; the silent one after its timeout.
+    for sock in [&mut junk, &mut silent] {
+        let mut buf = [0u8; 64];
+        let end = tokio::time::timeout(T, async {
+            loop {
+                match sock.read(&mut buf).await {
+                    Ok(0) | Err(_) => break,
+                    Ok(_) => {}
+                }
+            }
+        })
+        .await;
+        assert!(end.is_ok(), "server kept a bad connection open");
+    }
+    drop(bad);
+    wait_clients(&s.bus, 2).await;
+    s.stop().await;
+}
+
+/// 200 clients handshaking at once are all welcomed, and all cleaned up.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn r9_two_hundred_simultaneous_handshakes() {
+    let s = start(cfg()).await;
+    let addr = s.addr;
+    let tasks: Vec<_> = (0..200)
+        .map(|i| tokio::spawn(async move { join(addr, &format!("c{i}")).await }))
+        .collect();
+    let mut conns = Vec::new();
+    for t in tasks {
+        let (tx, rx, w) = t.await.unwrap();
+        assert_eq!(w.community, "test");
+        conns.push((tx, rx));
+    }
+    wait_clients(&s.bus, 200).await;
+    // They all work: one write reaches a subscriber among them.
+    conns[0]
+        .0
+        .send(&mut [client::register("ROLL", 0.0)])
+        .await
+        .unwrap();
+    while s
+        .bus
+        .snapshot()
+        .iter()
+        .find(|v| v.name == "ROLL")
+        .is_none_or(|v| v.subscribers.is_empty())
+    {
+        tokio::task::yield_now().await;
+    }
+    conns[199]
+        .0
+        .send(&mut [Message::notify_double("ROLL", 1.0, 0.0)])
+        .await
+        .unwrap();
+    let got = collect(&mut conns[0].1, "ROLL", 1).await;
+    assert_eq!(got[0].source, "c199");
+    drop(conns);
+    wait_clients(&s.bus, 0).await;
+    s.stop().await;
+}

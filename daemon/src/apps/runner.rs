@@ -230,6 +230,7 @@ pub struct Runner {
     stop: StopRule,
     pace: Pace,
     cancel: Arc<AtomicBool>,
+    wall_origin: Option<Instant>,
 }
 
 impl Runner {
@@ -246,7 +247,15 @@ impl Runner {
             stop,
             pace,
             cancel: Arc::new(AtomicBool::new(false)),
+            wall_origin: None,
         }
+    }
+
+    /// Pace from `at`, the wall instant at which the simulated clock read its start
+    /// (e.g. MOOS time taken from the wall clock), instead of from the start of
+    /// [`Runner::run`]: a warped run then stays on the wall clock × warp.
+    pub fn set_wall_origin(&mut self, at: Instant) {
+        self.wall_origin = Some(at);
     }
 
     /// The simulated start time.
@@ -282,7 +291,7 @@ impl Runner {
     /// Run until the stop rule fires; `progress` is called about once per simulated
     /// second.
     pub fn run(&mut self, mut progress: impl FnMut(&Progress<'_>)) -> Result<RunOutcome, RunError> {
-        let wall0 = Instant::now();
+        let wall0 = self.wall_origin.unwrap_or_else(Instant::now);
         let n = self.vehicles.len();
         if n > 1 {
             for v in &mut self.vehicles {

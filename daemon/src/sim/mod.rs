@@ -11,12 +11,16 @@
 //! Determinism: the clock starts at a fixed epoch ([`SimOptions::start_epoch`]), the
 //! schedule is fixed, and nothing reads the wall clock except the optional pacing; the
 //! same mission, seed and flags give byte-identical logs.
+//!
+//! MOOS time (issue 9): a run that real MOOS apps attach to (`--moos-port`) starts
+//! instead at MOOSDB's clock, Unix time × warp ([`use_moos_time`]), so those apps see
+//! the skew they would see against a MOOSDB; its logs then depend on when it ran.
 
 pub mod plot;
 pub mod summary;
 
 use std::path::PathBuf;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use backseat_helm::logic::Condition;
 
@@ -24,7 +28,7 @@ use crate::alog::AlogWriter;
 use crate::apps::runner::{self, VehicleRun};
 use crate::apps::setup::{add_apps, AppSetup};
 use crate::bus::{Bus, BusConfig};
-use crate::clock::{Clock, Timestamp};
+use crate::clock::{moos_time_now, Clock, Timestamp};
 use crate::mission::{load_vehicle, mission_name, LoadOptions};
 
 pub use crate::apps::helm::{no_helm, scripted_helm};
@@ -91,6 +95,9 @@ pub struct SimOptions {
     /// mission's `meta_vehicle.bhv`, expanded with each vehicle's macros, where its
     /// launch script would have written `targ_<vehicle>.bhv`).
     pub bhv_files: Vec<PathBuf>,
+    /// The wall instant at which the simulated clock read `start_epoch` (pacing holds
+    /// the run to it); `None`: the start of the run.
+    pub wall_origin: Option<Instant>,
 }
 
 impl std::fmt::Debug for SimOptions {
@@ -125,8 +132,23 @@ impl SimOptions {
             helm,
             start_epoch: 1_750_000_000.0,
             bhv_files: Vec::new(),
+            wall_origin: None,
         }
     }
+}
+
+/// Put a run on MOOS time, for runs that real MOOS apps attach to (`--moos-port`): the
+/// simulated clock starts at MOOSDB's clock now, Unix time × the run's warp (1 for an
+/// unpaced run), and pacing is held to the wall clock from this instant, so an app with
+/// the same `MOOSTimeWarp` computes the skew it would against a MOOSDB (spec §12.4,
+/// §12.7). The logs' LOGSTART is that time, so such a run is not reproducible.
+pub fn use_moos_time(opts: &mut SimOptions) {
+    let warp = match opts.pace {
+        Pace::Warp(w) => w,
+        Pace::Fast => 1.0,
+    };
+    opts.wall_origin = Some(Instant::now());
+    opts.start_epoch = moos_time_now(warp).as_secs_f64();
 }
 
 /// The result of [`run`].
@@ -164,6 +186,9 @@ pub fn build(opts: &SimOptions) -> Result<(Runner, Summary), SimError> {
         linger: opts.linger,
     };
     let mut runner = Runner::new(mock, stop, opts.pace);
+    if let Some(at) = opts.wall_origin {
+        runner.set_wall_origin(at);
+    }
     let name = mission_name(&opts.mission);
     let mut summary = Summary {
         mission: name.clone(),
