@@ -321,6 +321,31 @@ mod tests {
         assert!(parse_record(lines[0]).is_none());
     }
 
+    /// Issue 9: at warp 100 MOOS times are ~1.75e11 s; records stay relative to
+    /// LOGSTART (the reference log's DB_TIME line is a warp-10 time) and LOGSTART
+    /// prints in full.
+    #[test]
+    fn r9_warped_times_relative_to_logstart() {
+        let start = 1.75e11 + 0.5;
+        let mut w = AlogWriter::new(Vec::new(), "w.alog", start).unwrap();
+        let db_time = 17_971_232_189.071_94;
+        w.record(&var(
+            "DB_TIME",
+            Value::Double(db_time),
+            "MOOSDB_alpha",
+            "",
+            start + 12.25,
+        ))
+        .unwrap();
+        let text = String::from_utf8(w.into_inner().unwrap()).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[3], "%% LOGSTART           175000000000.50000");
+        assert_eq!(
+            lines[5],
+            "12.25000        DB_TIME              MOOSDB_alpha    17971232189.07194"
+        );
+    }
+
     #[test]
     fn line_breaks_are_escaped() {
         let mut w = AlogWriter::new(Vec::new(), "x.alog", 0.0).unwrap();

@@ -331,3 +331,35 @@ fn r9_sim_moos_port_serves_moos_time() {
     let r = sim.join().unwrap();
     assert!(r.is_ok(), "{r:?}");
 }
+
+/// `backseat poke` at a warped DB stamps its writes with the DB's MOOS time
+/// (as uPokeDB with the mission's warp would), so the helm takes `DEPLOY`.
+#[tokio::test]
+async fn r9_poke_stamps_with_the_db_moos_time() {
+    let warp = 50.0;
+    let listener = TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = listener.local_addr().unwrap();
+    let bus = Bus::new(Clock::wall_warped(warp), BusConfig::default());
+    let srv = tokio::spawn(server::serve(
+        listener,
+        bus.clone(),
+        ServerConfig::default(),
+        std::future::pending(),
+    ));
+    use backseat::moos::tools::{poke, Assignment};
+    let r = poke(
+        &addr.to_string(),
+        &[Assignment::parse("DEPLOY=true").unwrap()],
+        T,
+    )
+    .await
+    .unwrap();
+    assert!(r[0].accepted, "{r:?}");
+    let v = bus.get("DEPLOY").unwrap();
+    let skew = bus.now().secs_since(v.time);
+    assert!(
+        (0.0..OK_SKEW).contains(&skew),
+        "DEPLOY stamped {skew} s off"
+    );
+    srv.abort();
+}

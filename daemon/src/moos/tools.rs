@@ -102,6 +102,10 @@ fn value_string(m: &Message) -> String {
 
 /// Write each assignment to the DB at `addr`, then read the values back (by
 /// registering in the same packet, after the writes).
+///
+/// The writes are stamped with the DB's MOOS time (our clock plus the welcome's
+/// skew), whatever its `MOOSTimeWarp`: a warped DB runs at Unix time × warp, and an
+/// app there drops mail whose time is far from its own (the helm's `ok_skew`).
 pub async fn poke(
     addr: &str,
     assignments: &[Assignment],
@@ -109,9 +113,9 @@ pub async fn poke(
 ) -> Result<Vec<PokeResult>, ToolError> {
     let clock = Clock::wall();
     let name = format!("backseat_poke_{}", std::process::id());
-    let (mut tx, mut rx, _w) =
+    let (mut tx, mut rx, w) =
         client::connect(addr, &name, clock.now().as_secs_f64(), timeout).await?;
-    let now = clock.now().as_secs_f64();
+    let now = db_time(&clock, w.skew);
     let mut msgs: Vec<Message> = assignments.iter().map(|a| a.to_message(now)).collect();
     msgs.extend(assignments.iter().map(|a| client::register(&a.name, 0.0)));
     tx.send(&mut msgs).await.map_err(ClientError::from)?;
@@ -148,6 +152,13 @@ pub async fn poke(
             }
         })
         .collect())
+}
+
+/// The DB's MOOS time now, from our clock and the welcome's skew (server time −
+/// our time at the handshake). A non-finite skew is ignored.
+fn db_time(clock: &Clock, skew: f64) -> f64 {
+    let skew = if skew.is_finite() { skew } else { 0.0 };
+    clock.now().as_secs_f64() + skew
 }
 
 /// One row of the scope.
