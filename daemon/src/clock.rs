@@ -75,6 +75,34 @@ fn nanos_to_secs(n: u128) -> f64 {
         // Both operands exact: one correctly rounded division.
         return n as f64 / 1e9;
     }
+    if n < 1 << 73 {
+        // Whole seconds and the fraction (every time below 9.4e12 s, i.e. Unix time
+        // × 5000): 1e9 = 2^9 · 1953125, so one 64-bit division does the split.
+        let hi = (n >> 9) as u64;
+        let (s, r) = (hi / 1_953_125, hi % 1_953_125);
+        let r = (r << 9) | (n & 511) as u64;
+        // s < 2^53 and r < 1e9: both exact; `lo` is the correctly rounded fraction.
+        let (whole, lo) = (s as f64, r as f64 / 1e9);
+        let c = whole + lo;
+        // Fast2Sum (whole ≥ 2^23 > lo): c + err = whole + lo exactly. The true value
+        // differs from whole + lo by at most 2^-54 (half an ulp of lo < 1), so c is
+        // its correct rounding unless err sits within 2^-54 of the rounding boundary.
+        let err = lo - (c - whole);
+        let binade = f64::from_bits(c.to_bits() & 0x7ff0_0000_0000_0000);
+        let mut half_gap = binade * pow2(-53);
+        if err < 0.0 && c == binade {
+            // Below a power of two the doubles are twice as dense.
+            half_gap *= 0.5;
+        }
+        if half_gap - err.abs() > pow2(-54) {
+            return c;
+        }
+    }
+    nanos_to_secs_exact(n)
+}
+
+/// [`nanos_to_secs`] by integer division alone (`n` ≥ 2^53).
+fn nanos_to_secs_exact(n: u128) -> f64 {
     // Find e with q = n / (1e9 · 2^e) in [2^52, 2^53], then round q. With
     // L = bit length of n, e = L − 83 puts q in [2^52.1, 2^53.1).
     let l = 128 - n.leading_zeros() as i32;
@@ -90,7 +118,7 @@ fn nanos_to_secs(n: u128) -> f64 {
             e += 1;
             continue;
         }
-        let r = num % den;
+        let r = num - q * den;
         let up = 2 * r > den || (2 * r == den && q & 1 == 1);
         let q = q + u128::from(up);
         // q ≤ 2^53 is exact as a double; the scale is a power of two.
@@ -490,6 +518,12 @@ mod tests {
             let text = format!("{}{}.{:09}", if ns < 0 { "-" } else { "" }, n / 1_000_000_000, n % 1_000_000_000);
             let want: f64 = text.parse().unwrap();
             prop_assert_eq!(Timestamp::from_nanos(ns).as_secs_f64().to_bits(), want.to_bits());
+        }
+
+        /// The split fast path agrees with the integer-only conversion.
+        #[test]
+        fn fast_path_matches_exact(n in (1u128 << 53)..(1u128 << 73)) {
+            prop_assert_eq!(nanos_to_secs(n).to_bits(), nanos_to_secs_exact(n).to_bits());
         }
 
         /// Small times written with at most 9 decimals round-trip too.

@@ -320,7 +320,7 @@ fn r9_sim_moos_port_serves_moos_time() {
     for r in &got {
         assert!(r.msg.time > 1.0e10, "{} stamped {}", r.msg.key, r.msg.time);
         assert!(
-            helm_accepts(&r),
+            helm_accepts(r),
             "{} skew {}",
             r.msg.key,
             r.moos_rx - r.msg.time
