@@ -13,6 +13,9 @@
 //!   or a `.` null message with the server time (synchronous client), then
 //!   queued mail (FIFO), then server-request replies. Mail of asynchronous
 //!   clients is pushed as soon as it is queued, so latency is the network's.
+//! * every read is acknowledged at once (`TCP_QUICKACK`, see `ack_now`): libMOOS
+//!   clients keep Nagle on and would otherwise wait up to 40 ms on a delayed ACK
+//!   after each timing echo (issue 9).
 //!
 //! Each client's bus queue is bounded ([`ServerConfig::queue_capacity`]); a
 //! client that does not read fills it, its drops are counted and it is then
@@ -410,7 +413,7 @@ fn server_request(q: &MessageRef<'_>, bus: &Bus, now: f64, out: &mut Vec<Message
                 Some(ValueType::Binary) => DataType::Binary,
                 None => DataType::NotSet,
             };
-            let rel = v.written_at.as_secs_f64() - start.as_secs_f64();
+            let rel = v.written_at.secs_since(start);
             m.time = if v.last.is_some() && rel >= 0.0 {
                 rel
             } else {
