@@ -70,6 +70,7 @@ fn run_rate(
     let mut pcfg = cfg.clone();
     pcfg.name = format!("umm_pub_{i}");
     let publisher = LibMoosClient::connect(addr, &pcfg).expect("publisher connects");
+    let n = (hz * seconds).round().max(1.0) as u64;
     let done = Arc::new(AtomicBool::new(false));
     let collector = {
         let done = done.clone();
@@ -77,19 +78,20 @@ fn run_rate(
         let warp = cfg.warp;
         thread::spawn(move || {
             let mut d = Vec::new();
-            let mut idle = 0;
-            loop {
+            let mut idle_since: Option<Instant> = None;
+            // Until every message came, or 5 s without mail once all were sent.
+            while (d.len() as u64) < n {
                 let mail = sub.wait_mail(Duration::from_millis(100));
                 if mail.is_empty() {
-                    if done.load(Ordering::Acquire) {
-                        idle += 1;
-                        if idle > 5 {
-                            break;
-                        }
+                    if done.load(Ordering::Acquire)
+                        && idle_since.get_or_insert_with(Instant::now).elapsed()
+                            > Duration::from_secs(5)
+                    {
+                        break;
                     }
                     continue;
                 }
-                idle = 0;
+                idle_since = None;
                 for r in mail {
                     if r.msg.key == key {
                         // MOOS seconds / warp = wall seconds.
@@ -100,7 +102,6 @@ fn run_rate(
             d
         })
     };
-    let n = (hz * seconds).round().max(1.0) as u64;
     let start = Instant::now();
     for k in 0..n {
         let due = start + Duration::from_secs_f64(k as f64 / hz);

@@ -13,9 +13,9 @@
 //!   or a `.` null message with the server time (synchronous client), then
 //!   queued mail (FIFO), then server-request replies. Mail of asynchronous
 //!   clients is pushed as soon as it is queued, so latency is the network's.
-//! * every read is acknowledged at once (`TCP_QUICKACK`, see `ack_now`): libMOOS
-//!   clients keep Nagle on and would otherwise wait up to 40 ms on a delayed ACK
-//!   after each timing echo (issue 9).
+//! * a read that follows a write to the client is acknowledged at once
+//!   (`TCP_QUICKACK`, see `ack_now`): libMOOS clients keep Nagle on and would
+//!   otherwise wait up to 40 ms on a delayed ACK after each timing echo (issue 9).
 //!
 //! Each client's bus queue is bounded ([`ServerConfig::queue_capacity`]); a
 //! client that does not read fills it, its drops are counted and it is then
@@ -26,6 +26,7 @@
 use std::future::Future;
 use std::io;
 use std::net::SocketAddr;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -240,16 +241,18 @@ async fn handle(
 
     let (ctrl_tx, ctrl_rx) = mpsc::channel::<Reply>(64);
     let client = Arc::new(client);
+    // Set by the writer after each write, cleared by the reader's quick ACK.
+    let wrote = AtomicBool::new(true);
     let reader = read_loop(
         &mut rd,
         &mut framer,
         &client,
-        &bus,
         &cfg,
         hello.asynchronous,
         ctrl_tx,
+        &wrote,
     );
-    let writer = write_loop(&mut wr, &client, &cfg, hello.asynchronous, ctrl_rx);
+    let writer = write_loop(&mut wr, &client, &cfg, hello.asynchronous, ctrl_rx, &wrote);
     let result = tokio::select! {
         r = reader => r,
         r = writer => r,
@@ -263,11 +266,12 @@ async fn read_loop(
     rd: &mut OwnedReadHalf,
     framer: &mut PacketFramer,
     client: &Client,
-    bus: &Bus,
     cfg: &ServerConfig,
     asynchronous: bool,
     ctrl: mpsc::Sender<Reply>,
+    wrote: &AtomicBool,
 ) -> Result<(), ConnError> {
+    let bus = client.bus();
     let mut pending: Vec<Var> = Vec::new();
     loop {
         while let Some(r) =
@@ -299,20 +303,25 @@ async fn read_loop(
         if n == 0 {
             return Err(ConnError::Eof);
         }
-        ack_now(rd);
+        if wrote.swap(false, Ordering::Relaxed) {
+            ack_now(rd);
+        }
     }
 }
 
-/// Acknowledge what was just read at once (Linux `TCP_QUICKACK`, which the
-/// kernel clears again by itself, so it is set after every read).
+/// Acknowledge what was just read at once (Linux `TCP_QUICKACK`), after the
+/// server has written to this client since its last such read.
 ///
 /// Why: libMOOS clients keep Nagle on, so a client's next small packet waits
-/// until its previous one is acknowledged. Once the server has answered a
-/// client soon after reading from it (the timing echo, once a second), Linux
-/// treats the connection as interactive and delays its ACKs by up to 40 ms,
-/// hoping to piggyback them on a reply; a client publishing at 100 Hz or
-/// more then stalls for that long once a second (issue 9: the extra half
-/// millisecond of mean delivery delay).
+/// until its previous one is acknowledged. Once the server has written to a
+/// client soon after reading from it (the timing echo, once a second; mail),
+/// Linux takes the connection for an interactive one and delays its ACKs by
+/// up to 40 ms, hoping to piggyback them on a reply; a client publishing at
+/// 100 Hz or more then stalls for that long once a second (issue 9: the extra
+/// half millisecond of mean delivery delay). The option takes the socket out
+/// of that mode and sends the pending ACK; the kernel puts it back only at the
+/// next write, hence the `wrote` flag: a client the server never writes to
+/// costs no system call.
 fn ack_now(rd: &OwnedReadHalf) {
     #[cfg(any(target_os = "linux", target_os = "android"))]
     if let Err(e) = socket2::SockRef::from(rd.as_ref()).set_tcp_quickack(true) {
@@ -452,6 +461,7 @@ async fn write_loop(
     cfg: &ServerConfig,
     asynchronous: bool,
     mut ctrl: mpsc::Receiver<Reply>,
+    wrote: &AtomicBool,
 ) -> Result<(), ConnError> {
     let mut mail = Vec::with_capacity(cfg.max_batch);
     let mut buf = BytesMut::with_capacity(64 * 1024);
@@ -520,6 +530,7 @@ async fn write_loop(
             r = wr.write_all(&buf) => r?,
             _ = client.wait_closed() => return Err(ConnError::Overflow),
         }
+        wrote.store(true, Ordering::Relaxed);
     }
 }
 
