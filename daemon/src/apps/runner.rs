@@ -326,6 +326,7 @@ pub struct Runner {
     cancel: Arc<AtomicBool>,
     helm_tick: Option<Box<dyn FnMut() + Send>>,
     test_faults: bool,
+    wall_origin: Option<Instant>,
 }
 
 impl Runner {
@@ -349,6 +350,7 @@ impl Runner {
             cancel: Arc::new(AtomicBool::new(false)),
             helm_tick: None,
             test_faults: false,
+            wall_origin: None,
         }
     }
 
@@ -369,6 +371,13 @@ impl Runner {
     /// Honour `BACKSEAT_TEST_FAULT` on every vehicle's bus (tests only).
     pub fn enable_test_faults(&mut self) {
         self.test_faults = true;
+    }
+
+    /// Pace from `at`, the wall instant at which the simulated clock read its start
+    /// (e.g. MOOS time taken from the wall clock), instead of from the start of
+    /// [`Runner::run`]: a warped run then stays on the wall clock × warp.
+    pub fn set_wall_origin(&mut self, at: Instant) {
+        self.wall_origin = Some(at);
     }
 
     /// The simulated start time.
@@ -404,7 +413,7 @@ impl Runner {
     /// Run until the stop rule fires; `progress` is called about once per simulated
     /// second.
     pub fn run(&mut self, mut progress: impl FnMut(&Progress<'_>)) -> Result<RunOutcome, RunError> {
-        let wall0 = Instant::now();
+        let wall0 = self.wall_origin.unwrap_or_else(Instant::now);
         let n = self.vehicles.len();
         if n > 1 {
             for v in &mut self.vehicles {
@@ -417,8 +426,8 @@ impl Runner {
             *fired_at = vec![None; n];
             *done = vec![false; n];
         }
-        let mut heap: BinaryHeap<Reverse<(i64, usize, usize, u64)>> = BinaryHeap::new();
-        let mut first_ns: Vec<Vec<i64>> = Vec::new();
+        let mut heap: BinaryHeap<Reverse<(i128, usize, usize, u64)>> = BinaryHeap::new();
+        let mut first_ns: Vec<Vec<i128>> = Vec::new();
         for (vi, v) in self.vehicles.iter().enumerate() {
             let mut f = Vec::new();
             for ai in 0..v.apps.len() {
@@ -452,7 +461,7 @@ impl Runner {
             .stop
             .duration
             .map(|d| self.start + d)
-            .unwrap_or(Timestamp::from_nanos(i64::MAX));
+            .unwrap_or(Timestamp::MAX);
         while let Some(Reverse((t_ns, vi, ai, k))) = heap.pop() {
             let now = Timestamp::from_nanos(t_ns);
             if now > max_end {
@@ -502,8 +511,10 @@ impl Runner {
                 &self.cancel,
                 &mut self.helm_tick,
             );
-            let period_ns = i64::try_from(period.as_nanos()).unwrap_or(i64::MAX).max(1);
-            let mut k_next = k as i64 + 1;
+            let period_ns = i128::try_from(period.as_nanos())
+                .unwrap_or(i128::MAX)
+                .max(1);
+            let mut k_next = i128::from(k) + 1;
             if matches!(self.clock, RunnerClock::Wall(_)) {
                 // Late on the wall clock: the next tick is the first slot still ahead.
                 let behind = now.as_nanos().saturating_sub(first_ns[vi][ai]) / period_ns + 1;
