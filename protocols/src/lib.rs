@@ -9,3 +9,4 @@
 #![deny(unsafe_code)]
 
 pub mod moos;
+pub mod nmea0183;
