@@ -11,7 +11,7 @@
 //! (Goby's Bluefin parser) would take as 7°10.528'. Writing always pads to
 //! the standard widths.
 
-use super::number::{parse_f64, parse_u32, write_u64};
+use super::number::{parse_f64, parse_u32, write_u64, EXACT_DIGITS};
 
 /// Decimal places of minutes written by the encoder (1e-6 minute ≈ 1.9 mm).
 pub const MINUTE_DECIMALS: usize = 6;
@@ -49,29 +49,82 @@ impl Axis {
 }
 
 /// Read an unsigned `D…DMM[.m…]` field as degrees (no sign, no hemisphere).
+///
+/// One pass collects every digit into an integer mantissa; degrees are its
+/// integer part divided by 100, minutes the rest, divided once by an exact
+/// power of ten (so the minutes are the correctly rounded decimal value).
 pub(crate) fn parse_dm(s: &[u8], axis: Axis) -> Option<f64> {
-    let int_len = s.iter().position(|&b| b == b'.').unwrap_or(s.len());
-    if int_len == 0 || !s[..int_len].iter().all(u8::is_ascii_digit) {
+    let mut mant: u64 = 0;
+    let mut i = 0;
+    while i < s.len() {
+        let c = s[i].wrapping_sub(b'0');
+        if c > 9 {
+            break;
+        }
+        mant = mant.wrapping_mul(10).wrapping_add(u64::from(c));
+        i += 1;
+    }
+    let int_len = i;
+    if int_len == 0 {
         return None;
     }
+    let mut frac = 0;
+    if i < s.len() {
+        if s[i] != b'.' {
+            return None;
+        }
+        i += 1;
+        let from = i;
+        while i < s.len() {
+            let c = s[i].wrapping_sub(b'0');
+            if c > 9 {
+                return None;
+            }
+            mant = mant.wrapping_mul(10).wrapping_add(u64::from(c));
+            i += 1;
+        }
+        frac = i - from;
+    }
+    if int_len + frac > EXACT_DIGITS {
+        return parse_dm_long(s, int_len, axis);
+    }
+    let scale = POW10_U64[frac];
+    let degrees = mant / scale / 100;
+    let minutes = (mant - degrees * 100 * scale) as f64 / scale as f64;
+    finish_dm(degrees, minutes, axis)
+}
+
+/// Degrees and minutes to degrees, if the minutes and the total are in range.
+fn finish_dm(degrees: u64, minutes: f64, axis: Axis) -> Option<f64> {
+    if minutes >= 60.0 {
+        return None;
+    }
+    let value = degrees as f64 + minutes / 60.0;
+    (value <= f64::from(axis.max_degrees())).then_some(value)
+}
+
+/// More than 15 digits (the syntax was checked): split the text instead.
+#[cold]
+fn parse_dm_long(s: &[u8], int_len: usize, axis: Axis) -> Option<f64> {
     let split = int_len.saturating_sub(2);
     let degrees = if split == 0 {
         0
     } else {
         parse_u32(&s[..split])?
     };
-    let minutes_text = &s[split..];
-    // The minutes are digits and at most one dot, so no sign can sneak in.
-    if matches!(minutes_text.first(), Some(b'+' | b'-')) {
-        return None;
-    }
-    let minutes = parse_f64(minutes_text)?;
-    if minutes >= 60.0 {
-        return None;
-    }
-    let value = f64::from(degrees) + minutes / 60.0;
-    (value <= f64::from(axis.max_degrees())).then_some(value)
+    finish_dm(u64::from(degrees), parse_f64(&s[split..])?, axis)
 }
+
+/// Exact powers of ten as integers.
+const POW10_U64: [u64; EXACT_DIGITS + 1] = {
+    let mut p = [1u64; EXACT_DIGITS + 1];
+    let mut i = 1;
+    while i < p.len() {
+        p[i] = p[i - 1] * 10;
+        i += 1;
+    }
+    p
+};
 
 /// Read a coordinate and its hemisphere field into signed degrees (north and
 /// east positive). Both empty reads as `None`; a value without a valid

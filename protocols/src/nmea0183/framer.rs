@@ -22,6 +22,7 @@
 //! any line are counted as noise; the bytes of an overlong line past what was
 //! reported are counted too. Nothing here is ever fatal.
 
+use super::swar::find_any;
 use super::Error;
 
 /// Default longest line, start byte included and line ending excluded. NMEA
@@ -94,16 +95,11 @@ impl Default for LineFramer {
     }
 }
 
-fn is_start(b: u8) -> bool {
-    b == b'$' || b == b'!'
-}
+/// Bytes that end a line or start the next one.
+const SPECIAL: [u8; 4] = [b'$', b'!', b'\r', b'\n'];
 
 fn is_eol(b: u8) -> bool {
     b == b'\r' || b == b'\n'
-}
-
-fn is_special(b: u8) -> bool {
-    is_start(b) || is_eol(b)
 }
 
 impl LineFramer {
@@ -217,9 +213,7 @@ impl LineFramer {
         loop {
             match self.state {
                 State::Hunting => {
-                    let found = self.buf[self.start..self.end]
-                        .iter()
-                        .position(|&b| is_start(b));
+                    let found = find_any(&self.buf[self.start..self.end], [b'$', b'!']);
                     match found {
                         Some(i) => {
                             self.count_noise(self.start, self.start + i);
@@ -236,9 +230,7 @@ impl LineFramer {
                 }
                 State::InLine => {
                     let limit = self.end.min(self.start + self.max_line + 1);
-                    let found = self.buf[self.scan..limit]
-                        .iter()
-                        .position(|&b| is_special(b));
+                    let found = find_any(&self.buf[self.scan..limit], SPECIAL);
                     let start = self.start;
                     match found {
                         Some(j) => {
@@ -275,9 +267,7 @@ impl LineFramer {
                     }
                 }
                 State::Discarding => {
-                    let found = self.buf[self.start..self.end]
-                        .iter()
-                        .position(|&b| is_special(b));
+                    let found = find_any(&self.buf[self.start..self.end], SPECIAL);
                     match found {
                         Some(i) => {
                             self.stats.overlong_bytes += i as u64;

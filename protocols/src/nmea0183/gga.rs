@@ -72,30 +72,30 @@ impl Gga {
 
     pub(crate) fn decode(
         talker: Talker,
-        data: Option<&str>,
+        data: Option<&[u8]>,
         count: FieldCount,
     ) -> Result<Gga, Error> {
         let mut r = Reader::new("GGA", data);
         let g = Gga {
             talker,
-            time: r.time()?,
-            lat_deg: r.coord("latitude", Axis::Lat)?,
-            lon_deg: r.coord("longitude", Axis::Lon)?,
-            quality: r.letter("fix quality", GgaQuality::from_byte)?,
-            satellites: r.uint("satellites used", 255)?.map(|v| v as u8),
-            hdop: r.f64("HDOP")?,
+            time: r.time(),
+            lat_deg: r.coord("latitude", Axis::Lat),
+            lon_deg: r.coord("longitude", Axis::Lon),
+            quality: r.letter("fix quality", GgaQuality::from_byte),
+            satellites: r.uint("satellites used", 255).map(|v| v as u8),
+            hdop: r.f64("HDOP"),
             altitude_m: {
-                let v = r.f64("altitude")?;
+                let v = r.f64("altitude");
                 r.skip();
                 v
             },
             geoid_separation_m: {
-                let v = r.f64("geoid separation")?;
+                let v = r.f64("geoid separation");
                 r.skip();
                 v
             },
-            dgps_age_s: r.f64("DGPS age")?,
-            dgps_station: r.uint("DGPS station", 9999)?.map(|v| v as u16),
+            dgps_age_s: r.f64("DGPS age"),
+            dgps_station: r.uint("DGPS station", 9999).map(|v| v as u16),
         };
         r.finish(count, Self::FIELDS.0, Self::FIELDS.1)?;
         Ok(g)

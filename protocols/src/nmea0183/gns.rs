@@ -76,34 +76,30 @@ impl Gns {
 
     pub(crate) fn decode(
         talker: Talker,
-        data: Option<&str>,
+        data: Option<&[u8]>,
         count: FieldCount,
     ) -> Result<Gns, Error> {
         let mut r = Reader::new("GNS", data);
         let g = Gns {
             talker,
-            time: r.time()?,
-            lat_deg: r.coord("latitude", Axis::Lat)?,
-            lon_deg: r.coord("longitude", Axis::Lon)?,
+            time: r.time(),
+            lat_deg: r.coord("latitude", Axis::Lat),
+            lon_deg: r.coord("longitude", Axis::Lon),
             mode: {
                 let f = r.raw();
-                if f.is_empty() {
-                    None
-                } else {
-                    Some(ModeString::parse(f).ok_or(Error::BadField {
-                        sentence: "GNS",
-                        index: 6,
-                        name: "mode string",
-                    })?)
+                let m = ModeString::parse(f);
+                if m.is_none() && !f.is_empty() {
+                    r.fail("mode string");
                 }
+                m
             },
-            satellites: r.uint("satellites used", 255)?.map(|v| v as u8),
-            hdop: r.f64("HDOP")?,
-            altitude_m: r.f64("altitude")?,
-            geoid_separation_m: r.f64("geoid separation")?,
-            dgps_age_s: r.f64("DGPS age")?,
-            dgps_station: r.uint("DGPS station", 9999)?.map(|v| v as u16),
-            nav_status: r.letter("navigational status", NavStatus::from_byte)?,
+            satellites: r.uint("satellites used", 255).map(|v| v as u8),
+            hdop: r.f64("HDOP"),
+            altitude_m: r.f64("altitude"),
+            geoid_separation_m: r.f64("geoid separation"),
+            dgps_age_s: r.f64("DGPS age"),
+            dgps_station: r.uint("DGPS station", 9999).map(|v| v as u16),
+            nav_status: r.letter("navigational status", NavStatus::from_byte),
         };
         r.finish(count, Self::FIELDS.0, Self::FIELDS.1)?;
         Ok(g)
@@ -115,7 +111,7 @@ impl Gns {
         w.time(self.time);
         w.coord(self.lat_deg, Axis::Lat);
         w.coord(self.lon_deg, Axis::Lon);
-        w.raw_fields(self.mode.as_ref().map_or("", ModeString::as_str));
+        w.raw_fields(self.mode.as_ref().map_or(&[], ModeString::as_bytes));
         w.uint(self.satellites.map(u64::from), 2);
         w.f64(self.hdop);
         w.f64(self.altitude_m);

@@ -63,25 +63,25 @@ impl Gsa {
 
     pub(crate) fn decode(
         talker: Talker,
-        data: Option<&str>,
+        data: Option<&[u8]>,
         count: FieldCount,
     ) -> Result<Gsa, Error> {
         let mut r = Reader::new("GSA", data);
-        let selection = r.letter("selection mode", SelectionMode::from_byte)?;
-        let fix = r.letter("fix type", GsaFix::from_byte)?;
+        let selection = r.letter("selection mode", SelectionMode::from_byte);
+        let fix = r.letter("fix type", GsaFix::from_byte);
         let mut satellites = [None; GSA_SLOTS];
         for slot in &mut satellites {
-            *slot = r.uint("satellite id", 9999)?.map(|v| v as u16);
+            *slot = r.uint("satellite id", 9999).map(|v| v as u16);
         }
         let g = Gsa {
             talker,
             selection,
             fix,
             satellites,
-            pdop: r.f64("PDOP")?,
-            hdop: r.f64("HDOP")?,
-            vdop: r.f64("VDOP")?,
-            system_id: r.letter("system id", hex_value)?,
+            pdop: r.f64("PDOP"),
+            hdop: r.f64("HDOP"),
+            vdop: r.f64("VDOP"),
+            system_id: r.letter("system id", hex_value),
         };
         r.finish(count, Self::FIELDS.0, Self::FIELDS.1)?;
         Ok(g)

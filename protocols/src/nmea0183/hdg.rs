@@ -37,15 +37,15 @@ impl Hdg {
 
     pub(crate) fn decode(
         talker: Talker,
-        data: Option<&str>,
+        data: Option<&[u8]>,
         count: FieldCount,
     ) -> Result<Hdg, Error> {
         let mut r = Reader::new("HDG", data);
         let h = Hdg {
             talker,
-            sensor_heading_deg: r.f64("heading")?,
-            deviation_deg: r.signed("deviation", b'E', b'W')?,
-            variation_deg: r.signed("variation", b'E', b'W')?,
+            sensor_heading_deg: r.f64("heading"),
+            deviation_deg: r.signed("deviation", b'E', b'W'),
+            variation_deg: r.signed("variation", b'E', b'W'),
         };
         r.finish(count, Self::FIELDS.0, Self::FIELDS.1)?;
         Ok(h)

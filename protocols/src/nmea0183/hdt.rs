@@ -29,13 +29,13 @@ impl Hdt {
 
     pub(crate) fn decode(
         talker: Talker,
-        data: Option<&str>,
+        data: Option<&[u8]>,
         count: FieldCount,
     ) -> Result<Hdt, Error> {
         let mut r = Reader::new("HDT", data);
         let h = Hdt {
             talker,
-            heading_deg: r.f64("heading")?,
+            heading_deg: r.f64("heading"),
         };
         r.skip();
         r.finish(count, Self::FIELDS.0, Self::FIELDS.1)?;

@@ -67,6 +67,7 @@ mod reader;
 mod rmc;
 mod rot;
 mod sentence;
+mod swar;
 mod talker;
 mod ths;
 mod time;

@@ -12,66 +12,68 @@
 use std::io::Write as _;
 
 /// Exact powers of ten representable in `f64`.
-const POW10: [f64; 23] = [
-    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
-    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+const POW10: [f64; EXACT_DIGITS + 1] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
 ];
 
-/// Largest mantissa before the next digit could pass 2^53.
-const MANTISSA_LIMIT: u64 = ((1u64 << 53) - 9) / 10;
+/// Most digits whose value is always below 2^53 (so exact in an `f64`).
+pub(crate) const EXACT_DIGITS: usize = 15;
 
 /// Parse `[+-]?digits[.digits]` (at least one digit; `5.` and `.5` allowed).
 pub(crate) fn parse_f64(s: &[u8]) -> Option<f64> {
-    let (neg, digits) = match s.first() {
+    let (neg, d) = match s.first() {
         Some(b'-') => (true, &s[1..]),
         Some(b'+') => (false, &s[1..]),
         _ => (false, s),
     };
     let mut mant: u64 = 0;
-    let mut frac: usize = 0;
-    let mut dot = false;
-    let mut any = false;
-    for (i, &b) in digits.iter().enumerate() {
-        match b {
-            b'0'..=b'9' => {
-                if mant > MANTISSA_LIMIT {
-                    return parse_slow(s, &digits[i..], dot);
-                }
-                mant = mant * 10 + u64::from(b - b'0');
-                any = true;
-                if dot {
-                    frac += 1;
-                }
-            }
-            b'.' if !dot => dot = true,
-            _ => return None,
+    let mut i = 0;
+    while i < d.len() {
+        let c = d[i].wrapping_sub(b'0');
+        if c > 9 {
+            break;
         }
+        mant = mant.wrapping_mul(10).wrapping_add(u64::from(c));
+        i += 1;
     }
-    if !any {
+    let int_digits = i;
+    let mut frac = 0;
+    if i < d.len() {
+        if d[i] != b'.' {
+            return None;
+        }
+        i += 1;
+        let from = i;
+        while i < d.len() {
+            let c = d[i].wrapping_sub(b'0');
+            if c > 9 {
+                return None;
+            }
+            mant = mant.wrapping_mul(10).wrapping_add(u64::from(c));
+            i += 1;
+        }
+        frac = i - from;
+    }
+    let digits = int_digits + frac;
+    if digits == 0 {
         return None;
     }
+    if digits > EXACT_DIGITS {
+        return parse_slow(s);
+    }
+    // Both operands are exact, so the one division is correctly rounded.
     let v = if frac == 0 {
         mant as f64
-    } else if frac < POW10.len() {
-        mant as f64 / POW10[frac]
     } else {
-        return parse_slow(s, &[], true);
+        mant as f64 / POW10[frac]
     };
     Some(if neg { -v } else { v })
 }
 
-/// The rare long numbers: check the remaining bytes are digits (and at most
-/// one more dot), then let the standard library round.
+/// The rare long numbers (the syntax was checked): let the standard library round.
 #[cold]
-fn parse_slow(whole: &[u8], rest: &[u8], mut dot: bool) -> Option<f64> {
-    for &b in rest {
-        match b {
-            b'0'..=b'9' => {}
-            b'.' if !dot => dot = true,
-            _ => return None,
-        }
-    }
-    std::str::from_utf8(whole).ok()?.parse().ok()
+fn parse_slow(s: &[u8]) -> Option<f64> {
+    std::str::from_utf8(s).ok()?.parse().ok()
 }
 
 /// Parse an unsigned decimal integer (digits only, at most 9 of them).

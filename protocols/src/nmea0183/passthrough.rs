@@ -10,7 +10,7 @@
 //! The front-seat codecs read the Heron's `$CPxxx` (standard-shaped, with an
 //! unknown type) and the back-seat `$PYxxx` (proprietary) from these.
 
-use super::raw::{check_address, Fields, RawSentence};
+use super::raw::{ascii, check_address, Fields, RawSentence};
 use super::talker::Talker;
 use super::writer::{check_text, SentenceWriter};
 use super::Error;
@@ -18,8 +18,8 @@ use super::Error;
 /// A proprietary sentence: `$P` and a maker's key, then any fields.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Proprietary<'a> {
-    key: &'a str,
-    data: Option<&'a str>,
+    key: &'a [u8],
+    data: Option<&'a [u8]>,
 }
 
 impl<'a> Proprietary<'a> {
@@ -27,7 +27,7 @@ impl<'a> Proprietary<'a> {
     /// starting with `P`), `data` the fields joined by commas (`None`: no
     /// fields at all).
     pub fn new(key: &'a str, data: Option<&'a str>) -> Result<Proprietary<'a>, Error> {
-        if !key.starts_with('P') || check_address(key).is_err() {
+        if !key.starts_with('P') || check_address(key.as_bytes()).is_err() {
             return Err(Error::BadText {
                 what: "key",
                 offset: 0,
@@ -36,37 +36,37 @@ impl<'a> Proprietary<'a> {
         if let Some(d) = data {
             check_text(d, "data", true)?;
         }
-        Ok(Proprietary { key, data })
+        Ok(Proprietary {
+            key: key.as_bytes(),
+            data: data.map(str::as_bytes),
+        })
     }
 
     pub(crate) fn from_raw(raw: &RawSentence<'a>) -> Proprietary<'a> {
         Proprietary {
-            key: raw.address(),
-            data: raw.data(),
+            key: raw.address_bytes(),
+            data: raw.data_bytes(),
         }
     }
 
     /// The address, `P` included (`"PYDIR"`, `"PUBX"`, `"PGRMZ"`).
     pub fn key(&self) -> &'a str {
-        self.key
+        ascii(self.key)
     }
 
     /// The fields, borrowed.
     pub fn fields(&self) -> Fields<'a> {
-        Fields::new(self.data)
+        Fields::new(self.data())
     }
 
     /// The fields' text, commas included.
     pub fn data(&self) -> Option<&'a str> {
-        self.data
+        self.data.map(ascii)
     }
 
     /// Append the sentence (checksum and CRLF included).
     pub fn encode(&self, out: &mut Vec<u8>) {
-        finish_with(
-            SentenceWriter::begin(out, b'$', &[self.key.as_bytes()]),
-            self.data,
-        );
+        finish_with(SentenceWriter::begin(out, b'$', &[self.key]), self.data);
     }
 }
 
@@ -76,8 +76,8 @@ impl<'a> Proprietary<'a> {
 pub struct Unknown<'a> {
     start: u8,
     talker: Talker,
-    kind: &'a str,
-    data: Option<&'a str>,
+    kind: &'a [u8],
+    data: Option<&'a [u8]>,
 }
 
 impl<'a> Unknown<'a> {
@@ -105,8 +105,8 @@ impl<'a> Unknown<'a> {
         Ok(Unknown {
             start,
             talker,
-            kind,
-            data,
+            kind: kind.as_bytes(),
+            data: data.map(str::as_bytes),
         })
     }
 
@@ -115,8 +115,8 @@ impl<'a> Unknown<'a> {
         Unknown {
             start: raw.start(),
             talker,
-            kind: raw.kind(),
-            data: raw.data(),
+            kind: raw.kind_bytes(),
+            data: raw.data_bytes(),
         }
     }
 
@@ -132,31 +132,27 @@ impl<'a> Unknown<'a> {
 
     /// The sentence type after the talker (`"GSV"`, `"NVG"`, `"TIME"`).
     pub fn kind(&self) -> &'a str {
-        self.kind
+        ascii(self.kind)
     }
 
     /// The fields, borrowed.
     pub fn fields(&self) -> Fields<'a> {
-        Fields::new(self.data)
+        Fields::new(self.data())
     }
 
     /// The fields' text, commas included.
     pub fn data(&self) -> Option<&'a str> {
-        self.data
+        self.data.map(ascii)
     }
 
     /// Append the sentence (checksum and CRLF included).
     pub fn encode(&self, out: &mut Vec<u8>) {
-        let w = SentenceWriter::begin(
-            out,
-            self.start,
-            &[self.talker.as_bytes(), self.kind.as_bytes()],
-        );
+        let w = SentenceWriter::begin(out, self.start, &[self.talker.as_bytes(), self.kind]);
         finish_with(w, self.data);
     }
 }
 
-fn finish_with(mut w: SentenceWriter<'_>, data: Option<&str>) {
+fn finish_with(mut w: SentenceWriter<'_>, data: Option<&[u8]>) {
     // Addresses and data were checked on construction (or came from a
     // checked line), so they are written as they are.
     if let Some(d) = data {

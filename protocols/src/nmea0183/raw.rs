@@ -13,6 +13,7 @@
 //! allocated per sentence.
 
 use super::checksum::{parse_hex2, ChecksumPolicy};
+use super::swar::checksum_and_check;
 use super::talker::{is_address_byte, Talker};
 use super::Error;
 
@@ -23,8 +24,8 @@ pub const MAX_ADDRESS_LEN: usize = 16;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct RawSentence<'a> {
     start: u8,
-    address: &'a str,
-    data: Option<&'a str>,
+    address: &'a [u8],
+    data: Option<&'a [u8]>,
     checksum: Option<u8>,
 }
 
@@ -36,6 +37,28 @@ impl<'a> RawSentence<'a> {
         if start != b'$' && start != b'!' {
             return Err(Error::NoStartByte);
         }
+        // Fast path: the checksum field is where it nearly always is, and
+        // every byte before it is clean; otherwise the exact byte-wise path
+        // finds the first '*' and names the first bad byte.
+        let n = body.len();
+        let star = if n >= 3 && body[n - 3] == b'*' {
+            n - 3
+        } else {
+            n
+        };
+        let (sum, clean) = checksum_and_check(&body[..star]);
+        if !clean || (star == n && body.contains(&b'*')) {
+            return Self::parse_exact(start, body, policy);
+        }
+        Self::finish(start, &body[..star], body.get(star + 1..), sum, policy)
+    }
+
+    #[cold]
+    fn parse_exact(
+        start: u8,
+        body: &'a [u8],
+        policy: ChecksumPolicy,
+    ) -> Result<RawSentence<'a>, Error> {
         let mut sum = 0u8;
         let mut star = body.len();
         for (i, &b) in body.iter().enumerate() {
@@ -51,8 +74,16 @@ impl<'a> RawSentence<'a> {
             }
             sum ^= b;
         }
-        let payload = &body[..star];
-        let tail = body.get(star + 1..);
+        Self::finish(start, &body[..star], body.get(star + 1..), sum, policy)
+    }
+
+    fn finish(
+        start: u8,
+        payload: &'a [u8],
+        tail: Option<&'a [u8]>,
+        sum: u8,
+        policy: ChecksumPolicy,
+    ) -> Result<RawSentence<'a>, Error> {
         let checksum = match (tail, policy) {
             (None, ChecksumPolicy::Require) => return Err(Error::MissingChecksum),
             (None, _) => None,
@@ -68,9 +99,14 @@ impl<'a> RawSentence<'a> {
                 Some(found)
             }
         };
-        // Every payload byte was checked to be printable ASCII above.
-        let payload = std::str::from_utf8(payload).map_err(|_| Error::BadAddress)?;
-        let (address, data) = match payload.find(',') {
+        // Nearly every address is five letters.
+        let comma = if payload.get(5) == Some(&b',') {
+            Some(5)
+        } else {
+            let head = &payload[..payload.len().min(MAX_ADDRESS_LEN + 1)];
+            head.iter().position(|&b| b == b',')
+        };
+        let (address, data) = match comma {
             Some(i) => (&payload[..i], Some(&payload[i + 1..])),
             None => (payload, None),
         };
@@ -90,12 +126,17 @@ impl<'a> RawSentence<'a> {
 
     /// The address field: talker and type (`GPGGA`), or `P` and a key (`PYDIR`).
     pub fn address(&self) -> &'a str {
+        ascii(self.address)
+    }
+
+    /// The address field's bytes.
+    pub fn address_bytes(&self) -> &'a [u8] {
         self.address
     }
 
     /// Whether the address is proprietary (`$P…`).
     pub fn is_proprietary(&self) -> bool {
-        self.address.starts_with('P')
+        self.address.first() == Some(&b'P')
     }
 
     /// The talker of a standard sentence (`None` if proprietary).
@@ -103,28 +144,35 @@ impl<'a> RawSentence<'a> {
         if self.is_proprietary() {
             None
         } else {
-            self.address.get(..2).and_then(Talker::new)
+            Talker::from_bytes(self.address.get(..2)?)
         }
     }
 
     /// The sentence type after the talker (`"GGA"`; the whole key after `P`
     /// for a proprietary sentence).
     pub fn kind(&self) -> &'a str {
-        if self.is_proprietary() {
-            &self.address[1..]
-        } else {
-            &self.address[2..]
-        }
+        ascii(self.kind_bytes())
+    }
+
+    /// The sentence type's bytes.
+    pub fn kind_bytes(&self) -> &'a [u8] {
+        let skip = if self.is_proprietary() { 1 } else { 2 };
+        self.address.get(skip..).unwrap_or_default()
     }
 
     /// The text of the fields, `None` if the address had no comma after it.
     pub fn data(&self) -> Option<&'a str> {
+        self.data.map(ascii)
+    }
+
+    /// The fields' bytes.
+    pub fn data_bytes(&self) -> Option<&'a [u8]> {
         self.data
     }
 
     /// The fields, borrowed.
     pub fn fields(&self) -> Fields<'a> {
-        Fields { rest: self.data }
+        Fields { rest: self.data() }
     }
 
     /// The checksum on the line, when there was a well-formed one.
@@ -133,9 +181,15 @@ impl<'a> RawSentence<'a> {
     }
 }
 
+/// Bytes already checked to be printable ASCII, as text.
+pub(crate) fn ascii(b: &[u8]) -> &str {
+    // Every byte of a parsed line was checked to be printable ASCII, and
+    // the encoders' inputs were checked on construction, so this is never "".
+    std::str::from_utf8(b).unwrap_or_default()
+}
+
 /// Check an address: 2–16 upper-case letters or digits, at least 3 unless proprietary.
-pub(crate) fn check_address(address: &str) -> Result<(), Error> {
-    let b = address.as_bytes();
+pub(crate) fn check_address(b: &[u8]) -> Result<(), Error> {
     let min = if b.first() == Some(&b'P') { 2 } else { 3 };
     if b.len() < min || b.len() > MAX_ADDRESS_LEN || !b.iter().all(|&c| is_address_byte(c)) {
         return Err(Error::BadAddress);

@@ -10,6 +10,7 @@
 
 use super::coords::{parse_coord, Axis};
 use super::number::{parse_f64, parse_i32, parse_u32};
+use super::swar::find_any;
 use super::time::{Date, Time};
 use super::Error;
 
@@ -24,22 +25,29 @@ pub enum FieldCount {
 }
 
 /// A cursor over a sentence's fields that turns each into a typed value.
+///
+/// A field that cannot be read yields `None` and records the error (the
+/// first one wins); [`Reader::finish`] returns it. Sentences read every field
+/// without a branch on errors, which keeps the hot path short.
 pub(crate) struct Reader<'a> {
+    /// The fields not taken yet (`None`: no field is left).
     rest: Option<&'a [u8]>,
     /// Fields taken so far, present or not (1-based index of the last one).
     index: usize,
     /// Fields taken that were on the line.
     present: usize,
     sentence: &'static str,
+    error: Option<Error>,
 }
 
 impl<'a> Reader<'a> {
-    pub(crate) fn new(sentence: &'static str, data: Option<&'a str>) -> Reader<'a> {
+    pub(crate) fn new(sentence: &'static str, data: Option<&'a [u8]>) -> Reader<'a> {
         Reader {
-            rest: data.map(str::as_bytes),
+            rest: data,
             index: 0,
             present: 0,
             sentence,
+            error: None,
         }
     }
 
@@ -50,7 +58,7 @@ impl<'a> Reader<'a> {
             return b"";
         };
         self.present += 1;
-        match r.iter().position(|&b| b == b',') {
+        match find_any(r, [b',']) {
             Some(i) => {
                 self.rest = Some(&r[i + 1..]);
                 &r[..i]
@@ -62,16 +70,29 @@ impl<'a> Reader<'a> {
         }
     }
 
-    fn bad(&self, name: &'static str) -> Error {
-        self.bad_at(self.index, name)
+    /// Record that field `index` (`name`) is bad, unless an earlier one was.
+    #[cold]
+    fn fail_at(&mut self, index: usize, name: &'static str) {
+        if self.error.is_none() {
+            self.error = Some(Error::BadField {
+                sentence: self.sentence,
+                index,
+                name,
+            });
+        }
     }
 
-    fn bad_at(&self, index: usize, name: &'static str) -> Error {
-        Error::BadField {
-            sentence: self.sentence,
-            index,
-            name,
+    /// Record that the last field taken (`name`) is bad.
+    pub(crate) fn fail(&mut self, name: &'static str) {
+        self.fail_at(self.index, name);
+    }
+
+    /// `Some(v)`, or record the field as bad. (Empty fields never get here.)
+    fn check<T>(&mut self, v: Option<T>, name: &'static str) -> Option<T> {
+        if v.is_none() {
+            self.fail(name);
         }
+        v
     }
 
     /// A field that is read past without interpretation (unit letters).
@@ -80,24 +101,23 @@ impl<'a> Reader<'a> {
     }
 
     /// A decimal number.
-    pub(crate) fn f64(&mut self, name: &'static str) -> Result<Option<f64>, Error> {
+    pub(crate) fn f64(&mut self, name: &'static str) -> Option<f64> {
         let f = self.raw();
         if f.is_empty() {
-            return Ok(None);
+            return None;
         }
-        parse_f64(f).map(Some).ok_or_else(|| self.bad(name))
+        let v = parse_f64(f);
+        self.check(v, name)
     }
 
     /// An unsigned integer no larger than `max`.
-    pub(crate) fn uint(&mut self, name: &'static str, max: u32) -> Result<Option<u32>, Error> {
+    pub(crate) fn uint(&mut self, name: &'static str, max: u32) -> Option<u32> {
         let f = self.raw();
         if f.is_empty() {
-            return Ok(None);
+            return None;
         }
-        match parse_u32(f) {
-            Some(v) if v <= max => Ok(Some(v)),
-            _ => Err(self.bad(name)),
-        }
+        let v = parse_u32(f).filter(|v| *v <= max);
+        self.check(v, name)
     }
 
     /// A signed integer within `range`.
@@ -105,87 +125,94 @@ impl<'a> Reader<'a> {
         &mut self,
         name: &'static str,
         range: std::ops::RangeInclusive<i32>,
-    ) -> Result<Option<i32>, Error> {
+    ) -> Option<i32> {
         let f = self.raw();
         if f.is_empty() {
-            return Ok(None);
+            return None;
         }
-        match parse_i32(f) {
-            Some(v) if range.contains(&v) => Ok(Some(v)),
-            _ => Err(self.bad(name)),
-        }
+        let v = parse_i32(f).filter(|v| range.contains(v));
+        self.check(v, name)
     }
 
     /// A one-letter field.
-    pub(crate) fn letter<T>(
-        &mut self,
-        name: &'static str,
-        from: fn(u8) -> Option<T>,
-    ) -> Result<Option<T>, Error> {
-        match self.raw() {
-            [] => Ok(None),
-            [b] => from(*b).map(Some).ok_or_else(|| self.bad(name)),
-            _ => Err(self.bad(name)),
-        }
+    pub(crate) fn letter<T>(&mut self, name: &'static str, from: fn(u8) -> Option<T>) -> Option<T> {
+        let v = match self.raw() {
+            [] => return None,
+            [b] => from(*b),
+            _ => None,
+        };
+        self.check(v, name)
     }
 
     /// A coordinate and its hemisphere (two fields); errors name the value field.
-    pub(crate) fn coord(&mut self, name: &'static str, axis: Axis) -> Result<Option<f64>, Error> {
+    pub(crate) fn coord(&mut self, name: &'static str, axis: Axis) -> Option<f64> {
         let value = self.raw();
         let at = self.index;
         let hemi = self.raw();
-        parse_coord(value, hemi, axis).map_err(|()| self.bad_at(at, name))
+        match parse_coord(value, hemi, axis) {
+            Ok(v) => v,
+            Err(()) => {
+                self.fail_at(at, name);
+                None
+            }
+        }
     }
 
     /// A magnitude and its direction letter (two fields), `pos` positive and
     /// `neg` negative. A magnitude of zero needs no direction.
-    pub(crate) fn signed(
-        &mut self,
-        name: &'static str,
-        pos: u8,
-        neg: u8,
-    ) -> Result<Option<f64>, Error> {
+    pub(crate) fn signed(&mut self, name: &'static str, pos: u8, neg: u8) -> Option<f64> {
         let value = self.raw();
         let at = self.index;
         let dir = self.raw();
-        if value.is_empty() {
-            return if dir.len() <= 1 {
-                Ok(None)
-            } else {
-                Err(self.bad_at(at, name))
-            };
+        let v = if value.is_empty() {
+            if dir.len() <= 1 {
+                return None;
+            }
+            None
+        } else {
+            match (parse_f64(value).filter(|v| *v >= 0.0), dir) {
+                (Some(v), [d]) if *d == pos => Some(v),
+                (Some(v), [d]) if *d == neg => Some(-v),
+                (Some(v), []) if v == 0.0 => Some(v),
+                _ => None,
+            }
+        };
+        if v.is_none() {
+            self.fail_at(at, name);
         }
-        let v = parse_f64(value)
-            .filter(|v| *v >= 0.0)
-            .ok_or_else(|| self.bad_at(at, name))?;
-        match dir {
-            [d] if *d == pos => Ok(Some(v)),
-            [d] if *d == neg => Ok(Some(-v)),
-            [] if v == 0.0 => Ok(Some(v)),
-            _ => Err(self.bad_at(at, name)),
-        }
+        v
     }
 
     /// A `hhmmss.ss` UTC time.
-    pub(crate) fn time(&mut self) -> Result<Option<Time>, Error> {
+    pub(crate) fn time(&mut self) -> Option<Time> {
         let f = self.raw();
         if f.is_empty() {
-            return Ok(None);
+            return None;
         }
-        Time::parse(f).map(Some).ok_or_else(|| self.bad("UTC time"))
+        let v = Time::parse(f);
+        self.check(v, "UTC time")
     }
 
     /// A `ddmmyy` date.
-    pub(crate) fn date(&mut self) -> Result<Option<Date>, Error> {
+    pub(crate) fn date(&mut self) -> Option<Date> {
         let f = self.raw();
         if f.is_empty() {
-            return Ok(None);
+            return None;
         }
-        Date::parse_ddmmyy(f).map_err(|()| self.bad("date"))
+        match Date::parse_ddmmyy(f) {
+            Ok(d) => d,
+            Err(()) => {
+                self.fail("date");
+                None
+            }
+        }
     }
 
-    /// Check the number of fields (see [`FieldCount`]).
+    /// The first bad field, else the field count check (see [`FieldCount`]).
     pub(crate) fn finish(self, count: FieldCount, min: usize, max: usize) -> Result<(), Error> {
+        if let Some(e) = self.error {
+            return Err(e);
+        }
         if count == FieldCount::Lenient {
             return Ok(());
         }
@@ -211,10 +238,10 @@ mod tests {
 
     #[test]
     fn counts() {
-        let mut r = Reader::new("XYZ", Some("1,2"));
-        assert_eq!(r.uint("a", 9).unwrap(), Some(1));
-        assert_eq!(r.uint("b", 9).unwrap(), Some(2));
-        assert_eq!(r.uint("c", 9).unwrap(), None);
+        let mut r = Reader::new("XYZ", Some(b"1,2"));
+        assert_eq!(r.uint("a", 9), Some(1));
+        assert_eq!(r.uint("b", 9), Some(2));
+        assert_eq!(r.uint("c", 9), None);
         assert_eq!(
             r.finish(FieldCount::Strict, 3, 3),
             Err(Error::FieldCount {
@@ -224,7 +251,7 @@ mod tests {
                 max: 3
             })
         );
-        let mut r = Reader::new("XYZ", Some("1,2,3,4"));
+        let mut r = Reader::new("XYZ", Some(b"1,2,3,4"));
         r.skip();
         assert_eq!(
             r.finish(FieldCount::Strict, 1, 2),
@@ -235,7 +262,7 @@ mod tests {
                 max: 2
             })
         );
-        let mut r = Reader::new("XYZ", Some("1,2,3,4"));
+        let mut r = Reader::new("XYZ", Some(b"1,2,3,4"));
         r.skip();
         assert!(r.finish(FieldCount::Lenient, 1, 2).is_ok());
         assert!(Reader::new("XYZ", None)
@@ -244,18 +271,40 @@ mod tests {
     }
 
     #[test]
+    fn short_and_long_data_split_alike() {
+        for n in [0usize, 1, 5, 40, 127, 128, 129, 300] {
+            let text: String = (0..n).map(|i| if i % 3 == 2 { ',' } else { 'x' }).collect();
+            let want: Vec<&str> = text.split(',').collect();
+            let mut r = Reader::new("T", Some(text.as_bytes()));
+            let got: Vec<&[u8]> = (0..want.len() + 2).map(|_| r.raw()).collect();
+            for (i, w) in want.iter().enumerate() {
+                assert_eq!(got[i], w.as_bytes(), "n {n} field {i}");
+            }
+            assert!(got[want.len()..].iter().all(|f| f.is_empty()));
+            assert_eq!(r.present, want.len());
+        }
+    }
+
+    #[test]
     fn field_errors_name_the_field() {
-        let mut r = Reader::new("GGA", Some("x,4807.0,Q"));
+        let mut r = Reader::new("GGA", Some(b"x,4807.0,Q,7"));
+        assert_eq!(r.f64("hdop"), None);
+        assert_eq!(r.coord("latitude", Axis::Lat), None);
+        assert_eq!(r.uint("n", 9), Some(7));
+        // The first bad field is the one reported.
         assert_eq!(
-            r.f64("hdop"),
+            r.finish(FieldCount::Strict, 4, 4),
             Err(Error::BadField {
                 sentence: "GGA",
                 index: 1,
                 name: "hdop"
             })
         );
+        let mut r = Reader::new("GGA", Some(b"1,4807.0,Q"));
+        r.f64("hdop");
+        r.coord("latitude", Axis::Lat);
         assert_eq!(
-            r.coord("latitude", Axis::Lat),
+            r.finish(FieldCount::Lenient, 0, 0),
             Err(Error::BadField {
                 sentence: "GGA",
                 index: 2,
@@ -266,7 +315,11 @@ mod tests {
 
     #[test]
     fn signed_values() {
-        let s = |t: &'static str| Reader::new("T", Some(t)).signed("v", b'E', b'W');
+        let s = |t: &'static str| {
+            let mut r = Reader::new("T", Some(t.as_bytes()));
+            let v = r.signed("v", b'E', b'W');
+            r.finish(FieldCount::Lenient, 0, 0).map(|()| v)
+        };
         assert_eq!(s("3.1,E"), Ok(Some(3.1)));
         assert_eq!(s("3.1,W"), Ok(Some(-3.1)));
         assert_eq!(s(","), Ok(None));

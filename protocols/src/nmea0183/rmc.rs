@@ -73,22 +73,22 @@ impl Rmc {
 
     pub(crate) fn decode(
         talker: Talker,
-        data: Option<&str>,
+        data: Option<&[u8]>,
         count: FieldCount,
     ) -> Result<Rmc, Error> {
         let mut r = Reader::new("RMC", data);
         let m = Rmc {
             talker,
-            time: r.time()?,
-            status: r.letter("status", Status::from_byte)?,
-            lat_deg: r.coord("latitude", Axis::Lat)?,
-            lon_deg: r.coord("longitude", Axis::Lon)?,
-            sog_kn: r.f64("speed over ground")?,
-            cog_deg: r.f64("course over ground")?,
-            date: r.date()?,
-            magnetic_variation_deg: r.signed("magnetic variation", b'E', b'W')?,
-            mode: r.letter("mode", FaaMode::from_byte)?,
-            nav_status: r.letter("navigational status", NavStatus::from_byte)?,
+            time: r.time(),
+            status: r.letter("status", Status::from_byte),
+            lat_deg: r.coord("latitude", Axis::Lat),
+            lon_deg: r.coord("longitude", Axis::Lon),
+            sog_kn: r.f64("speed over ground"),
+            cog_deg: r.f64("course over ground"),
+            date: r.date(),
+            magnetic_variation_deg: r.signed("magnetic variation", b'E', b'W'),
+            mode: r.letter("mode", FaaMode::from_byte),
+            nav_status: r.letter("navigational status", NavStatus::from_byte),
         };
         r.finish(count, Self::FIELDS.0, Self::FIELDS.1)?;
         Ok(m)

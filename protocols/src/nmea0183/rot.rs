@@ -33,14 +33,14 @@ impl Rot {
 
     pub(crate) fn decode(
         talker: Talker,
-        data: Option<&str>,
+        data: Option<&[u8]>,
         count: FieldCount,
     ) -> Result<Rot, Error> {
         let mut r = Reader::new("ROT", data);
         let t = Rot {
             talker,
-            rate_deg_per_min: r.f64("rate of turn")?,
-            status: r.letter("status", Status::from_byte)?,
+            rate_deg_per_min: r.f64("rate of turn"),
+            status: r.letter("status", Status::from_byte),
         };
         r.finish(count, Self::FIELDS.0, Self::FIELDS.1)?;
         Ok(t)

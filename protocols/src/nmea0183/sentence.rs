@@ -59,9 +59,9 @@ impl<'a> Sentence<'a> {
             return Ok(Sentence::Proprietary(Proprietary::from_raw(raw)));
         }
         let talker = raw.talker().ok_or(Error::BadAddress)?;
-        if raw.start() == b'$' && raw.address().len() == 5 {
-            let d = raw.data();
-            let s = match raw.kind().as_bytes() {
+        if raw.start() == b'$' && raw.address_bytes().len() == 5 {
+            let d = raw.data_bytes();
+            let s = match raw.kind_bytes() {
                 b"GGA" => Sentence::Gga(Gga::decode(talker, d, count)?),
                 b"RMC" => Sentence::Rmc(Rmc::decode(talker, d, count)?),
                 b"VTG" => Sentence::Vtg(Vtg::decode(talker, d, count)?),

@@ -38,7 +38,12 @@ impl Talker {
 
     /// A talker from two upper-case ASCII letters or digits.
     pub fn new(s: &str) -> Option<Talker> {
-        match s.as_bytes() {
+        Talker::from_bytes(s.as_bytes())
+    }
+
+    /// A talker from two upper-case ASCII letters or digits.
+    pub fn from_bytes(s: &[u8]) -> Option<Talker> {
+        match s {
             &[a, b] if is_address_byte(a) && is_address_byte(b) => Some(Talker([a, b])),
             _ => None,
         }

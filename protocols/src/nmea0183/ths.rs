@@ -32,14 +32,14 @@ impl Ths {
 
     pub(crate) fn decode(
         talker: Talker,
-        data: Option<&str>,
+        data: Option<&[u8]>,
         count: FieldCount,
     ) -> Result<Ths, Error> {
         let mut r = Reader::new("THS", data);
         let t = Ths {
             talker,
-            heading_deg: r.f64("heading")?,
-            mode: r.letter("mode", ThsMode::from_byte)?,
+            heading_deg: r.f64("heading"),
+            mode: r.letter("mode", ThsMode::from_byte),
         };
         r.finish(count, Self::FIELDS.0, Self::FIELDS.1)?;
         Ok(t)

@@ -44,20 +44,31 @@ impl Time {
 
     /// Read `hhmmss[.f…]` (or `hmmss[.f…]`).
     pub fn parse(s: &[u8]) -> Option<Time> {
-        let int_len = s.iter().position(|&b| b == b'.').unwrap_or(s.len());
-        if !(5..=6).contains(&int_len) {
+        let mut hms: u32 = 0;
+        let mut i = 0;
+        while i < s.len() && i < 7 {
+            let c = s[i].wrapping_sub(b'0');
+            if c > 9 {
+                break;
+            }
+            hms = hms * 10 + u32::from(c);
+            i += 1;
+        }
+        if !(5..=6).contains(&i) {
             return None;
         }
-        let hms = parse_u32(&s[..int_len])?;
         let mut nanos: u32 = 0;
-        if int_len < s.len() {
-            let frac = &s[int_len + 1..];
+        if i < s.len() {
+            if s[i] != b'.' {
+                return None;
+            }
             let mut scale = 100_000_000;
-            for &b in frac {
-                if !b.is_ascii_digit() {
+            for &b in &s[i + 1..] {
+                let c = b.wrapping_sub(b'0');
+                if c > 9 {
                     return None;
                 }
-                nanos += u32::from(b - b'0') * scale;
+                nanos += u32::from(c) * scale;
                 scale /= 10;
             }
         }

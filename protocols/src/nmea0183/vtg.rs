@@ -52,22 +52,22 @@ impl Vtg {
 
     pub(crate) fn decode(
         talker: Talker,
-        data: Option<&str>,
+        data: Option<&[u8]>,
         count: FieldCount,
     ) -> Result<Vtg, Error> {
         let mut r = Reader::new("VTG", data);
-        fn unit(r: &mut Reader<'_>, name: &'static str) -> Result<Option<f64>, Error> {
+        fn unit(r: &mut Reader<'_>, name: &'static str) -> Option<f64> {
             let v = r.f64(name);
             r.skip();
             v
         }
         let v = Vtg {
             talker,
-            cog_true_deg: unit(&mut r, "course true")?,
-            cog_magnetic_deg: unit(&mut r, "course magnetic")?,
-            sog_kn: unit(&mut r, "speed, knots")?,
-            sog_kmh: unit(&mut r, "speed, km/h")?,
-            mode: r.letter("mode", FaaMode::from_byte)?,
+            cog_true_deg: unit(&mut r, "course true"),
+            cog_magnetic_deg: unit(&mut r, "course magnetic"),
+            sog_kn: unit(&mut r, "speed, knots"),
+            sog_kmh: unit(&mut r, "speed, km/h"),
+            mode: r.letter("mode", FaaMode::from_byte),
         };
         r.finish(count, Self::FIELDS.0, Self::FIELDS.1)?;
         Ok(v)

@@ -47,7 +47,7 @@ impl<'a> SentenceWriter<'a> {
         if start != b'$' && start != b'!' {
             return Err(Error::NoStartByte);
         }
-        check_address(address).map_err(|_| Error::BadText {
+        check_address(address.as_bytes()).map_err(|_| Error::BadText {
             what: "address",
             offset: 0,
         })?;
@@ -59,15 +59,15 @@ impl<'a> SentenceWriter<'a> {
 
     /// Append fields' text as it is (`data` is several fields joined by
     /// commas; checked by the caller).
-    pub(crate) fn raw_fields(&mut self, data: &str) {
+    pub(crate) fn raw_fields(&mut self, data: &[u8]) {
         self.out.push(b',');
-        self.out.extend_from_slice(data.as_bytes());
+        self.out.extend_from_slice(data);
     }
 
     /// A text field: printable ASCII without `$ ! * ,` (and so no line ending).
     pub fn text(&mut self, s: &str) -> Result<(), Error> {
         check_text(s, "field", false)?;
-        self.raw_fields(s);
+        self.raw_fields(s.as_bytes());
         Ok(())
     }
 

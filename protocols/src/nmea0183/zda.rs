@@ -41,18 +41,18 @@ impl Zda {
 
     pub(crate) fn decode(
         talker: Talker,
-        data: Option<&str>,
+        data: Option<&[u8]>,
         count: FieldCount,
     ) -> Result<Zda, Error> {
         let mut r = Reader::new("ZDA", data);
         let z = Zda {
             talker,
-            time: r.time()?,
-            day: r.int("day", 1..=31)?.map(|v| v as u8),
-            month: r.int("month", 1..=12)?.map(|v| v as u8),
-            year: r.uint("year", 9999)?.map(|v| v as u16),
-            zone_hours: r.int("local zone hours", -14..=14)?.map(|v| v as i8),
-            zone_minutes: r.int("local zone minutes", -59..=59)?.map(|v| v as i8),
+            time: r.time(),
+            day: r.int("day", 1..=31).map(|v| v as u8),
+            month: r.int("month", 1..=12).map(|v| v as u8),
+            year: r.uint("year", 9999).map(|v| v as u16),
+            zone_hours: r.int("local zone hours", -14..=14).map(|v| v as i8),
+            zone_minutes: r.int("local zone minutes", -59..=59).map(|v| v as i8),
         };
         r.finish(count, Self::FIELDS.0, Self::FIELDS.1)?;
         Ok(z)
