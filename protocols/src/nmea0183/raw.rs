@@ -99,12 +99,13 @@ impl<'a> RawSentence<'a> {
                 Some(found)
             }
         };
-        // Nearly every address is five letters.
-        let comma = if payload.get(5) == Some(&b',') {
-            Some(5)
-        } else {
-            let head = &payload[..payload.len().min(MAX_ADDRESS_LEN + 1)];
-            head.iter().position(|&b| b == b',')
+        // Nearly every address is five letters: then the comma after them is the first.
+        let comma = match payload.get(5) {
+            Some(b',') if payload[..5].iter().all(|&c| is_address_byte(c)) => Some(5),
+            _ => {
+                let head = &payload[..payload.len().min(MAX_ADDRESS_LEN + 1)];
+                head.iter().position(|&b| b == b',')
+            }
         };
         let (address, data) = match comma {
             Some(i) => (&payload[..i], Some(&payload[i + 1..])),
@@ -341,6 +342,9 @@ mod tests {
             assert_eq!(p(a, Ignore), Err(Error::BadAddress), "{a}");
         }
         assert!(p("$PX", Ignore).is_ok());
+        // A comma where a five-letter address would end is not always the first one.
+        assert_eq!(p("$P00,A,", Ignore).unwrap().address(), "P00");
+        assert_eq!(p("$P00,A,", Ignore).unwrap().data(), Some("A,"));
         assert!(p("$CPTIME,1", Ignore).is_ok());
     }
 }

@@ -36,15 +36,18 @@ impl Talker {
     /// Clearpath Heron vehicle (its `$CPxxx` sentences, §1a).
     pub const CP: Talker = Talker(*b"CP");
 
-    /// A talker from two upper-case ASCII letters or digits.
+    /// A talker from two upper-case ASCII letters or digits, not starting
+    /// with `P` (an address starting with `P` is proprietary).
     pub fn new(s: &str) -> Option<Talker> {
         Talker::from_bytes(s.as_bytes())
     }
 
-    /// A talker from two upper-case ASCII letters or digits.
+    /// The same from bytes.
     pub fn from_bytes(s: &[u8]) -> Option<Talker> {
         match s {
-            &[a, b] if is_address_byte(a) && is_address_byte(b) => Some(Talker([a, b])),
+            &[a, b] if a != b'P' && is_address_byte(a) && is_address_byte(b) => {
+                Some(Talker([a, b]))
+            }
             _ => None,
         }
     }
@@ -85,7 +88,8 @@ mod tests {
     #[test]
     fn talkers() {
         assert_eq!(Talker::new("GN"), Some(Talker::GN));
-        assert_eq!(Talker::new("P1").unwrap().as_str(), "P1");
+        assert_eq!(Talker::new("Q1").unwrap().as_str(), "Q1");
+        assert_eq!(Talker::new("PY"), None);
         assert_eq!(Talker::new("gp"), None);
         assert_eq!(Talker::new("G"), None);
         assert_eq!(Talker::new("GPS"), None);
