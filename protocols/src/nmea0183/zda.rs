@@ -6,7 +6,7 @@
 //! $--ZDA,hhmmss.ss,xx,xx,xxxx,xx,xx*hh
 //!
 //!  1 UTC time   2 day   3 month   4 year (four digits)
-//!  5 local zone hours (-13..13)   6 local zone minutes
+//!  5 local zone hours (-13..13)   6 local zone minutes (the sign of the hours applies)
 //! ```
 //! Reference: <https://gpsd.gitlab.io/gpsd/NMEA.html#_zda_time_date_utc_day_month_year_and_local_time_zone>.
 
@@ -70,6 +70,22 @@ impl Zda {
         w.finish();
     }
 
+    /// The local zone as minutes east of UTC: the minutes take the sign of
+    /// the hours (`-05,30` is UTC−5:30, as the `nmea` crate reads it); `None`
+    /// if both fields are empty.
+    pub fn zone_offset_min(&self) -> Option<i32> {
+        if self.zone_hours.is_none() && self.zone_minutes.is_none() {
+            return None;
+        }
+        let h = i32::from(self.zone_hours.unwrap_or(0));
+        let m = i32::from(self.zone_minutes.unwrap_or(0));
+        Some(match h.signum() {
+            -1 => h * 60 - m.abs(),
+            1 => h * 60 + m.abs(),
+            _ => m,
+        })
+    }
+
     /// The date, when all three parts are present and in range.
     pub fn date(&self) -> Option<Date> {
         Date::new(self.year?, self.month?, self.day?)
@@ -108,7 +124,7 @@ mod tests {
         let Sentence::Zda(z) = decode(&line("GNZDA,,,,,,")) else {
             panic!("not ZDA")
         };
-        assert_eq!((z.time, z.date()), (None, None));
+        assert_eq!((z.time, z.date(), z.zone_offset_min()), (None, None, None));
         assert_eq!(
             reject(&line("GNZDA,010203,1,13,2026,,")),
             Error::BadField {
