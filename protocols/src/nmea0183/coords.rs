@@ -53,7 +53,18 @@ impl Axis {
 /// One pass collects every digit into an integer mantissa; degrees are its
 /// integer part divided by 100, minutes the rest, divided once by an exact
 /// power of ten (so the minutes are the correctly rounded decimal value).
+#[cfg(test)]
 pub(crate) fn parse_dm(s: &[u8], axis: Axis) -> Option<f64> {
+    match parse_dm_prefix(s, axis) {
+        (v, n) if n == s.len() => v,
+        _ => None,
+    }
+}
+
+/// [`parse_dm`] of the digits and point at the start of `s`: the value and
+/// how many bytes were taken (up to the first byte that is neither).
+#[inline]
+pub(crate) fn parse_dm_prefix(s: &[u8], axis: Axis) -> (Option<f64>, usize) {
     let mut mant: u64 = 0;
     let mut i = 0;
     while i < s.len() {
@@ -65,33 +76,30 @@ pub(crate) fn parse_dm(s: &[u8], axis: Axis) -> Option<f64> {
         i += 1;
     }
     let int_len = i;
-    if int_len == 0 {
-        return None;
-    }
     let mut frac = 0;
-    if i < s.len() {
-        if s[i] != b'.' {
-            return None;
-        }
+    if i < s.len() && s[i] == b'.' {
         i += 1;
         let from = i;
         while i < s.len() {
             let c = s[i].wrapping_sub(b'0');
             if c > 9 {
-                return None;
+                break;
             }
             mant = mant.wrapping_mul(10).wrapping_add(u64::from(c));
             i += 1;
         }
         frac = i - from;
     }
+    if int_len == 0 {
+        return (None, i);
+    }
     if int_len + frac > EXACT_DIGITS {
-        return parse_dm_long(s, int_len, axis);
+        return (parse_dm_long(&s[..i], int_len, axis), i);
     }
     let scale = POW10_U64[frac];
     let degrees = mant / scale / 100;
     let minutes = (mant - degrees * 100 * scale) as f64 / scale as f64;
-    finish_dm(degrees, minutes, axis)
+    (finish_dm(degrees, minutes, axis), i)
 }
 
 /// Degrees and minutes to degrees, if the minutes and the total are in range.
@@ -129,15 +137,26 @@ const POW10_U64: [u64; EXACT_DIGITS + 1] = {
 /// Read a coordinate and its hemisphere field into signed degrees (north and
 /// east positive). Both empty reads as `None`; a value without a valid
 /// hemisphere (or the reverse) is an error (`Err(())`, the caller names the field).
+#[cfg(test)]
 pub(crate) fn parse_coord(value: &[u8], hemi: &[u8], axis: Axis) -> Result<Option<f64>, ()> {
-    if value.is_empty() {
-        return if hemi.is_empty() || hemi.len() == 1 {
-            Ok(None)
-        } else {
-            Err(())
-        };
-    }
-    let deg = parse_dm(value, axis).ok_or(())?;
+    let deg = if value.is_empty() {
+        None
+    } else {
+        Some(parse_dm(value, axis).ok_or(())?)
+    };
+    apply_hemisphere(deg, hemi, axis)
+}
+
+/// Sign `degrees` (`None`: the value field was empty) by its hemisphere field.
+#[inline]
+pub(crate) fn apply_hemisphere(
+    degrees: Option<f64>,
+    hemi: &[u8],
+    axis: Axis,
+) -> Result<Option<f64>, ()> {
+    let Some(deg) = degrees else {
+        return if hemi.len() <= 1 { Ok(None) } else { Err(()) };
+    };
     let (pos, neg) = axis.hemispheres();
     match hemi {
         [h] if *h == pos => Ok(Some(deg)),

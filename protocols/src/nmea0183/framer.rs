@@ -22,7 +22,7 @@
 //! any line are counted as noise; the bytes of an overlong line past what was
 //! reported are counted too. Nothing here is ever fatal.
 
-use super::swar::find_any;
+use super::swar::{find_any, find_line_end};
 use super::Error;
 
 /// Default longest line, start byte included and line ending excluded. NMEA
@@ -94,9 +94,6 @@ impl Default for LineFramer {
         LineFramer::new()
     }
 }
-
-/// Bytes that end a line or start the next one.
-const SPECIAL: [u8; 4] = [b'$', b'!', b'\r', b'\n'];
 
 fn is_eol(b: u8) -> bool {
     b == b'\r' || b == b'\n'
@@ -213,6 +210,18 @@ impl LineFramer {
         loop {
             match self.state {
                 State::Hunting => {
+                    // Fast path: the line endings left by the last line, then
+                    // the next start byte straight after them.
+                    let mut i = self.start;
+                    while i < self.end && is_eol(self.buf[i]) {
+                        i += 1;
+                    }
+                    if i < self.end && (self.buf[i] == b'$' || self.buf[i] == b'!') {
+                        self.start = i;
+                        self.scan = i + 1;
+                        self.state = State::InLine;
+                        continue;
+                    }
                     let found = find_any(&self.buf[self.start..self.end], [b'$', b'!']);
                     match found {
                         Some(i) => {
@@ -230,7 +239,7 @@ impl LineFramer {
                 }
                 State::InLine => {
                     let limit = self.end.min(self.start + self.max_line + 1);
-                    let found = find_any(&self.buf[self.scan..limit], SPECIAL);
+                    let found = find_line_end(&self.buf[self.scan..limit]);
                     let start = self.start;
                     match found {
                         Some(j) => {
@@ -267,7 +276,7 @@ impl LineFramer {
                     }
                 }
                 State::Discarding => {
-                    let found = find_any(&self.buf[self.start..self.end], SPECIAL);
+                    let found = find_line_end(&self.buf[self.start..self.end]);
                     match found {
                         Some(i) => {
                             self.stats.overlong_bytes += i as u64;

@@ -21,33 +21,41 @@ pub(crate) const EXACT_DIGITS: usize = 15;
 
 /// Parse `[+-]?digits[.digits]` (at least one digit; `5.` and `.5` allowed).
 pub(crate) fn parse_f64(s: &[u8]) -> Option<f64> {
-    let (neg, d) = match s.first() {
-        Some(b'-') => (true, &s[1..]),
-        Some(b'+') => (false, &s[1..]),
-        _ => (false, s),
+    match parse_f64_prefix(s) {
+        (v, n) if n == s.len() => v,
+        _ => None,
+    }
+}
+
+/// Parse the number at the start of `s`, stopping at the first byte that
+/// cannot continue `[+-]digits[.digits]`: the value (`None` if the bytes
+/// taken are not a number, such as `-` or `.`) and how many bytes were taken.
+#[inline]
+pub(crate) fn parse_f64_prefix(s: &[u8]) -> (Option<f64>, usize) {
+    let (neg, start) = match s.first() {
+        Some(b'-') => (true, 1),
+        Some(b'+') => (false, 1),
+        _ => (false, 0),
     };
     let mut mant: u64 = 0;
-    let mut i = 0;
-    while i < d.len() {
-        let c = d[i].wrapping_sub(b'0');
+    let mut i = start;
+    while i < s.len() {
+        let c = s[i].wrapping_sub(b'0');
         if c > 9 {
             break;
         }
         mant = mant.wrapping_mul(10).wrapping_add(u64::from(c));
         i += 1;
     }
-    let int_digits = i;
+    let int_digits = i - start;
     let mut frac = 0;
-    if i < d.len() {
-        if d[i] != b'.' {
-            return None;
-        }
+    if i < s.len() && s[i] == b'.' {
         i += 1;
         let from = i;
-        while i < d.len() {
-            let c = d[i].wrapping_sub(b'0');
+        while i < s.len() {
+            let c = s[i].wrapping_sub(b'0');
             if c > 9 {
-                return None;
+                break;
             }
             mant = mant.wrapping_mul(10).wrapping_add(u64::from(c));
             i += 1;
@@ -56,10 +64,10 @@ pub(crate) fn parse_f64(s: &[u8]) -> Option<f64> {
     }
     let digits = int_digits + frac;
     if digits == 0 {
-        return None;
+        return (None, i);
     }
     if digits > EXACT_DIGITS {
-        return parse_slow(s);
+        return (parse_slow(&s[..i]), i);
     }
     // Both operands are exact, so the one division is correctly rounded.
     let v = if frac == 0 {
@@ -67,7 +75,24 @@ pub(crate) fn parse_f64(s: &[u8]) -> Option<f64> {
     } else {
         mant as f64 / POW10[frac]
     };
-    Some(if neg { -v } else { v })
+    (Some(if neg { -v } else { v }), i)
+}
+
+/// Parse the unsigned integer at the start of `s` (digits only): the value
+/// (`None` if there are no digits or more than 9) and how many bytes were taken.
+#[inline]
+pub(crate) fn parse_u32_prefix(s: &[u8]) -> (Option<u32>, usize) {
+    let mut v: u32 = 0;
+    let mut i = 0;
+    while i < s.len() {
+        let c = s[i].wrapping_sub(b'0');
+        if c > 9 {
+            break;
+        }
+        v = v.wrapping_mul(10).wrapping_add(u32::from(c));
+        i += 1;
+    }
+    ((1..=9).contains(&i).then_some(v), i)
 }
 
 /// The rare long numbers (the syntax was checked): let the standard library round.

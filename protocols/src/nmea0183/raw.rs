@@ -99,19 +99,22 @@ impl<'a> RawSentence<'a> {
                 Some(found)
             }
         };
-        // Nearly every address is five letters: then the comma after them is the first.
-        let comma = match payload.get(5) {
-            Some(b',') if payload[..5].iter().all(|&c| is_address_byte(c)) => Some(5),
+        // Nearly every address is five letters: then the comma after them is
+        // the first, and checking those five bytes checks the address.
+        let (address, data) = match payload.get(5) {
+            Some(b',') if payload[..5].iter().all(|&c| is_address_byte(c)) => {
+                (&payload[..5], Some(&payload[6..]))
+            }
             _ => {
                 let head = &payload[..payload.len().min(MAX_ADDRESS_LEN + 1)];
-                head.iter().position(|&b| b == b',')
+                let (address, data) = match head.iter().position(|&b| b == b',') {
+                    Some(i) => (&payload[..i], Some(&payload[i + 1..])),
+                    None => (payload, None),
+                };
+                check_address(address)?;
+                (address, data)
             }
         };
-        let (address, data) = match comma {
-            Some(i) => (&payload[..i], Some(&payload[i + 1..])),
-            None => (payload, None),
-        };
-        check_address(address)?;
         Ok(RawSentence {
             start,
             address,

@@ -8,9 +8,9 @@
 //! ignores extra ones. This is a separate switch from the checksum policy:
 //! iM300 ties the two together, and the spec asks for them apart (§1a).
 
-use super::coords::{parse_coord, Axis};
-use super::number::{parse_f64, parse_i32, parse_u32};
-use super::swar::find_any;
+use super::coords::{apply_hemisphere, parse_dm_prefix, Axis};
+use super::number::{parse_f64, parse_f64_prefix, parse_i32, parse_u32_prefix};
+use super::swar::find_byte;
 use super::time::{Date, Time};
 use super::Error;
 
@@ -58,7 +58,7 @@ impl<'a> Reader<'a> {
             return b"";
         };
         self.present += 1;
-        match find_any(r, [b',']) {
+        match find_byte(r, b',') {
             Some(i) => {
                 self.rest = Some(&r[i + 1..]);
                 &r[..i]
@@ -67,6 +67,67 @@ impl<'a> Reader<'a> {
                 self.rest = None;
                 r
             }
+        }
+    }
+
+    /// Start the next field: the text from it to the end (`None` past the end).
+    #[inline(always)]
+    fn begin(&mut self) -> Option<&'a [u8]> {
+        self.index += 1;
+        let r = self.rest?;
+        self.present += 1;
+        Some(r)
+    }
+
+    /// End the field begun as `r` after a value parser took its first `n`
+    /// bytes: `true` if the field ends there (comma or end of data);
+    /// otherwise it holds more, which is skipped, and `false`.
+    #[inline(always)]
+    fn end(&mut self, r: &'a [u8], n: usize) -> bool {
+        match r.get(n) {
+            None => {
+                self.rest = None;
+                true
+            }
+            Some(b',') => {
+                self.rest = Some(&r[n + 1..]);
+                true
+            }
+            Some(_) => {
+                self.rest = find_byte(&r[n..], b',').map(|j| &r[n + j + 1..]);
+                false
+            }
+        }
+    }
+
+    /// The next field when it is empty or one byte long (unit letters,
+    /// statuses, modes) without a search; longer fields take the general path.
+    #[inline(always)]
+    fn short(&mut self) -> &'a [u8] {
+        let Some(r) = self.rest else {
+            self.index += 1;
+            return b"";
+        };
+        match r {
+            [] | [_] => {
+                self.index += 1;
+                self.present += 1;
+                self.rest = None;
+                r
+            }
+            [b',', rest @ ..] => {
+                self.index += 1;
+                self.present += 1;
+                self.rest = Some(rest);
+                &r[..0]
+            }
+            [_, b',', rest @ ..] => {
+                self.index += 1;
+                self.present += 1;
+                self.rest = Some(rest);
+                &r[..1]
+            }
+            _ => self.raw(),
         }
     }
 
@@ -97,27 +158,32 @@ impl<'a> Reader<'a> {
 
     /// A field that is read past without interpretation (unit letters).
     pub(crate) fn skip(&mut self) {
-        self.raw();
+        self.short();
     }
 
-    /// A decimal number.
+    /// A decimal number, parsed where it stands (no separate comma search).
+    #[inline]
     pub(crate) fn f64(&mut self, name: &'static str) -> Option<f64> {
-        let f = self.raw();
-        if f.is_empty() {
+        let r = self.begin()?;
+        let (v, n) = parse_f64_prefix(r);
+        if !self.end(r, n) || (n > 0 && v.is_none()) {
+            self.fail(name);
             return None;
         }
-        let v = parse_f64(f);
-        self.check(v, name)
+        v
     }
 
     /// An unsigned integer no larger than `max`.
+    #[inline]
     pub(crate) fn uint(&mut self, name: &'static str, max: u32) -> Option<u32> {
-        let f = self.raw();
-        if f.is_empty() {
+        let r = self.begin()?;
+        let (v, n) = parse_u32_prefix(r);
+        let v = v.filter(|v| *v <= max);
+        if !self.end(r, n) || (n > 0 && v.is_none()) {
+            self.fail(name);
             return None;
         }
-        let v = parse_u32(f).filter(|v| *v <= max);
-        self.check(v, name)
+        v
     }
 
     /// A signed integer within `range`.
@@ -135,8 +201,9 @@ impl<'a> Reader<'a> {
     }
 
     /// A one-letter field.
+    #[inline]
     pub(crate) fn letter<T>(&mut self, name: &'static str, from: fn(u8) -> Option<T>) -> Option<T> {
-        let v = match self.raw() {
+        let v = match self.short() {
             [] => return None,
             [b] => from(*b),
             _ => None,
@@ -145,13 +212,19 @@ impl<'a> Reader<'a> {
     }
 
     /// A coordinate and its hemisphere (two fields); errors name the value field.
+    #[inline]
     pub(crate) fn coord(&mut self, name: &'static str, axis: Axis) -> Option<f64> {
-        let value = self.raw();
+        let Some(r) = self.begin() else {
+            self.index += 1;
+            return None;
+        };
         let at = self.index;
-        let hemi = self.raw();
-        match parse_coord(value, hemi, axis) {
-            Ok(v) => v,
-            Err(()) => {
+        let (deg, n) = parse_dm_prefix(r, axis);
+        let clean = self.end(r, n) && (n == 0 || deg.is_some());
+        let hemi = self.short();
+        match apply_hemisphere(deg, hemi, axis) {
+            Ok(v) if clean => v,
+            _ => {
                 self.fail_at(at, name);
                 None
             }
@@ -184,13 +257,15 @@ impl<'a> Reader<'a> {
     }
 
     /// A `hhmmss.ss` UTC time.
+    #[inline]
     pub(crate) fn time(&mut self) -> Option<Time> {
-        let f = self.raw();
-        if f.is_empty() {
+        let r = self.begin()?;
+        let (t, n) = Time::parse_prefix(r);
+        if !self.end(r, n) || (n > 0 && t.is_none()) {
+            self.fail("UTC time");
             return None;
         }
-        let v = Time::parse(f);
-        self.check(v, "UTC time")
+        t
     }
 
     /// A `ddmmyy` date.

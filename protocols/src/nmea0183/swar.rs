@@ -45,29 +45,82 @@ pub(crate) fn find_any<const N: usize>(h: &[u8], needles: [u8; N]) -> Option<usi
         .map(|j| i + j)
 }
 
+/// Index of the first `b` in `h`. Most fields are shorter than eight bytes,
+/// so the first word is tested on its own before the general search.
+#[inline(always)]
+pub(crate) fn find_byte(h: &[u8], b: u8) -> Option<usize> {
+    if h.len() >= 8 {
+        let m = eq(word(&h[..8]), b);
+        if m != 0 {
+            return Some((m.trailing_zeros() / 8) as usize);
+        }
+        return find_any(&h[8..], [b]).map(|j| j + 8);
+    }
+    h.iter().position(|&x| x == b)
+}
+
+/// Whether some byte of `x` is below `n` (exact as a yes/no for `n <= 128`).
+#[inline(always)]
+fn any_below(x: u64, n: u8) -> bool {
+    x.wrapping_sub(LO * u64::from(n)) & !x & HI != 0
+}
+
+/// Index of the first line end or start byte (`\r \n $ !`) in `h`. A word
+/// with no byte below `$ + 1` (NMEA text is almost all above it) is passed
+/// with one test; only a word that has one is searched exactly.
+#[inline]
+pub(crate) fn find_line_end(h: &[u8]) -> Option<usize> {
+    let mut i = 0;
+    for block in h.chunks_exact(8) {
+        let x = word(block);
+        if any_below(x, b'$' + 1) {
+            let m = eq(x, b'$') | eq(x, b'!') | eq(x, b'\r') | eq(x, b'\n');
+            if m != 0 {
+                return Some(i + (m.trailing_zeros() / 8) as usize);
+            }
+        }
+        i += 8;
+    }
+    h[i..]
+        .iter()
+        .position(|&b| matches!(b, b'$' | b'!' | b'\r' | b'\n'))
+        .map(|j| i + j)
+}
+
 /// XOR of all bytes of `p`, and whether every byte may stand before `*` in
 /// a sentence: printable ASCII (0x20–0x7E) other than `*`, `$` and `!`.
+///
+/// The fast pass flags any word with a byte below `+` (0x2B, which covers
+/// `! $ *` and control bytes) or above `~`; sentences almost never have one,
+/// and a flagged payload is checked again byte by byte.
 #[inline]
 pub(crate) fn checksum_and_check(p: &[u8]) -> (u8, bool) {
     let mut sum = 0u64;
-    let mut bad = 0u64;
+    let mut flag = false;
     let blocks = p.chunks_exact(8);
     let tail = blocks.remainder();
     for block in blocks {
         let x = word(block);
         sum ^= x;
-        // Any byte >= 0x80, any byte < 0x20 (exact as a yes/no for bytes
-        // below 0x80), DEL, and the three reserved bytes.
-        bad |= x & HI;
-        bad |= x.wrapping_sub(LO * 0x20) & !x & HI;
-        bad |= eq(x, 0x7f) | eq(x, b'*') | eq(x, b'$') | eq(x, b'!');
+        flag |= any_below(x, b'+') | ((x.wrapping_add(LO) | x) & HI != 0);
     }
     let mut s = sum.to_le_bytes().iter().fold(0u8, |a, &b| a ^ b);
-    let mut ok = bad == 0;
     for &b in tail {
         s ^= b;
-        ok &= (0x20..=0x7e).contains(&b) && b != b'*' && b != b'$' && b != b'!';
+        flag |= !(b'+'..=b'~').contains(&b);
     }
+    if flag {
+        return checksum_and_check_exact(p);
+    }
+    (s, true)
+}
+
+#[cold]
+fn checksum_and_check_exact(p: &[u8]) -> (u8, bool) {
+    let s = p.iter().fold(0u8, |a, &b| a ^ b);
+    let ok = p
+        .iter()
+        .all(|&b| (0x20..=0x7e).contains(&b) && b != b'*' && b != b'$' && b != b'!');
     (s, ok)
 }
 
@@ -85,6 +138,8 @@ mod tests {
         fn find_matches_position(h in proptest::collection::vec(any::<u8>(), 0..80)) {
             let needles = [b'$', b'!', b'\r', b'\n'];
             prop_assert_eq!(find_any(&h, needles), h.iter().position(|b| needles.contains(b)));
+            prop_assert_eq!(find_line_end(&h), h.iter().position(|b| needles.contains(b)));
+            prop_assert_eq!(find_byte(&h, b','), h.iter().position(|&b| b == b','));
             prop_assert_eq!(find_any(&h, [b',']), h.iter().position(|&b| b == b','));
         }
 

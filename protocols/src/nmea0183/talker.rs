@@ -78,7 +78,7 @@ impl fmt::Display for Talker {
 
 /// Whether `b` may appear in an address field (upper-case letter or digit).
 pub(crate) fn is_address_byte(b: u8) -> bool {
-    b.is_ascii_uppercase() || b.is_ascii_digit()
+    matches!(b, b'A'..=b'Z' | b'0'..=b'9')
 }
 
 #[cfg(test)]

@@ -44,40 +44,51 @@ impl Time {
 
     /// Read `hhmmss[.f…]` (or `hmmss[.f…]`).
     pub fn parse(s: &[u8]) -> Option<Time> {
+        match Time::parse_prefix(s) {
+            (t, n) if n == s.len() => t,
+            _ => None,
+        }
+    }
+
+    /// [`Time::parse`] of the digits and point at the start of `s`: the
+    /// time and how many bytes were taken.
+    #[inline]
+    pub(crate) fn parse_prefix(s: &[u8]) -> (Option<Time>, usize) {
         let mut hms: u32 = 0;
         let mut i = 0;
-        while i < s.len() && i < 7 {
+        while i < s.len() {
             let c = s[i].wrapping_sub(b'0');
             if c > 9 {
                 break;
             }
-            hms = hms * 10 + u32::from(c);
+            hms = hms.wrapping_mul(10).wrapping_add(u32::from(c));
             i += 1;
         }
-        if !(5..=6).contains(&i) {
-            return None;
-        }
+        let int_len = i;
         let mut nanos: u32 = 0;
-        if i < s.len() {
-            if s[i] != b'.' {
-                return None;
-            }
+        if i < s.len() && s[i] == b'.' {
+            i += 1;
             let mut scale = 100_000_000;
-            for &b in &s[i + 1..] {
-                let c = b.wrapping_sub(b'0');
+            while i < s.len() {
+                let c = s[i].wrapping_sub(b'0');
                 if c > 9 {
-                    return None;
+                    break;
                 }
                 nanos += u32::from(c) * scale;
                 scale /= 10;
+                i += 1;
             }
         }
-        Time::new(
+        if !(5..=6).contains(&int_len) {
+            return (None, i);
+        }
+        let t = Time::new(
             (hms / 10_000) as u8,
             (hms / 100 % 100) as u8,
             (hms % 100) as u8,
             nanos,
-        )
+        );
+        (t, i)
     }
 
     /// Append `hhmmss.ff…` (without a comma).
