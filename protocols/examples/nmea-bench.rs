@@ -4,7 +4,8 @@
 //!
 //! Run: `cargo run --release -p backseat-protocols --example nmea-bench`
 //! (`--count N` sentences, default 200,000; `--quick` for a tenth of that;
-//! `--ours-only` skips the other parsers, for profiling).
+//! `--ours-only` skips the other parsers, for profiling; `NMEA_BENCH_DUMP=FILE`
+//! writes the stream to FILE).
 //! pynmea2 runs through the peer venv (`tests/peers/setup.sh`) when it is
 //! there, on the first 50,000 sentences of the same stream.
 //!
@@ -227,6 +228,9 @@ fn main() {
     let bytes = stream(count);
     let text = std::str::from_utf8(&bytes).expect("the encoder writes ASCII");
     let lines: Vec<&str> = text.lines().collect();
+    if let Ok(p) = std::env::var("NMEA_BENCH_DUMP") {
+        let _ = std::fs::write(p, &bytes);
+    }
     println!(
         "stream: {} sentences, {} bytes ({:.1} bytes/sentence), GGA:HDT:RMC:VTG:HDT:GSA; best of {runs} runs",
         lines.len(),
@@ -323,30 +327,32 @@ fn main() {
     // Rates per CPU second where the kernel reports thread CPU time, else per wall second.
     let rate = |t: &Timing| t.parsed as f64 / t.cpu.unwrap_or(t.wall).as_secs_f64();
     rows.retain(|(_, t)| t.wall != Duration::MAX);
-    let ours = rate(&rows[0].1);
+    let nmea_rate = rows
+        .iter()
+        .find(|(name, _)| name.starts_with("nmea 0.8 parse_str (lines"))
+        .map(|(_, t)| rate(t));
+    let py_rate = py.as_ref().ok().map(&rate);
+    if let Ok(t) = &py {
+        rows.push(("pynmea2 1.19 parse (lines split, CPython)", *t));
+    }
+    let ratio = |r: f64, base: Option<f64>| base.map_or("n/a".to_string(), |b| format!("{:.1}", r / b));
     println!();
-    println!("| parser | sentences parsed | wall time | CPU time | sentences per CPU second | ns per sentence | backseat Decoder is × faster |");
-    println!("|---|---|---|---|---|---|---|");
-    let print = |name: &str, t: &Timing| {
+    println!("| parser | sentences parsed | wall time | CPU time | sentences per CPU second | ns per sentence | × nmea crate | × pynmea2 |");
+    println!("|---|---|---|---|---|---|---|---|");
+    for (name, t) in &rows {
         let r = rate(t);
         println!(
-            "| {name} | {} | {:.1} ms | {} | {:.2} M | {:.0} | {:.1} |",
+            "| {name} | {} | {:.1} ms | {} | {:.2} M | {:.0} | {} | {} |",
             t.parsed,
             t.wall.as_secs_f64() * 1e3,
-            t.cpu.map_or("n/a".to_string(), |c| format!(
-                "{:.1} ms",
-                c.as_secs_f64() * 1e3
-            )),
+            t.cpu.map_or("n/a".to_string(), |c| format!("{:.1} ms", c.as_secs_f64() * 1e3)),
             r / 1e6,
             1e9 / r,
-            ours / r
+            ratio(r, nmea_rate),
+            ratio(r, py_rate),
         );
-    };
-    for (name, t) in &rows {
-        print(name, t);
     }
-    match py {
-        Ok(t) => print("pynmea2 1.19 parse (lines split, CPython)", &t),
-        Err(e) => println!("| pynmea2 | skipped: {e} | | | | | |"),
+    if let Err(e) = &py {
+        println!("| pynmea2 | skipped: {e} | | | | | | |");
     }
 }

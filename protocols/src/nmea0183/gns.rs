@@ -12,7 +12,8 @@
 //!                        7 satellites used    8 HDOP                    12 DGPS station id
 //!                                                                       13 nav status (4.1+)
 //! ```
-//! The `nmea` crate 0.8 rejects mode strings holding `N` (§3); this reads them.
+//! The `nmea` crate 0.8 rejects mode strings of more than two letters, such
+//! as the common "AAN" (§3); this reads up to eight.
 //! Reference: <https://gpsd.gitlab.io/gpsd/NMEA.html#_gns_fix_data>.
 
 use super::coords::Axis;

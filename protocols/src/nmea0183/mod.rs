@@ -28,26 +28,31 @@
 //! checks our decoding of GGA, RMC, VTG, HDT, GSA, GNS and ZDA against it,
 //! and `examples/nmea-bench.rs` measures it beside this codec. It is not
 //! used at run time, because on the hot path and on the devices we must
-//! read it falls short (spec §3): no framing (it parses one `&str` line,
-//! without resync or a line cap); a mandatory checksum (the Heron sends
-//! none, §1a); no proprietary sentences (`$PYDIR`, `$CPNVG` fail, the key
-//! being forced into talker + three letters); HDG recognised but without
-//! its fields; GNS mode strings holding `N` (the common "AAN") rejected; no
+//! read it falls short (spec §3, and what the oracle test found): no framing
+//! (it parses one `&str` line, without resync or a line cap); a mandatory
+//! checksum (the Heron sends none, §1a); no proprietary sentences (`$PYDIR`,
+//! `$CPNVG` fail, the key being forced into talker + three letters); HDG
+//! recognised but without its fields; GNS mode strings of more than two
+//! letters rejected (so the common "AAN"), and GNS validity judged on the
+//! first two letters only; a GSA with an empty DOP field rejected; no
 //! field-count switch; no encoder at all (the simulated GPS and the front
-//! seats write sentences). Its fix-state machine (`Nmea::parse_for_fix`) is
-//! reachable only through its own string parser, so it cannot sit on top of
-//! ours; what we kept from it is its validity rules: the GGA quality table
-//! and `FixType::is_valid` ([`GgaQuality::is_valid`]), the RMC status, and
-//! "a GNS fix is valid if any constellation's mode is" ([`ModeString::is_valid`]),
-//! checked against the crate in the oracle test. Fusing fixes, course and
-//! heading over several sentences belongs to the GPS driver.
+//! seats write sentences); and about a third of this codec's speed. Its
+//! fix-state machine (`Nmea::parse_for_fix`) is reachable only through its
+//! own string parser, so it cannot sit on top of ours; what we kept from it
+//! is its validity rules: the GGA quality table and `FixType::is_valid`
+//! ([`GgaQuality::is_valid`]), the RMC status, and "a GNS fix is valid if a
+//! constellation's mode is" ([`ModeString::is_valid`]), checked against the
+//! crate in the oracle test, plus its reading of ZDA's zone minutes
+//! ([`Zda::zone_offset_min`]). Fusing fixes, course and heading over several
+//! sentences belongs to the GPS driver.
 //!
 //! Written here instead: the framer (rust-mavlink's `FrameDecoder` shape),
-//! the one-pass checksum and byte check, borrowed field splitting, exact
-//! fast number parsing, the tolerant DDMM reader (two digits left of the
-//! point are minutes, whatever the width: the Heron's unpadded `7105.28`),
-//! tolerant times and dates, and the encoders. This makes the codec several
-//! times faster than the `nmea` crate (BENCHMARKS.md, "NMEA 0183 codec").
+//! the checksum and byte check eight bytes at a time (`swar.rs`), borrowed
+//! fields with each value parsed where it stands (no copy, no allocation, no
+//! separate split), exact fast number parsing, the tolerant DDMM reader (two
+//! digits left of the point are minutes, whatever the width: the Heron's
+//! unpadded `7105.28`), tolerant times and dates, and the encoders
+//! (BENCHMARKS.md, "NMEA 0183 codec", has the speeds side by side).
 
 mod checksum;
 mod coords;
