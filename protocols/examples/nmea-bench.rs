@@ -335,7 +335,8 @@ fn main() {
     if let Ok(t) = &py {
         rows.push(("pynmea2 1.19 parse (lines split, CPython)", *t));
     }
-    let ratio = |r: f64, base: Option<f64>| base.map_or("n/a".to_string(), |b| format!("{:.1}", r / b));
+    let ratio =
+        |r: f64, base: Option<f64>| base.map_or("n/a".to_string(), |b| format!("{:.1}", r / b));
     println!();
     println!("| parser | sentences parsed | wall time | CPU time | sentences per CPU second | ns per sentence | × nmea crate | × pynmea2 |");
     println!("|---|---|---|---|---|---|---|---|");
@@ -345,7 +346,10 @@ fn main() {
             "| {name} | {} | {:.1} ms | {} | {:.2} M | {:.0} | {} | {} |",
             t.parsed,
             t.wall.as_secs_f64() * 1e3,
-            t.cpu.map_or("n/a".to_string(), |c| format!("{:.1} ms", c.as_secs_f64() * 1e3)),
+            t.cpu.map_or("n/a".to_string(), |c| format!(
+                "{:.1} ms",
+                c.as_secs_f64() * 1e3
+            )),
             r / 1e6,
             1e9 / r,
             ratio(r, nmea_rate),

@@ -34,7 +34,8 @@
 //! `$CPNVG` fail, the key being forced into talker + three letters); HDG
 //! recognised but without its fields; GNS mode strings of more than two
 //! letters rejected (so the common "AAN"), and GNS validity judged on the
-//! first two letters only; a GSA with an empty DOP field rejected; no
+//! first two letters only; a GSA with an empty DOP field or a whole-number
+//! PDOP (`…,3,1.46,2.13`) rejected; no
 //! field-count switch; no encoder at all (the simulated GPS and the front
 //! seats write sentences); and about a third of this codec's speed. Its
 //! fix-state machine (`Nmea::parse_for_fix`) is reachable only through its
