@@ -48,11 +48,8 @@ impl Axis {
     }
 }
 
-/// Read an unsigned `D…DMM[.m…]` field as degrees (no sign, no hemisphere).
-///
-/// One pass collects every digit into an integer mantissa; degrees are its
-/// integer part divided by 100, minutes the rest, divided once by an exact
-/// power of ten (so the minutes are the correctly rounded decimal value).
+/// Read a whole `D…DMM[.m…]` field as degrees (no sign, no hemisphere); the
+/// reference form of [`parse_dm_prefix`], kept for the tests.
 #[cfg(test)]
 pub(crate) fn parse_dm(s: &[u8], axis: Axis) -> Option<f64> {
     match parse_dm_prefix(s, axis) {
@@ -61,8 +58,13 @@ pub(crate) fn parse_dm(s: &[u8], axis: Axis) -> Option<f64> {
     }
 }
 
-/// [`parse_dm`] of the digits and point at the start of `s`: the value and
-/// how many bytes were taken (up to the first byte that is neither).
+/// Read the `D…DMM[.m…]` digits and point at the start of `s` as degrees (no
+/// sign, no hemisphere): the value and how many bytes were taken (up to the
+/// first byte that is neither).
+///
+/// One pass collects every digit into an integer mantissa; degrees are its
+/// integer part divided by 100, minutes the rest, divided once by an exact
+/// power of ten (so the minutes are the correctly rounded decimal value).
 #[inline]
 pub(crate) fn parse_dm_prefix(s: &[u8], axis: Axis) -> (Option<f64>, usize) {
     let mut mant: u64 = 0;
