@@ -104,11 +104,21 @@ pub(crate) fn checksum_and_check(p: &[u8]) -> (u8, bool) {
         sum ^= x;
         flag |= any_below(x, b'+') | ((x.wrapping_add(LO) | x) & HI != 0);
     }
-    let mut s = sum.to_le_bytes().iter().fold(0u8, |a, &b| a ^ b);
-    for &b in tail {
-        s ^= b;
-        flag |= !(b'+'..=b'~').contains(&b);
+    if !tail.is_empty() {
+        if p.len() >= 8 {
+            // The last eight bytes as one word: checking bytes twice is
+            // harmless, and only the tail's bytes (its high end) enter the sum.
+            let x = word(&p[p.len() - 8..]);
+            sum ^= x >> (8 * (8 - tail.len()));
+            flag |= any_below(x, b'+') | ((x.wrapping_add(LO) | x) & HI != 0);
+        } else {
+            for &b in tail {
+                sum ^= u64::from(b);
+                flag |= !(b'+'..=b'~').contains(&b);
+            }
+        }
     }
+    let s = sum.to_le_bytes().iter().fold(0u8, |a, &b| a ^ b);
     if flag {
         return checksum_and_check_exact(p);
     }
@@ -152,11 +162,14 @@ mod tests {
 
     #[test]
     fn every_single_bad_byte_is_seen() {
-        for pos in 0..20 {
-            for b in 0..=255u8 {
-                let mut h = vec![b'A'; 20];
-                h[pos] = b;
-                assert_eq!(checksum_and_check(&h).1, clean(b), "byte {b:#x} at {pos}");
+        for len in 1..=24 {
+            for pos in 0..len {
+                for b in 0..=255u8 {
+                    let mut h: Vec<u8> = (0..len).map(|i| b'0' + (i % 10) as u8).collect();
+                    h[pos] = b;
+                    let want = (h.iter().fold(0u8, |a, &x| a ^ x), clean(b));
+                    assert_eq!(checksum_and_check(&h), want, "byte {b:#x} at {pos} of {len}");
+                }
             }
         }
     }
