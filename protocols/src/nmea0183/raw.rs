@@ -145,10 +145,11 @@ impl<'a> RawSentence<'a> {
 
     /// The talker of a standard sentence (`None` if proprietary).
     pub fn talker(&self) -> Option<Talker> {
-        if self.is_proprietary() {
-            None
-        } else {
-            Talker::from_bytes(self.address.get(..2)?)
+        match self.address {
+            // A parsed address was checked (upper-case letters or digits,
+            // three or more of them unless proprietary), so it is a talker.
+            [a, b, _, ..] if *a != b'P' => Some(Talker::from_checked([*a, *b])),
+            _ => None,
         }
     }
 

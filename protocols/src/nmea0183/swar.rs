@@ -168,7 +168,11 @@ mod tests {
                     let mut h: Vec<u8> = (0..len).map(|i| b'0' + (i % 10) as u8).collect();
                     h[pos] = b;
                     let want = (h.iter().fold(0u8, |a, &x| a ^ x), clean(b));
-                    assert_eq!(checksum_and_check(&h), want, "byte {b:#x} at {pos} of {len}");
+                    assert_eq!(
+                        checksum_and_check(&h),
+                        want,
+                        "byte {b:#x} at {pos} of {len}"
+                    );
                 }
             }
         }

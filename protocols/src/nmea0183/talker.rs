@@ -52,6 +52,12 @@ impl Talker {
         }
     }
 
+    /// Two bytes already checked by the caller (a parsed address).
+    pub(crate) fn from_checked(b: [u8; 2]) -> Talker {
+        debug_assert!(Talker::from_bytes(&b).is_some());
+        Talker(b)
+    }
+
     /// The two bytes.
     pub fn as_bytes(&self) -> &[u8; 2] {
         &self.0
