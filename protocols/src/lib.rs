@@ -14,3 +14,4 @@ pub mod moos;
 pub mod msg;
 pub mod slcan;
 pub mod vesc_can;
+pub mod nmea0183;
