@@ -12,6 +12,6 @@ pub mod can;
 pub mod dronecan;
 pub mod moos;
 pub mod msg;
+pub mod nmea0183;
 pub mod slcan;
 pub mod vesc_can;
-pub mod nmea0183;
