@@ -340,3 +340,33 @@ fn a_bad_config_stops_start_up_naming_file_line_and_key() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn the_example_config_is_valid_and_is_the_embedded_default() {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../systemd/vehicle.toml.example");
+    let file = backseat::config::ConfigFile::load(&p).expect("the example parses");
+    let c = file.validate().expect("the example validates");
+    let d = backseat::config::ConfigFile::embedded().validate().unwrap();
+    assert_eq!(c.platform.kind, d.platform.kind);
+    assert_eq!(c.platform.nav_stale_after, d.platform.nav_stale_after);
+    assert_eq!(c.platform.mixer, d.platform.mixer);
+    assert_eq!(c.moos.time_warp, d.moos.time_warp);
+    assert_eq!(c.logging.max_files, d.logging.max_files);
+    assert_eq!(c.faults, d.faults);
+    // Every key the loader accepts is written out (commented where it has no default).
+    let text = std::fs::read_to_string(&p).unwrap();
+    for key in [
+        "name =", "type =", "length =", "lat_origin =", "lon_origin =", "moos =", "bhv =",
+        "macros =", "tick_hz =", "domain =", "nav_stale_after =", "command_stale_after =",
+        "require_helm =", "helm_running_timeout =", "frontseat_connected_timeout =",
+        "status_period =", "control_rate_hz =", "takeover_on_deploy =", "release_on_stop =",
+        "[[driver]]", "kind =", "link =", "mode =", "max_rudder =", "max_thrust =",
+        "reverse_factor =", "rotate_below =", "rotate_thrust =", "[[mixer.thruster]]",
+        "reverse =", "deadband =", "min =", "max =", "slew_per_s =", "[controller]", "[sim]",
+        "host =", "port =", "community =", "connect =", "client_timeout =",
+        "queue_capacity =", "time_warp =", "subscribe =", "publish =", "dir =",
+        "max_file_mb =", "max_files =", "level =", "test_hooks =",
+    ] {
+        assert!(text.contains(key), "vehicle.toml.example does not document `{key}`");
+    }
+}
