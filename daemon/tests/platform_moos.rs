@@ -21,10 +21,18 @@ const WARP: f64 = 10.0;
 
 /// The external simulator: until `stop`, at 10 Hz of MOOS time.
 async fn front_seat(addr: String, clock: Clock, mut stop: tokio::sync::watch::Receiver<bool>) {
-    let (mut tx, mut rx, _) = client::connect(addr.as_str(), "uSimMarineV22", clock.now().as_secs_f64(), Duration::from_secs(5))
-        .await
-        .expect("the front seat connects");
-    let mut regs = vec![register("DESIRED_THRUST", 0.0), register("DESIRED_RUDDER", 0.0)];
+    let (mut tx, mut rx, _) = client::connect(
+        addr.as_str(),
+        "uSimMarineV22",
+        clock.now().as_secs_f64(),
+        Duration::from_secs(5),
+    )
+    .await
+    .expect("the front seat connects");
+    let mut regs = vec![
+        register("DESIRED_THRUST", 0.0),
+        register("DESIRED_RUDDER", 0.0),
+    ];
     tx.send(&mut regs).await.unwrap();
     let pairs: Vec<(String, String)> = [("start_pos", "x=0,y=-20,heading=180"), ("prefix", "NAV")]
         .iter()
@@ -106,10 +114,14 @@ async fn the_helm_drives_a_moos_front_seat_through_the_served_bus() {
     let fs = tokio::spawn(front_seat(addr.clone(), clock.clone(), stop_rx.clone()));
 
     // A watcher of the states and the mission.
-    let (mut wtx, mut wrx, _) =
-        client::connect(addr.as_str(), "watcher", clock.now().as_secs_f64(), Duration::from_secs(5))
-            .await
-            .unwrap();
+    let (mut wtx, mut wrx, _) = client::connect(
+        addr.as_str(),
+        "watcher",
+        clock.now().as_secs_f64(),
+        Duration::from_secs(5),
+    )
+    .await
+    .unwrap();
     let mut regs = vec![register("BACKSEAT_STATE", 0.0), register("MISSION", 0.0)];
     wtx.send(&mut regs).await.unwrap();
     tokio::time::sleep(Duration::from_secs(1)).await;
