@@ -10,6 +10,7 @@
 //! * [`driver`]: the driver interface and its channels.
 //! * [`link`]: link strings (`serial:/dev/ttyUSB0:4800`, `tcp:HOST:PORT`, ...) and opening them.
 //! * [`backoff`]: the reconnect-with-backoff loop every driver uses.
+//! * [`can`]: CAN links (SocketCAN, SLCAN, in-process) and the CAN thruster drivers.
 //! * [`pty`]: pseudo-terminals for twins and tests.
 //! * [`testio`]: readers that return partial reads, for tests.
 //! * [`twin`]: the simulated vehicle as twins see it.
@@ -17,6 +18,7 @@
 #![deny(unsafe_code)]
 
 pub mod backoff;
+pub mod can;
 pub mod driver;
 pub mod link;
 pub mod pty;
