@@ -13,7 +13,28 @@ use crate::config::{ConfigError, DriverSpec};
 pub type Build = fn(&DriverSpec) -> Result<Arc<dyn Driver>, ConfigError>;
 
 /// Every known kind, in the order `backseat check` lists them.
-pub const KINDS: &[(&str, Build)] = &[];
+pub const KINDS: &[(&str, Build)] = &[("dronecan", build_dronecan), ("vesc", build_vesc)];
+
+fn esc_config_error(
+    spec: &DriverSpec,
+    e: backseat_drivers::can::esc::EscConfigError,
+) -> ConfigError {
+    ConfigError::invalid(&spec.key(e.key), e.value, e.reason)
+}
+
+fn build_dronecan(spec: &DriverSpec) -> Result<Arc<dyn Driver>, ConfigError> {
+    use backseat_drivers::can::dronecan_esc::{DroneCanEsc, RawDroneCanConfig};
+    let raw: RawDroneCanConfig = parse(spec)?;
+    let cfg = raw.validate().map_err(|e| esc_config_error(spec, e))?;
+    Ok(Arc::new(DroneCanEsc::new(cfg)))
+}
+
+fn build_vesc(spec: &DriverSpec) -> Result<Arc<dyn Driver>, ConfigError> {
+    use backseat_drivers::can::vesc::{RawVescConfig, Vesc};
+    let raw: RawVescConfig = parse(spec)?;
+    let cfg = raw.validate().map_err(|e| esc_config_error(spec, e))?;
+    Ok(Arc::new(Vesc::new(cfg)))
+}
 
 /// The known kinds' names.
 pub fn kind_names() -> Vec<&'static str> {
@@ -56,6 +77,39 @@ pub fn parse<T: serde::de::DeserializeOwned>(spec: &DriverSpec) -> Result<T, Con
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn can_thruster_kinds_build_and_name_bad_keys() {
+        let spec = |kind: &str, t: &str| DriverSpec {
+            index: 1,
+            name: "escs".into(),
+            kind: kind.into(),
+            table: toml::from_str(t).unwrap(),
+        };
+        let d = build(&spec(
+            "dronecan",
+            "link = \"socketcan:can0\"\nesc_indices = [0, 1]\n",
+        ))
+        .unwrap();
+        assert_eq!(d.kind(), "dronecan");
+        let d = build(&spec(
+            "vesc",
+            "link = \"slcan:/dev/ttyACM0:115200\"\nvesc_ids = [7]\n",
+        ))
+        .unwrap();
+        assert_eq!(d.kind(), "vesc");
+        let e = build(&spec(
+            "dronecan",
+            "link = \"socketcan:can0\"\nnode_id = 200\n",
+        ))
+        .err()
+        .unwrap();
+        assert_eq!(e.key(), Some("driver[1].node_id"));
+        let e = build(&spec("dronecan", "link = \"socketcan:can0\"\nnodeid = 2\n"))
+            .err()
+            .unwrap();
+        assert!(e.to_string().contains("nodeid"), "{e}");
+    }
 
     #[test]
     fn unknown_kinds_list_the_known_ones() {

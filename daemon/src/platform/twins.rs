@@ -5,6 +5,14 @@
 //!
 //! * `sim`: no transport; the in-process [`SimDriver`] reads and commands the world (the
 //!   platform framework, the safety core and the adapter are all in the loop).
+//! * `can`: the `dronecan` driver on an in-process CAN bus, with twin DroneCAN nodes: an
+//!   ESC (index 0, the thruster) and a rudder servo (actuator 0, `actuator.ArrayCommand`),
+//!   i.e. the sim's default vectored mixer; helm → PID → mixer → RawCommand/ArrayCommand
+//!   frames → twins → vehicle, and esc.Status back. The ESC driver comes first, so its
+//!   ESC-silence fault speaks for the vehicle; navigation comes from an in-process
+//!   [`SimDriver`] that takes no commands.
+//! * `slcan`: as `can`, but the driver reaches the bus through an SLCAN adapter twin on
+//!   a pty (the real SLCAN bytes both ways).
 
 use std::sync::Arc;
 
@@ -17,7 +25,7 @@ use crate::service::daemon::{TwinContext, TwinPlatform, TwinSetup};
 type Setup = fn() -> TwinSetup;
 
 /// The known platforms, in the order `--platform` lists them.
-const PLATFORMS: &[(&str, Setup)] = &[("sim", sim)];
+const PLATFORMS: &[(&str, Setup)] = &[("sim", sim), ("can", can), ("slcan", slcan)];
 
 /// The twin setup for `name`, or an error listing the known ones.
 pub fn setup(name: &str) -> Result<TwinSetup, String> {
@@ -51,6 +59,93 @@ fn sim() -> TwinSetup {
             )],
             tasks: Vec::new(),
             guards: Vec::new(),
+        })
+    })
+}
+
+/// The CAN twins on `bus` and the drivers of a CAN platform whose ESC driver uses `link`.
+fn can_platform(
+    world: Arc<SimWorld>,
+    ctx: &TwinContext,
+    bus: &backseat_drivers::can::bus::CanBus,
+    link: backseat_drivers::can::CanLinkConfig,
+) -> (
+    Vec<(String, Arc<dyn backseat_drivers::Driver>)>,
+    Vec<tokio::task::JoinHandle<()>>,
+) {
+    use backseat_drivers::can::dronecan_esc::{DroneCanConfig, DroneCanEsc};
+    use backseat_drivers::can::dronecan_twin::{self, EscTwinConfig, EscTwinControl};
+    let twin = tokio::spawn(dronecan_twin::run(
+        bus.node(),
+        EscTwinConfig::new(&[0], &[0]),
+        world.clone(),
+        EscTwinControl::default(),
+        ctx.shutdown.clone(),
+    ));
+    let mut cfg = DroneCanConfig::new(link);
+    cfg.esc_indices = vec![0];
+    cfg.actuator_ids = vec![0];
+    let drivers: Vec<(String, Arc<dyn backseat_drivers::Driver>)> = vec![
+        ("escs".into(), Arc::new(DroneCanEsc::new(cfg))),
+        (
+            "nav".into(),
+            Arc::new(SimDriver {
+                world,
+                nav_hz: Some(10.0),
+                warp: ctx.warp,
+                accepts: Accepts::Nothing,
+            }),
+        ),
+    ];
+    (drivers, vec![twin])
+}
+
+/// A bus name of this run's own (the twin directory is unique).
+fn bus_name(ctx: &TwinContext) -> String {
+    format!("twins:{}", ctx.dir.display())
+}
+
+fn can() -> TwinSetup {
+    Box::new(|world: Arc<SimWorld>, ctx: TwinContext| {
+        use backseat_drivers::can::bus::CanBus;
+        let name = bus_name(&ctx);
+        let bus = CanBus::named(&name);
+        let (drivers, tasks) = can_platform(
+            world,
+            &ctx,
+            &bus,
+            backseat_drivers::can::CanLinkConfig::Bus(name),
+        );
+        Ok(TwinPlatform {
+            drivers,
+            tasks,
+            guards: vec![Box::new(bus)],
+        })
+    })
+}
+
+fn slcan() -> TwinSetup {
+    Box::new(|world: Arc<SimWorld>, ctx: TwinContext| {
+        use backseat_drivers::can::bus::CanBus;
+        use backseat_drivers::can::{slcan_twin, CanLinkConfig};
+        use backseat_drivers::pty::PtyPair;
+        let bus = CanBus::named(&bus_name(&ctx));
+        let path = ctx.dir.join("slcan");
+        let pty = PtyPair::open(Some(&path)).map_err(|e| format!("SLCAN pty: {e}"))?;
+        let (master, guard) = pty.into_parts();
+        let node = bus.node();
+        let stop = ctx.shutdown.clone();
+        let adapter = tokio::spawn(async move {
+            if let Err(e) = slcan_twin::run(master, node, stop).await {
+                tracing::warn!(error = %e, "SLCAN adapter twin ended");
+            }
+        });
+        let (drivers, mut tasks) = can_platform(world, &ctx, &bus, CanLinkConfig::slcan_at(path));
+        tasks.push(adapter);
+        Ok(TwinPlatform {
+            drivers,
+            tasks,
+            guards: vec![Box::new(bus), Box::new(guard)],
         })
     })
 }

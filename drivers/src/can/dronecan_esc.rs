@@ -363,7 +363,7 @@ impl Driver for DroneCanEsc {
         Box::pin(async move {
             let mut io = io;
             let mut s = EscSession::new(cfg.clone(), &io.name);
-            s.escs.link_down(&io, "starting").await?;
+            s.escs.starting(&io).await?;
             reconnecting(&mut io, cfg.backoff, &mut s).await
         })
     }

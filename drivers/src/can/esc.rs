@@ -7,15 +7,17 @@
 //! `<NAME>_FAULT` (a [`Reading::Var`]): `ok`, or e.g. `esc 3 (thruster 1) silent for
 //! 1.2 s`. With `stop_on_silent` (the default) the driver also reports its vehicle
 //! side as a front seat ([`Reading::FrontSeat`]): `AcceptingCommands` while every ESC
-//! is fresh, `NotConnected` (with the fault as the detail) otherwise and whenever the
-//! link is down. The daemon's safety core then leaves COMMAND for
+//! is fresh, `NotConnected` (with the fault as the detail) once an ESC has been silent
+//! for `timeout` (or never heard for `timeout` after the link opened), and whenever the
+//! link is lost. The daemon's safety core then leaves COMMAND for
 //! FS_ERROR:FS_NOT_CONNECTED (so every driver gets a stop: zero thrust everywhere) and
 //! comes back through STANDBY and LISTEN to COMMAND on its own once the ESC reports
 //! again. We use the front-seat state rather than `ignoring_commands` because a silent
 //! ESC is an unreachable actuator, which is what NOT_CONNECTED means; FS_ERROR's way
-//! back is the same. Before the first status of every ESC the state is `NotConnected`
-//! too ("waiting for ..."), which the safety core tolerates for its
-//! `frontseat_connected_timeout` after start-up.
+//! back is the same. While the driver starts and during the first `timeout` of a
+//! session, before every ESC has reported, the state is `Idle` ("waiting for ..."): the
+//! safety core does not command then, but it is no error either (a vehicle whose GPS
+//! comes up before its ESCs does not flash FS_ERROR at start-up).
 //!
 //! The adapter takes the front-seat state from the first driver in the config that
 //! reports one, so a vehicle with one CAN thruster driver and sensors is covered; two
@@ -82,6 +84,7 @@ pub struct EscHealth {
     stop_on_silent: bool,
     var: String,
     last: Vec<Option<Instant>>,
+    since: Instant,
     posted_text: Option<String>,
     posted_state: Option<FrontSeatState>,
 }
@@ -97,6 +100,7 @@ impl EscHealth {
             stop_on_silent,
             var: format!("{}_FAULT", driver.to_ascii_uppercase()),
             last: vec![None; n],
+            since: Instant::now(),
             posted_text: None,
             posted_state: None,
         }
@@ -114,9 +118,16 @@ impl EscHealth {
         }
     }
 
-    /// Forget every ESC (a new session).
+    /// Forget every ESC (a new session): each has `timeout` to report.
     pub fn reset(&mut self) {
         self.last.iter_mut().for_each(|t| *t = None);
+        self.since = Instant::now();
+    }
+
+    /// Whether an ESC is overdue: silent for `timeout`, or never heard `timeout` after
+    /// the session began.
+    fn overdue(&self, t: Option<Instant>, now: Instant) -> bool {
+        now.duration_since(t.unwrap_or(self.since)) > self.timeout
     }
 
     /// Whether every ESC is fresh, and the fault text (`ok` when none).
@@ -125,6 +136,10 @@ impl EscHealth {
         let mut faults = Vec::new();
         for (label, t) in self.labels.iter().zip(&self.last) {
             match t {
+                None if self.overdue(None, now) => faults.push(format!(
+                    "{label} not heard for {:.1} s",
+                    now.duration_since(self.since).as_secs_f64()
+                )),
                 None => faults.push(format!("{label} not heard yet")),
                 Some(t) if now.duration_since(*t) > self.timeout => faults.push(format!(
                     "{label} silent for {:.1} s",
@@ -144,19 +159,24 @@ impl EscHealth {
     /// (with `stop_on_silent`) the front-seat state.
     pub async fn report(&mut self, io: &DriverIo) -> Result<(), Closed> {
         let (fresh, text) = self.status();
+        let now = Instant::now();
+        let overdue: Vec<&str> = self
+            .labels
+            .iter()
+            .zip(&self.last)
+            .filter(|(_, t)| self.overdue(**t, now))
+            .map(|(l, _)| l.as_str())
+            .collect();
         // Post the set of silent ESCs, not the growing silence (that would post every
-        // tick): the text without the seconds.
-        let key: String = if fresh {
+        // tick).
+        let key = if fresh {
             text.clone()
+        } else if overdue.is_empty() {
+            "waiting".to_string()
         } else {
-            self.labels
-                .iter()
-                .zip(&self.last)
-                .filter(|(_, t)| t.is_none_or(|t| Instant::now().duration_since(t) > self.timeout))
-                .map(|(l, _)| l.as_str())
-                .collect::<Vec<_>>()
-                .join(",")
+            overdue.join(",")
         };
+        let waiting = overdue.is_empty();
         if self.posted_text.as_deref() != Some(key.as_str()) {
             if fresh {
                 tracing::info!(driver = %io.name, "every ESC reports");
@@ -174,6 +194,8 @@ impl EscHealth {
         if self.stop_on_silent {
             let state = if fresh {
                 FrontSeatState::AcceptingCommands
+            } else if waiting {
+                FrontSeatState::Idle
             } else {
                 FrontSeatState::NotConnected
             };
@@ -185,8 +207,18 @@ impl EscHealth {
         Ok(())
     }
 
-    /// The link is gone (or the driver is starting): with `stop_on_silent`, report
-    /// `NotConnected` with `why`.
+    /// The driver is starting: with `stop_on_silent`, report `Idle` (no commands until
+    /// the ESCs report; replaces whatever an earlier run of the driver reported).
+    pub async fn starting(&mut self, io: &DriverIo) -> Result<(), Closed> {
+        self.reset();
+        if self.stop_on_silent {
+            self.front_seat(io, FrontSeatState::Idle, "starting".into())
+                .await?;
+        }
+        Ok(())
+    }
+
+    /// The link is gone: with `stop_on_silent`, report `NotConnected` with `why`.
     pub async fn link_down(&mut self, io: &DriverIo, why: &str) -> Result<(), Closed> {
         self.reset();
         self.posted_text = None;
@@ -262,7 +294,16 @@ mod tests {
         h.report(&io).await.unwrap();
         let r = drain();
         assert!(
-            matches!(&r[..], [Reading::Var { .. }, Reading::FrontSeat(f)] if f.state == FrontSeatState::NotConnected),
+            matches!(&r[..], [Reading::Var { .. }, Reading::FrontSeat(f)] if f.state == FrontSeatState::Idle),
+            "{r:?}"
+        );
+        // Never heard within the timeout: a fault.
+        tokio::time::advance(Duration::from_millis(1100)).await;
+        h.report(&io).await.unwrap();
+        let r = drain();
+        assert!(
+            matches!(&r[..], [Reading::Var { value: VarValue::Text(t), .. }, Reading::FrontSeat(f)]
+                if t.contains("esc 0 not heard for 1.1 s") && f.state == FrontSeatState::NotConnected),
             "{r:?}"
         );
         h.seen(0);
