@@ -63,16 +63,16 @@ fn sim() -> TwinSetup {
     })
 }
 
+/// Drivers with their names.
+type NamedDrivers = Vec<(String, Arc<dyn backseat_drivers::Driver>)>;
+
 /// The CAN twins on `bus` and the drivers of a CAN platform whose ESC driver uses `link`.
 fn can_platform(
     world: Arc<SimWorld>,
     ctx: &TwinContext,
     bus: &backseat_drivers::can::bus::CanBus,
     link: backseat_drivers::can::CanLinkConfig,
-) -> (
-    Vec<(String, Arc<dyn backseat_drivers::Driver>)>,
-    Vec<tokio::task::JoinHandle<()>>,
-) {
+) -> (NamedDrivers, Vec<tokio::task::JoinHandle<()>>) {
     use backseat_drivers::can::dronecan_esc::{DroneCanConfig, DroneCanEsc};
     use backseat_drivers::can::dronecan_twin::{self, EscTwinConfig, EscTwinControl};
     let twin = tokio::spawn(dronecan_twin::run(
@@ -85,7 +85,7 @@ fn can_platform(
     let mut cfg = DroneCanConfig::new(link);
     cfg.esc_indices = vec![0];
     cfg.actuator_ids = vec![0];
-    let drivers: Vec<(String, Arc<dyn backseat_drivers::Driver>)> = vec![
+    let drivers: NamedDrivers = vec![
         ("escs".into(), Arc::new(DroneCanEsc::new(cfg))),
         (
             "nav".into(),
