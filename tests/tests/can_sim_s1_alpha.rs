@@ -46,6 +46,8 @@ fn platform(mission: &Path, name: &str) -> Outcome {
     let rt = tokio::runtime::Runtime::new().unwrap();
     let mut raw = RawConfig::default();
     raw.mission.moos = Some(mission.to_path_buf());
+    // No .alog files (as `--no-log`).
+    raw.logging.dir = String::new();
     let mut config = raw.validate().expect("default config");
     config.moos.mode = MoosMode::Off;
     let deploy = ["DEPLOY=true", "MOOS_MANUAL_OVERRIDE=false"]

@@ -5,7 +5,7 @@
 //! Frames travel through a tokio `broadcast` channel, so a node that falls behind by
 //! more than the bus's capacity loses the oldest frames, as a CAN controller whose
 //! receive FIFO overflows does; the loss is counted in
-//! [`CanLink::take_rx_errors`](super::CanLink::take_rx_errors), not an error.
+//! [`CanLink::take_rx_errors`], not an error.
 //! [`CanBus::set_down`] takes the whole bus down (every node's transmit and receive
 //! fail with [`CanError::Down`] until it is up again), which is how tests make an
 //! interface go away outside the VM.
