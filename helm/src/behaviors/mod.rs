@@ -19,6 +19,30 @@ pub mod loiter_engine;
 pub mod station_keep;
 pub mod waypoint;
 
+// Issue 15, part A: the non-contact behaviours and their shared helpers.
+pub mod bearing_line;
+pub mod course_speed;
+pub mod fixed_turn;
+pub mod full_stop;
+pub mod go_to_depth;
+pub mod heading_change;
+pub mod hs_line;
+pub mod leg_run;
+pub mod max_depth;
+pub mod max_speed;
+pub mod memory_turn_limit;
+pub mod nav;
+pub mod op_region;
+pub mod periodic_speed;
+pub mod periodic_surface;
+pub mod pmodel_view;
+pub mod test_failure;
+#[cfg(test)]
+mod test_support;
+pub mod timer;
+pub mod turn_gen;
+pub mod zig_zag;
+
 use crate::geometry::push_uint;
 use crate::ivp::{Domain, IvpFunction};
 use crate::logic::macros::BehaviorMacros;
@@ -93,6 +117,9 @@ pub trait Behavior: std::fmt::Debug + Send {
     fn sub_domain_vars(&self) -> &'static [&'static str];
     /// Handles a behaviour-specific parameter; `false` = unknown or invalid.
     fn set_param(&mut self, core: &mut BehaviorCore, param: &str, value: &str) -> bool;
+    /// Called once on the fresh core, before any configuration line: the reference's
+    /// constructor-time generic settings (e.g. BHV_PeriodicSpeed's default flags).
+    fn init_core(&mut self, _core: &mut BehaviorCore) {}
     /// Called after configuration and after every successful update.
     fn on_set_param_complete(&mut self, _core: &mut BehaviorCore) {}
     /// Called once after the initial configuration (also for template trial builds):
@@ -106,6 +133,11 @@ pub trait Behavior: std::fmt::Debug + Send {
     /// Extra InfoBuffer variables the behaviour reads (registered by the helm).
     fn info_vars(&self) -> &'static [&'static str] {
         &[]
+    }
+    /// InfoBuffer variables named by the configuration (e.g. a `mark_variable`),
+    /// registered like [`info_vars`](Self::info_vars).
+    fn dynamic_info_vars(&self) -> Vec<String> {
+        Vec::new()
     }
     /// Called every iteration with the new state.
     fn on_every_state(&mut self, _core: &mut BehaviorCore, _ctx: &BhvCtx, _state: RunState) {}
@@ -144,6 +176,30 @@ pub trait Behavior: std::fmt::Debug + Send {
     fn macro_value(&self, _name: &str) -> Option<String> {
         None
     }
+    /// Checks the parameters as a whole after every line was applied (the reference's
+    /// `checkParamCollective`); an error refuses the behaviour.
+    fn check_params(&self) -> Result<(), String> {
+        Ok(())
+    }
+    /// True for constraint behaviours (MaxDepth, MaxSpeed, MemoryTurnLimit): their
+    /// functions do not count as goals for `goals_mandatory` (§4.1, §8.5).
+    fn is_constraint(&self) -> bool {
+        false
+    }
+    /// A request to the helm process itself, taken once after the behaviour ran
+    /// (BHV_TestFailure's simulated crash or stall, §8.22).
+    fn take_helm_directive(&mut self) -> Option<HelmDirective> {
+        None
+    }
+}
+
+/// What a behaviour may ask of the helm process (§8.22).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum HelmDirective {
+    /// Abort: the helm stops posting anything, as a crashed pHelmIvP would.
+    Abort,
+    /// Stall the iteration for this many seconds (busy-wait in the reference).
+    Stall(f64),
 }
 
 /// The generic state of one behaviour instance (MOOS-IvP `IvPBehavior`).
@@ -229,8 +285,14 @@ impl MacroLookup for Chain<'_> {
 
 impl BehaviorCore {
     /// A fresh core for a behaviour of type `kind` over `helm_domain`.
+    /// With no `sub_vars` the behaviour keeps the whole helm domain, as the reference's
+    /// behaviours that never call `subDomain` do (Timer, OpRegion, HSLine, ...).
     pub fn new(kind: &str, helm_domain: &Domain, sub_vars: &[&str]) -> Self {
-        let domain = helm_domain.sub_domain(sub_vars).unwrap_or_default();
+        let domain = if sub_vars.is_empty() {
+            helm_domain.clone()
+        } else {
+            helm_domain.sub_domain(sub_vars).unwrap_or_default()
+        };
         BehaviorCore {
             name: String::new(),
             kind: kind.to_string(),
@@ -487,7 +549,7 @@ impl BehaviorCore {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum BuildBhvError {
     /// No behaviour type of that name is registered.
-    #[error("unknown behavior type `{0}`")]
+    #[error("unknown behavior type `{0}` (known types: {known})", known = KNOWN_TYPES.join(", "))]
     UnknownType(String),
     /// A parameter was rejected by both the generic and the specific handler.
     #[error("behavior {name} ({kind}): bad parameter `{param} = {value}`{why}")]
@@ -503,6 +565,16 @@ pub enum BuildBhvError {
         /// Extra detail.
         why: String,
     },
+    /// The parameters are individually valid but not together (`checkParamCollective`).
+    #[error("behavior {name} ({kind}): {why}")]
+    BadConfig {
+        /// Behaviour name.
+        name: String,
+        /// Type.
+        kind: String,
+        /// What is wrong.
+        why: String,
+    },
 }
 
 /// Registered behaviour type names (the factory, like `BFactoryStatic`).
@@ -513,6 +585,24 @@ pub const KNOWN_TYPES: &[&str] = &[
     "BHV_ConstantDepth",
     "BHV_Loiter",
     "BHV_StationKeep",
+    // Issue 15, part A.
+    "BHV_BearingLine",
+    "BHV_FixedTurn",
+    "BHV_FullStop",
+    "BHV_GoToDepth",
+    "BHV_HeadingChange",
+    "BHV_HSLine",
+    "BHV_LegRun",
+    "BHV_MaxDepth",
+    "BHV_MaxSpeed",
+    "BHV_MemoryTurnLimit",
+    "BHV_OpRegion",
+    "BHV_PeriodicSpeed",
+    "BHV_PeriodicSurface",
+    "BHV_PModelView",
+    "BHV_TestFailure",
+    "BHV_Timer",
+    "BHV_ZigZag",
 ];
 
 /// A default-configured behaviour of registered type `kind` (case-sensitive, as the
@@ -525,6 +615,24 @@ pub fn new_behavior(kind: &str) -> Option<Box<dyn Behavior>> {
         "BHV_ConstantDepth" => Some(Box::new(constant_depth::ConstantDepth::new())),
         "BHV_Loiter" => Some(Box::new(loiter::Loiter::new())),
         "BHV_StationKeep" => Some(Box::new(station_keep::StationKeep::new())),
+        // Issue 15, part A.
+        "BHV_BearingLine" => Some(Box::new(bearing_line::BearingLine::new())),
+        "BHV_FixedTurn" => Some(Box::new(fixed_turn::FixedTurn::new())),
+        "BHV_FullStop" => Some(Box::new(full_stop::FullStop::new())),
+        "BHV_GoToDepth" => Some(Box::new(go_to_depth::GoToDepth::new())),
+        "BHV_HeadingChange" => Some(Box::new(heading_change::HeadingChange::new())),
+        "BHV_HSLine" => Some(Box::new(hs_line::HsLine::new())),
+        "BHV_LegRun" => Some(Box::new(leg_run::LegRun::new())),
+        "BHV_MaxDepth" => Some(Box::new(max_depth::MaxDepth::new())),
+        "BHV_MaxSpeed" => Some(Box::new(max_speed::MaxSpeed::new())),
+        "BHV_MemoryTurnLimit" => Some(Box::new(memory_turn_limit::MemoryTurnLimit::new())),
+        "BHV_OpRegion" => Some(Box::new(op_region::OpRegion::new())),
+        "BHV_PeriodicSpeed" => Some(Box::new(periodic_speed::PeriodicSpeed::new())),
+        "BHV_PeriodicSurface" => Some(Box::new(periodic_surface::PeriodicSurface::new())),
+        "BHV_PModelView" => Some(Box::new(pmodel_view::PModelView::new())),
+        "BHV_TestFailure" => Some(Box::new(test_failure::TestFailure::new())),
+        "BHV_Timer" => Some(Box::new(timer::Timer::new())),
+        "BHV_ZigZag" => Some(Box::new(zig_zag::ZigZag::new())),
         _ => None,
     }
 }
@@ -562,6 +670,7 @@ pub fn build_behavior<'a>(
     core.us = us.to_string();
     core.name = "???".to_string();
     core.duration = bhv.default_duration();
+    bhv.init_core(&mut core);
     for (p, v) in lines {
         if let Err(why) = apply_param(bhv.as_mut(), &mut core, p, v) {
             return Err(BuildBhvError::BadParam {
@@ -574,6 +683,13 @@ pub fn build_behavior<'a>(
         }
     }
     core.us = us.to_string();
+    if let Err(why) = bhv.check_params() {
+        return Err(BuildBhvError::BadConfig {
+            name: core.name.clone(),
+            kind: kind.to_string(),
+            why,
+        });
+    }
     bhv.on_set_param_complete(&mut core);
     bhv.on_helm_start(&mut core);
     Ok((bhv, core))

@@ -337,6 +337,7 @@ impl Helm {
                 s.extend(vars.iter().cloned());
             }
             s.extend(slot.bhv.info_vars().iter().map(|v| v.to_string()));
+            s.extend(slot.bhv.dynamic_info_vars());
         }
         s.extend(self.modes.condition_vars());
         for (t, _) in &self.templates {
