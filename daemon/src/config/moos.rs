@@ -1,8 +1,5 @@
-//! The daemon's TOML configuration, in two stages (STYLE §3, §5.7): a
-//! [`RawConfig`] mirroring the file (`deny_unknown_fields`, defaults), then a
-//! validated [`Config`] with real types. This file owns the `[moos]` section
-//! (spec §12: MOOSDB port, community, time warp, client timeout; plus the
-//! bridge to an existing MOOSDB).
+//! The `[moos]` section of the vehicle config (spec §12: MOOSDB port, community, time
+//! warp, client timeout; plus the bridge to an existing MOOSDB).
 //!
 //! ```toml
 //! [moos]
@@ -19,50 +16,14 @@
 //! ```
 
 use std::net::{IpAddr, Ipv4Addr, SocketAddr};
-use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use serde::Deserialize;
-use thiserror::Error;
+
+use super::ConfigError;
 
 use crate::moos::bridge::BridgeConfig;
 use crate::moos::server::ServerConfig;
-
-/// Configuration errors, naming the key at fault.
-#[derive(Debug, Error)]
-pub enum ConfigError {
-    /// The file could not be read.
-    #[error("{path}: {source}")]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// Why.
-        source: std::io::Error,
-    },
-    /// TOML syntax, an unknown key or a wrong type (toml's message gives line,
-    /// column and key).
-    #[error("{0}")]
-    Toml(#[from] toml::de::Error),
-    /// A value that parses but is not acceptable.
-    #[error("invalid `{key}` = {value:?}: {reason}")]
-    Invalid {
-        /// Dotted key, e.g. `moos.port`.
-        key: &'static str,
-        /// The value given.
-        value: String,
-        /// What is wrong.
-        reason: &'static str,
-    },
-}
-
-/// The file as written.
-#[derive(Debug, Clone, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RawConfig {
-    /// `[moos]`.
-    #[serde(default)]
-    pub moos: RawMoosConfig,
-}
 
 /// `[moos]` as written.
 #[derive(Debug, Clone, Deserialize)]
@@ -129,19 +90,8 @@ pub struct MoosConfig {
     pub server: ServerConfig,
 }
 
-/// The validated configuration.
-#[derive(Debug, Clone)]
-pub struct Config {
-    /// `[moos]`.
-    pub moos: MoosConfig,
-}
-
-fn invalid(key: &'static str, value: impl ToString, reason: &'static str) -> ConfigError {
-    ConfigError::Invalid {
-        key,
-        value: value.to_string(),
-        reason,
-    }
+fn invalid(key: &str, value: impl ToString, reason: &str) -> ConfigError {
+    ConfigError::invalid(key, value, reason)
 }
 
 /// Parse a `host:port` string (IP or name, port required).
@@ -218,31 +168,9 @@ impl RawMoosConfig {
     }
 }
 
-impl RawConfig {
-    /// Parse TOML text.
-    pub fn from_toml(s: &str) -> Result<RawConfig, ConfigError> {
-        Ok(toml::from_str(s)?)
-    }
-
-    /// Read and parse a file.
-    pub fn load(path: &Path) -> Result<RawConfig, ConfigError> {
-        let s = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
-            path: path.to_owned(),
-            source,
-        })?;
-        RawConfig::from_toml(&s)
-    }
-
-    /// Validate into a [`Config`].
-    pub fn validate(self) -> Result<Config, ConfigError> {
-        Ok(Config {
-            moos: self.moos.validate()?,
-        })
-    }
-}
-
 #[cfg(test)]
 mod tests {
+    use super::super::RawConfig;
     use super::*;
 
     #[test]
