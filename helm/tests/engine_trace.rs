@@ -22,9 +22,7 @@ fn s1_alpha_trace_matches_reference() {
     assert!(r.deciding > 1000, "{r}");
     assert!(r.heading_rate() >= 0.99, "{r}");
     assert!(r.speed_rate() >= 0.99, "{r}");
-    for e in &r.events {
-        assert!(e.rate() >= 0.99, "{}: {r}", e.var);
-    }
+    check_events(&r);
 }
 
 /// s3_charlie: deploy, loiter (BHV_Loiter), return (BHV_Waypoint), station keeping
@@ -50,7 +48,29 @@ fn s3_charlie_trace_matches_reference() {
     // (124 of 340 return iterations; headings there match exactly). Every loiter and
     // station-keeping iteration matches.
     assert!(r.speed_rate() >= 0.93, "{r}");
+    check_events(&r);
+}
+
+/// Every compared post sequence matches at 99 % or more, except two whose content the
+/// trace cannot fully determine:
+/// * BHV_IPF: the serialised functions carry coefficients computed from NAV values and
+///   times the trace keeps to 5 decimals; the replay accepts last-digit differences,
+///   but Loiter's and some Waypoint coefficients differ further (s1 91 %, s3 92 %:
+///   the same pieces and bounds, coefficients within 0.5 %).
+/// * IVPHELM_SUMMARY: the reference posts a field when its measured CPU time changes
+///   (`create_time=0.01`, an active behaviour's cumulative CPU time); a replay measures
+///   nothing, so those fields are left out of the comparison, but a report the
+///   reference made only for them has no counterpart (s1 97.7 %, s3 90.2 %).
+fn check_events(r: &backseat_helm::engine::replay::ReplayReport) {
     for e in &r.events {
-        assert!(e.rate() >= 0.99, "{}: {r}", e.var);
+        let min = match e.var.as_str() {
+            "BHV_IPF" | "IVPHELM_SUMMARY" => 0.90,
+            _ => 0.99,
+        };
+        assert!(e.rate() >= min, "{}: {r}", e.var);
+    }
+    for var in ["IVPHELM_REGISTER", "BHV_IPF", "IVPHELM_SUMMARY"] {
+        let e = r.events.iter().find(|e| e.var == var).expect(var);
+        assert!(e.reference > 0, "{var}: {r}");
     }
 }

@@ -538,7 +538,12 @@ impl BehaviorCore {
     }
 
     /// Appends [`update_summary`](Self::update_summary) to `out`.
+    /// `n/a` for a behaviour without an `updates` variable.
     pub fn push_update_summary(&self, out: &mut String) {
+        if self.params.updates.as_deref().is_none_or(str::is_empty) {
+            out.push_str("n/a");
+            return;
+        }
         push_uint(out, u64::from(self.good_updates));
         out.push('/');
         push_uint(out, u64::from(self.good_updates + self.bad_updates));

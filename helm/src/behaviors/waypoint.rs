@@ -20,9 +20,15 @@
 //! segments, in reused buffers, without making a course function first. The posts
 //! are the same as rebuilding everything every iteration.
 //!
+//! `efficiency_measure = all` posts, at every waypoint hit after the first, the
+//! leg's and the whole run's efficiency (`WPT_EFF_SUMM_LEG`, `WPT_EFF_SUMM_ALL`,
+//! `WPT_EFF_DIST_ALL`, `WPT_EFF_TIME_ALL`, `WPT_EFF_DIST_LEG`, `WPT_EFF_TIME_LEG`): the
+//! straight-line distance over the distance travelled, and the straight-line time at
+//! the configured `speed` over the time taken. A leg interrupted by idling is not
+//! measured.
+//!
 //! Not built: `ipf_type = roc` (the Reflector variant; accepted, builds the `zaic`
-//! function), efficiency reports (`WPT_EFF_*`), `eager_prev_index_flag`,
-//! `draw_path_loop` (accepted, no effect).
+//! function), `eager_prev_index_flag`, `draw_path_loop` (accepted, no effect).
 
 use super::{parse_bool, parse_num, Behavior, BehaviorCore, BhvCtx};
 use crate::build::ZaicSpd;
@@ -30,7 +36,7 @@ use crate::build::{CouplePartner, FlatPieces, Segment, ZaicPeak};
 use crate::geometry::angle::{project_point, rel_ang};
 use crate::geometry::format::{parse_point, parse_polygon, parse_seglist};
 use crate::geometry::point::{closest_point_on_seg, dist_point_to_point};
-use crate::geometry::{push_fixed, push_uint, XYPoint, XYSegList};
+use crate::geometry::{fmt_num, push_fixed, push_uint, XYPoint, XYSegList};
 use crate::ivp::IvpFunction;
 use crate::logic::{format_double, Condition, FlagSpec};
 use std::borrow::Cow;
@@ -227,7 +233,6 @@ pub struct Waypoint {
     osy: f64,
     osv: f64,
     osh: f64,
-    last_pos: Option<(f64, f64)>,
     odometer: f64,
     odo_last: Option<(f64, f64)>,
     nextpt: (f64, f64),
@@ -260,6 +265,26 @@ pub struct Waypoint {
     seglist_view: SpecCache,
     nextpt_view: SpecCache,
     trackpt_view: SpecCache,
+    /// `efficiency_measure = all`.
+    efficiency: bool,
+    eff: Efficiency,
+}
+
+/// The efficiency measure's state (the reference's `markOdoLeg`/`updateOdoDistance`).
+#[derive(Debug, Clone, Default)]
+struct Efficiency {
+    /// Distance travelled since the leg's mark.
+    leg_odo: f64,
+    /// The previous position for the odometer; `None` right after idle → run.
+    last: Option<(f64, f64)>,
+    /// The leg's start (position, time), once marked.
+    mark: Option<(f64, f64, f64)>,
+    /// The leg in progress must not be measured (it started before an idle period).
+    disqualified: bool,
+    total_linear: f64,
+    total_odo: f64,
+    total_time_linear: f64,
+    total_time_odo: f64,
 }
 
 /// Scratch space of the course ZAIC: sampled values, fitted segments, flat pieces.
@@ -342,7 +367,6 @@ impl Waypoint {
             osy: 0.0,
             osv: 0.0,
             osh: 0.0,
-            last_pos: None,
             odometer: 0.0,
             odo_last: None,
             nextpt: (0.0, 0.0),
@@ -369,7 +393,72 @@ impl Waypoint {
             seglist_view: SpecCache::default(),
             nextpt_view: SpecCache::default(),
             trackpt_view: SpecCache::default(),
+            efficiency: false,
+            eff: Efficiency::default(),
         }
+    }
+
+    /// `markOdoLeg`: at a waypoint hit, reports the leg that ended and starts the next.
+    fn mark_odo_leg(&mut self, core: &mut BehaviorCore, now: f64) {
+        if !self.efficiency {
+            return;
+        }
+        let (x, y) = (self.osx, self.osy);
+        let e = &mut self.eff;
+        let Some((mx, my, mt)) = e.mark.filter(|_| !e.disqualified) else {
+            e.mark = Some((x, y, now));
+            e.leg_odo = 0.0;
+            e.disqualified = false;
+            return;
+        };
+        let lin = dist_point_to_point(x, y, mx, my);
+        e.total_linear += lin;
+        let mut lin_time = 0.0;
+        if self.speed > 0.0 {
+            lin_time = lin / self.speed;
+            e.total_time_linear += lin_time;
+        }
+        let odo = e.leg_odo;
+        e.total_odo += odo;
+        let odo_time = now - mt;
+        e.total_time_odo += odo_time;
+        let ratio = |a: f64, b: f64| if b > 0.0 { a / b } else { 0.0 };
+        let leg_dist = ratio(lin, odo);
+        let leg_time = ratio(lin_time, odo_time);
+        let all_dist = ratio(e.total_linear, e.total_odo);
+        let all_time = ratio(e.total_time_linear, e.total_time_odo);
+        let summ = |lin: f64, odo: f64, eff_d: f64, lt: f64, ot: f64, eff_t: f64| {
+            format!(
+                "vname={}, bhv_name={}, linear_dist={}, odo_dist={}, efficiency_dist={}, \
+                 linear_time={}, odo_time={}, efficiency_time={}",
+                core.us,
+                core.name,
+                fmt_num(lin, 1),
+                fmt_num(odo, 1),
+                fmt_num(eff_d, 3),
+                fmt_num(lt, 1),
+                fmt_num(ot, 1),
+                fmt_num(eff_t, 3)
+            )
+        };
+        let leg = summ(lin, odo, leg_dist, lin_time, odo_time, leg_time);
+        let all = summ(
+            e.total_linear,
+            e.total_odo,
+            all_dist,
+            e.total_time_linear,
+            e.total_time_odo,
+            all_time,
+        );
+        e.mark = Some((x, y, now));
+        e.leg_odo = 0.0;
+        let sfx = self.var_suffix.clone();
+        core.post(&format!("WPT_EFF_SUMM_LEG{sfx}"), leg);
+        core.post(&format!("WPT_EFF_SUMM_ALL{sfx}"), all);
+        core.post(&format!("WPT_EFF_DIST_ALL{sfx}"), all_dist);
+        core.post(&format!("WPT_EFF_TIME_ALL{sfx}"), all_time);
+        core.post(&format!("WPT_EFF_DIST_LEG{sfx}"), leg_dist);
+        core.post(&format!("WPT_EFF_TIME_LEG{sfx}"), leg_time);
     }
 
     /// The waypoint engine (read-only).
@@ -668,7 +757,8 @@ impl Behavior for Waypoint {
         &["course", "speed"]
     }
     fn info_vars(&self) -> &'static [&'static str] {
-        &["NAV_X", "NAV_Y", "NAV_SPEED", "NAV_HEADING"]
+        // As the reference's constructor (NAV_HEADING is a standard registration).
+        &["NAV_X", "NAV_Y", "NAV_SPEED"]
     }
     fn set_param(&mut self, core: &mut BehaviorCore, param: &str, value: &str) -> bool {
         // Any parameter may change what the specs draw (hints, colours, points).
@@ -853,14 +943,11 @@ impl Behavior for Waypoint {
                     }
                 }
             }
-            "efficiency_measure" => {
-                if !matches!(
-                    v.to_ascii_lowercase().as_str(),
-                    "off" | "all" | "leg" | "on"
-                ) {
-                    return false;
-                }
-            }
+            "efficiency_measure" => match v.to_ascii_lowercase().as_str() {
+                "all" => self.efficiency = true,
+                "off" => self.efficiency = false,
+                _ => return false,
+            },
             "greedy_tour" | "shortest_tour" => match parse_bool(v) {
                 Some(b) => self.greedy_pending = b,
                 None => return false,
@@ -911,7 +998,6 @@ impl Behavior for Waypoint {
     }
 
     fn on_set_param_complete(&mut self, core: &mut BehaviorCore) {
-        self.last_pos = None;
         let _ = core;
     }
 
@@ -921,7 +1007,14 @@ impl Behavior for Waypoint {
         core.post_wmessage("No waypts given. Set val to empty if intentional");
     }
 
+    fn on_idle_to_run(&mut self, _core: &mut BehaviorCore, _ctx: &BhvCtx) {
+        self.eff.disqualified = true;
+        self.eff.last = None;
+    }
+
     fn on_run_to_idle(&mut self, core: &mut BehaviorCore, _ctx: &BhvCtx) {
+        self.eff.mark = None;
+        self.eff.disqualified = true;
         let seg = self.seglist_spec(core, false);
         core.post("VIEW_SEGLIST", seg);
         let np = self.nextpt_spec(core, false);
@@ -929,15 +1022,6 @@ impl Behavior for Waypoint {
         self.engine.cpa = -1.0;
         if self.reset_on_idle {
             self.engine.index = 0;
-        }
-        self.last_pos = None;
-    }
-
-    fn on_run_state_prior(&mut self, _core: &mut BehaviorCore, ctx: &BhvCtx) -> bool {
-        let pos = (ctx.info.double_val("NAV_X"), ctx.info.double_val("NAV_Y"));
-        match (pos, self.last_pos) {
-            ((Some(x), Some(y)), Some(last)) => (x, y) != last,
-            _ => true,
         }
     }
 
@@ -955,11 +1039,14 @@ impl Behavior for Waypoint {
             Some(v) => self.osv = v,
             None => core.post_wmessage("No ownship speed info in info_buffer"),
         }
-        self.last_pos = Some((x, y));
         if let Some((lx, ly)) = self.odo_last {
             self.odometer += dist_point_to_point(lx, ly, x, y);
         }
         self.odo_last = Some((x, y));
+        if let Some((lx, ly)) = self.eff.last {
+            self.eff.leg_odo += dist_point_to_point(lx, ly, x, y);
+        }
+        self.eff.last = Some((x, y));
         if self.engine.points.is_empty() {
             return None;
         }
@@ -971,6 +1058,9 @@ impl Behavior for Waypoint {
         let before_index = self.engine.index;
         let before = self.nextpt;
         let step = self.engine.step(x, y);
+        if step != Step::InTransit {
+            self.mark_odo_leg(core, ctx.info.time());
+        }
         if self.engine.index != before_index {
             self.odometer = 0.0;
         }

@@ -331,6 +331,17 @@ pub fn produce(
         }
         if let Some(func_ref) = slot.last_fn.as_ref().filter(|_| usable) {
             core.last_pieces = func_ref.len();
+            if need {
+                // BHV_IPF (§3.8): every function made this iteration, serialised with
+                // the context `<iter>:<name>`; the helm chunks it when posting.
+                let ctx_str = format!("{}:{}", ctx.iteration, core.name);
+                let text = crate::ivp::encode::encode(func_ref, &ctx_str);
+                core.posts.push(crate::behaviors::BhvPost {
+                    var: "BHV_IPF".into(),
+                    value: Value::Str(text),
+                    key: None,
+                });
+            }
             if old != RunState::Active {
                 flags!(activeflags, true);
             }
@@ -509,7 +520,7 @@ mod tests {
         let f = produce_of(s, &ctx, now, &mut upd);
         let posts = std::mem::take(&mut s.core.posts)
             .into_iter()
-            .filter(|p| p.var != "BHV_STATUS")
+            .filter(|p| p.var != "BHV_STATUS" && p.var != "BHV_IPF")
             .map(|p| (p.var, p.value))
             .collect();
         (f, posts)

@@ -54,6 +54,16 @@ pub struct HelmConfig {
     pub hold_on_apps: Vec<String>,
     /// `contact_max_age` seconds.
     pub contact_max_age: f64,
+    /// `standby` seconds: a standby helm takes over once the primary's `IVPHELM_STATE`
+    /// heartbeat is older than this (§4.3, §4.9).
+    pub standby: Option<f64>,
+    /// `node_skew` entries (`vname,secs`), recorded as the reference does (unused in
+    /// decisions).
+    pub node_skews: Vec<(String, f64)>,
+    /// The helm's MOOS application name (`pHelmIvP`, or an Antler alias such as
+    /// `pHelmIvP_Standby`): `IVPHELM_STATE` mail from another source is another helm's
+    /// heartbeat. Not a configuration line; the embedding sets it.
+    pub app_name: String,
     /// Config warnings (each makes the helm MALCONFIG).
     pub warnings: Vec<String>,
 }
@@ -76,6 +86,9 @@ impl Default for HelmConfig {
             helm_prefix: String::new(),
             hold_on_apps: Vec::new(),
             contact_max_age: 45.0,
+            standby: None,
+            node_skews: Vec::new(),
+            app_name: "pHelmIvP".to_string(),
             warnings: Vec::new(),
         }
     }
@@ -186,9 +199,23 @@ impl HelmConfig {
             "hold_on_app" | "hold_on_apps" => self
                 .hold_on_apps
                 .extend(val.split(',').filter(|s| !s.is_empty()).map(str::to_string)),
+            "standby" => match val.parse::<f64>() {
+                Ok(s) if s > 0.0 => self.standby = Some(s),
+                _ => self.warn(format!("standby: bad value `{val}` (seconds > 0)")),
+            },
+            "node_skew" => {
+                let parsed = val
+                    .split_once(',')
+                    .and_then(|(n, s)| Some((n, s.parse::<f64>().ok()?)))
+                    .filter(|(n, s)| !n.is_empty() && s.is_finite());
+                match parsed {
+                    Some((n, s)) if !self.node_skews.iter().any(|(m, _)| m == n) => {
+                        self.node_skews.push((n.to_string(), s))
+                    }
+                    _ => self.warn(format!("node_skew: bad value `{val}` (vname,secs)")),
+                }
+            }
             "verbose"
-            | "node_skew"
-            | "standby"
             | "pmgen"
             | "ivp_behavior_dir"
             | "ivp_behavior_dirs"

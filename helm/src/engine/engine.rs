@@ -18,12 +18,22 @@
 //! behaviour's parameters; report strings are built in one buffer each
 //! ([`push_fixed`] gives `{:.N}`'s text). None of this changes what is posted.
 //!
-//! Not built here: standby helms (`standby`, `DisabledByStandbyHelm`), `RESTART_HELM`,
-//! disable/enable flags, the platform model (`TURN_RATE`),
-//! `IVPHELM_REGISTER`, the `nav_grace` warning, and CPU/timing report values (the helm
-//! reads no clock, so `IVPHELM_CPU`/`*_CPU` are not posted and the summary has no timing
-//! fields). `goals_mandatory` treats every behaviour as a goal behaviour (no behaviour
-//! here is a constraint).
+//! Also here: standby helms (`standby = secs`: state STANDBY until the primary's
+//! `IVPHELM_STATE` heartbeat is older than that, then `PARK+`/`DRIVE+`; a primary that
+//! hears another helm not in STANDBY all-stops `DisabledByStandbyHelm` and goes
+//! DISABLED), `RESTART_HELM = type1|type2` (the behaviour set rebuilt from the mission,
+//! the InfoBuffer kept; type2 re-posts the `initialize` variables; `IVPHELM_RESTARTED`
+//! at the next decision), `IVPHELM_REGISTER` for every registration (§4.11),
+//! `BHV_IPF` for every new function (chunked, §3.8), `goals_mandatory` with constraint
+//! behaviours not counting as goals, and the timing values (`IVPHELM_CPU`,
+//! `IVPHELM_CREATE_CPU`, `IVPHELM_LOOP_CPU`, the summary's `*_time` fields) from the
+//! caller's [`TickClock`] — all 0 with [`Helm::tick`], which uses [`NoClock`]; the
+//! helm itself reads no clock.
+//!
+//! Not built: disable/enable flags, the platform model (`TURN_RATE`, `pmgen`), and the
+//! `nav_grace` warning (an AppCasting run warning; nothing is posted for it). The
+//! summary's `warnings=` field is always 0, as in every reference trace (the
+//! reference's count is never filled in).
 
 use std::cell::RefCell;
 use std::collections::{BTreeMap, BTreeSet};
@@ -32,8 +42,10 @@ use super::behavior_set::{build_from_spec, produce, spawn_from_template, Slot, U
 use super::config::HelmConfig;
 use super::ledger::ContactLedger;
 use super::posts::{Dedup, LifeEvent, LifeKind, Post};
+use super::register::{self, NewVars};
+use super::timing::{IterTiming, NoClock, TickClock};
 use super::{BehaviorReport, Decision, Error, HelmState, Mail, Output};
-use crate::behaviors::{BhvCtx, RunState};
+use crate::behaviors::{BhvCtx, HelmDirective, RunState};
 use crate::geometry::{push_fixed, push_uint};
 use crate::ivp::{Domain, IvpFunction};
 use crate::logic::updates::{is_spawn_request, parse_update_string};
@@ -87,6 +99,22 @@ pub struct Helm {
     map_clear_pending: bool,
     last_map_clear: Option<f64>,
     state: HelmState,
+    /// The parsed mission, kept for `RESTART_HELM` (§4.3).
+    mission: MissionSpec,
+    /// Configured as a standby helm (`standby`, §4.1).
+    standby_helm: bool,
+    /// Time of the primary helm's last heartbeat while in STANDBY (0 = none heard).
+    standby_heartbeat: f64,
+    /// The last `IVPHELM_STATE` posted (DISABLED is posted on change only).
+    last_state_post: Option<String>,
+    /// Variables registered by deciding iterations (`getNewInfoVars`).
+    registered: NewVars,
+    /// `IVPHELM_RESTARTED` is due at the next deciding iteration.
+    restart_post_pending: bool,
+    /// A behaviour aborted the helm (BHV_TestFailure): it posts nothing any more.
+    aborted: bool,
+    /// Create/solve times of the last deciding iteration and their maxima.
+    timing: IterTiming,
     /// Bumped whenever the subscriptions may change: a behaviour added or removed, or
     /// an update that reached a behaviour's parameters.
     subs_generation: u64,
@@ -124,14 +152,28 @@ impl Helm {
             return Err(Error::Config("no decision domain configured".into()));
         }
         let mut h = Helm::empty(config, mission.modes.clone(), mission.initialize.clone());
+        h.mission = mission;
+        h.populate()?;
+        if h.cfg.standby.is_some() {
+            h.standby_helm = true;
+            h.state = HelmState::Standby;
+        }
+        Ok(h)
+    }
+
+    /// Instantiates the mission's behaviours and templates (startup, and again on
+    /// `RESTART_HELM`), with a `spawn` life event (`seed=helm_startup`) for each.
+    fn populate(&mut self) -> Result<(), Error> {
         let mut names: Vec<String> = Vec::new();
-        for spec in &mission.behaviors {
-            let built =
-                build_from_spec(spec, &h.domain, &h.cfg.ownship).map_err(|e| Error::Behavior {
+        let behaviors = self.mission.behaviors.clone();
+        for spec in &behaviors {
+            let built = build_from_spec(spec, &self.domain, &self.cfg.ownship).map_err(|e| {
+                Error::Behavior {
                     line: spec.line,
                     kind: spec.kind.clone(),
                     msg: e.to_string(),
-                })?;
+                }
+            })?;
             if spec.templating != Templating::Disallow {
                 if spec.generic.updates.is_none() {
                     return Err(Error::Behavior {
@@ -140,12 +182,12 @@ impl Helm {
                         msg: "a template needs `updates = VAR`".into(),
                     });
                 }
-                h.templates.push((spec.clone(), 0));
+                self.templates.push((spec.clone(), 0));
             }
             let (bhv, mut core) = built;
             if spec.templating == Templating::Spawn {
                 // Trial build only; its helm-start messages are still posted (§7.2).
-                h.template_start_msgs.append(&mut core.start_msgs);
+                self.template_start_msgs.append(&mut core.start_msgs);
                 continue;
             }
             if names.iter().any(|n| n == &core.name) {
@@ -157,21 +199,21 @@ impl Helm {
             }
             names.push(core.name.clone());
             core.macros = crate::logic::macros::BehaviorMacros::new(
-                &h.cfg.ownship,
+                &self.cfg.ownship,
                 &core.name,
                 &core.kind,
-                h.slots.len() as u64 + 1,
+                self.slots.len() as u64 + 1,
             );
-            h.slots.push(Slot {
+            self.slots.push(Slot {
                 bhv,
                 core,
                 last_fn: None,
                 seed: "helm_startup".into(),
             });
         }
-        h.bhv_cnt_ever = h.slots.len() as u64;
-        for s in &h.slots {
-            h.life.push(LifeEvent {
+        self.bhv_cnt_ever = self.slots.len() as u64;
+        for s in &self.slots {
+            self.life.push(LifeEvent {
                 time: f64::NAN,
                 bname: s.core.name.clone(),
                 btype: s.core.kind.clone(),
@@ -180,7 +222,8 @@ impl Helm {
                 post_mortem: String::new(),
             });
         }
-        Ok(h)
+        self.subs_generation += 1;
+        Ok(())
     }
 
     /// [`Helm::new`], or on error a helm in state MALCONFIG carrying the error text (what
@@ -251,6 +294,14 @@ impl Helm {
             map_clear_pending: false,
             last_map_clear: None,
             state: HelmState::Park,
+            mission: MissionSpec::default(),
+            standby_helm: false,
+            standby_heartbeat: 0.0,
+            last_state_post: None,
+            registered: NewVars::default(),
+            restart_post_pending: false,
+            aborted: false,
+            timing: IterTiming::default(),
             subs_generation: 0,
             subs_cache: RefCell::new(None),
         }
@@ -359,17 +410,10 @@ impl Helm {
         if self.state == HelmState::Malconfig {
             return posts;
         }
-        for iv in &self.init_vars {
-            if iv.deferred {
-                continue;
-            }
-            self.info.set_value(&iv.var, &iv.value, now);
-            posts.push(Post {
-                var: iv.var.clone(),
-                value: iv.value.clone(),
-                src_aux: "HELM_VAR_INIT".into(),
-            });
-        }
+        // The registrations made when the helm connects, before its behaviours exist.
+        self.post_standard_registrations(&mut posts);
+        self.post_initial_vars(now, &mut posts);
+        self.post_all_registrations(&mut posts);
         for f in &self.cfg.behavior_files {
             posts.push(Post::new("PLOGGER_CMD", format!("COPY_FILE_REQUEST = {f}")));
         }
@@ -387,6 +431,56 @@ impl Helm {
         }
         self.post_start_msgs(&mut posts);
         posts
+    }
+
+    /// `handleInitialVarsPhase1`: posts the `initialize` variables (src-aux
+    /// `HELM_VAR_INIT`), registers the deferred ones and `IVPHELM_STATE`.
+    fn post_initial_vars(&mut self, now: f64, posts: &mut Vec<Post>) {
+        for iv in &self.init_vars {
+            if iv.deferred {
+                posts.push(Post::new("IVPHELM_REGISTER", iv.var.as_str()));
+                continue;
+            }
+            self.info.set_value(&iv.var, &iv.value, now);
+            posts.push(Post {
+                var: iv.var.clone(),
+                value: iv.value.clone(),
+                src_aux: "HELM_VAR_INIT".into(),
+            });
+        }
+        posts.push(Post::new("IVPHELM_REGISTER", "IVPHELM_STATE"));
+    }
+
+    /// `IVPHELM_REGISTER` for the standard variables and the override variable.
+    fn post_standard_registrations(&self, posts: &mut Vec<Post>) {
+        for v in register::STANDARD {
+            posts.push(Post::new("IVPHELM_REGISTER", *v));
+            if *v == "HELM_MAP_CLEAR" {
+                if let Some(o) = &self.cfg.other_override_var {
+                    posts.push(Post::new("IVPHELM_REGISTER", o.as_str()));
+                }
+            }
+        }
+    }
+
+    /// `registerVariables`: the standard variables, every behaviour's and mode's
+    /// variables, and the templates' update variables.
+    fn post_all_registrations(&self, posts: &mut Vec<Post>) {
+        self.post_standard_registrations(posts);
+        for v in self.info_vars() {
+            posts.push(Post::new("IVPHELM_REGISTER", v));
+        }
+        for (t, _) in &self.templates {
+            if let Some(u) = &t.generic.updates {
+                posts.push(Post::new("IVPHELM_REGISTER", u.as_str()));
+            }
+        }
+    }
+
+    /// The behaviours' and modes' variables in registration order (§4.11).
+    fn info_vars(&self) -> Vec<String> {
+        let modes: Vec<String> = self.modes.condition_vars().into_iter().collect();
+        register::info_vars(&self.slots, &modes)
     }
 
     /// Posts the behaviours' helm-start messages once every `hold_on_apps` app has
@@ -413,15 +507,28 @@ impl Helm {
     }
 
     /// One helm cycle: handle `mail` (OnNewMail), then Iterate at time `now` (seconds).
+    /// Timing values are 0 ([`NoClock`]); see [`tick_timed`](Self::tick_timed).
     pub fn tick(&mut self, now: f64, mail: &[Mail]) -> Output {
+        self.tick_timed(now, mail, &mut NoClock)
+    }
+
+    /// [`tick`](Self::tick) with the caller's clock for the CPU and timing reports
+    /// (§4.5 steps 2, 19, 22). The decision does not depend on the clock.
+    pub fn tick_timed(&mut self, now: f64, mail: &[Mail], clock: &mut dyn TickClock) -> Output {
         let mut out = Output::default();
+        if self.aborted {
+            out.state = self.state;
+            out.aborted = true;
+            return out;
+        }
         if !self.started {
             out.posts = self.startup(now);
         }
         self.on_new_mail(now, mail, &mut out.posts);
         self.post_start_msgs(&mut out.posts);
-        self.iterate(now, &mut out);
+        self.iterate(now, &mut out, clock);
         out.state = self.state;
+        out.aborted = self.aborted;
         out.allstop = match self.allstop_msg.as_str() {
             "" | "clear" => None,
             "IncompleteOrEmptyDecision" | "NoActiveGoalBehavior" => None,
@@ -436,7 +543,7 @@ impl Helm {
         }
         self.info.set_time(now);
         for m in mail {
-            let own = m.src == "pHelmIvP";
+            let own = m.src == self.cfg.app_name;
             if let Some(ok) = self.cfg.ok_skew {
                 // As the reference: the skew is at most the time since we registered
                 // for the variable (here: helm start), so registration re-sends of old
@@ -464,6 +571,20 @@ impl Helm {
             }
             if m.var == "IVPHELM_STATE" {
                 self.init_vars_ready = true;
+                if !own {
+                    let v = match &m.value {
+                        Value::Str(v) => v.clone(),
+                        Value::Double(_) => String::new(),
+                    };
+                    self.other_helm_state(now, &v, posts);
+                }
+            }
+            if m.var == "RESTART_HELM" {
+                if let Value::Str(v) = &m.value {
+                    if v == "type1" || v == "type2" {
+                        self.restart(now, v == "type2", posts);
+                    }
+                }
             }
             if m.var == "IVPHELM_REJOURNAL" {
                 self.rejournal = true;
@@ -498,6 +619,97 @@ impl Helm {
             }
             self.info.set_value(&m.var, &m.value, m.time);
         }
+        // Standby take-over: the primary's heartbeat is too old (`checkForTakeOver`).
+        if self.state == HelmState::Standby && self.standby_heartbeat != 0.0 {
+            if let Some(threshold) = self.cfg.standby {
+                if now - self.standby_heartbeat > threshold {
+                    self.state = if self.has_control {
+                        HelmState::Drive
+                    } else {
+                        HelmState::Park
+                    };
+                }
+            }
+        }
+    }
+
+    /// `IVPHELM_STATE` from another helm (§4.3): a standby helm in STANDBY notes the
+    /// primary's heartbeat; one that already took over hears a tardy primary and
+    /// re-posts everything (dedup maps cleared, full summary, the all-stop status
+    /// again); a primary yields to a helm that is not in STANDBY.
+    fn other_helm_state(&mut self, now: f64, value: &str, posts: &mut Vec<Post>) {
+        if self.standby_helm {
+            if self.state == HelmState::Standby {
+                self.standby_heartbeat = now;
+            } else {
+                self.map_clear_pending = true;
+                self.last_map_clear = None;
+                self.rejournal = true;
+                self.repost_allstop(posts);
+            }
+        } else if value != "STANDBY" {
+            self.post_allstop("DisabledByStandbyHelm", posts);
+            self.state = HelmState::Disabled;
+        }
+    }
+
+    /// `postAllStop("")`: the current all-stop status posted again, with the zero
+    /// decisions unless it is `clear`.
+    fn repost_allstop(&mut self, posts: &mut Vec<Post>) {
+        if !matches!(self.state, HelmState::Park | HelmState::Drive) {
+            return;
+        }
+        self.no_decision_count = 0;
+        posts.push(Post::new("IVPHELM_ALLSTOP", self.allstop_msg.as_str()));
+        if self.allstop_msg.eq_ignore_ascii_case("clear") {
+            return;
+        }
+        for d in self.domain.dims() {
+            posts.push(Post::new(&desired_var(d.name()), 0.0));
+        }
+    }
+
+    /// `RESTART_HELM` (§4.3): the behaviour set, modes and engine rebuilt from the
+    /// mission, the InfoBuffer kept, dedup maps cleared, registrations and static
+    /// reports posted again; `type2` also re-posts the `initialize` variables. The
+    /// helm waits its first second again and posts `IVPHELM_RESTARTED = true` at its
+    /// next decision. An error rebuilding (impossible for a mission that built once)
+    /// leaves the helm MALCONFIG.
+    fn restart(&mut self, now: f64, type2: bool, posts: &mut Vec<Post>) {
+        self.slots.clear();
+        self.templates.clear();
+        self.template_start_msgs.clear();
+        self.life.clear();
+        self.dedup.clear();
+        self.mode_last = None;
+        self.modes = self.mission.modes.clone();
+        self.iteration = 0;
+        self.last_solution = None;
+        self.completed.clear();
+        self.registered.clear();
+        self.deferred_done = false;
+        self.start_time = now;
+        self.restart_post_pending = true;
+        if let Err(e) = self.populate() {
+            self.malconfig = vec![e.to_string()];
+            self.state = HelmState::Malconfig;
+            return;
+        }
+        if type2 {
+            self.post_initial_vars(now, posts);
+        }
+        self.post_all_registrations(posts);
+        for f in &self.cfg.behavior_files {
+            posts.push(Post::new("PLOGGER_CMD", format!("COPY_FILE_REQUEST = {f}")));
+        }
+        let dom: Vec<String> = self.domain.dims().iter().map(|d| d.to_string()).collect();
+        posts.push(Post::new("IVPHELM_DOMAIN", dom.join(":")));
+        posts.push(Post::new("IVPHELM_MODESET", self.modes.modeset_string()));
+        // The helm-start messages were posted at the first start; not again.
+        for s in &mut self.slots {
+            s.core.start_msgs.clear();
+        }
+        self.template_start_msgs.clear();
     }
 
     /// Records a node report: contacts go to the ledger, and every report sets
@@ -629,18 +841,31 @@ impl Helm {
         }
     }
 
-    fn iterate(&mut self, now: f64, out: &mut Output) {
+    fn iterate(&mut self, now: f64, out: &mut Output, clock: &mut dyn TickClock) {
         let posts = &mut out.posts;
-        // Step 3: state.
-        if self.state != HelmState::Malconfig && self.state != HelmState::Disabled {
+        // Step 2: CPU load.
+        if self.state != HelmState::Malconfig {
+            posts.push(Post::new("IVPHELM_CPU", clock.cpu_load()));
+        }
+        // Step 3: state (`helmStatusUpdate`): the enabled states follow `has_control`.
+        if matches!(self.state, HelmState::Drive | HelmState::Park) {
             self.state = if self.has_control {
                 HelmState::Drive
             } else {
                 HelmState::Park
             };
         }
-        posts.push(Post::new("IVPHELM_STATE", self.state.as_str()));
-        if !matches!(self.state, HelmState::Drive | HelmState::Park) {
+        let enabled = matches!(self.state, HelmState::Drive | HelmState::Park);
+        let mut text = self.state.as_str().to_string();
+        if enabled && self.standby_helm {
+            text.push('+');
+        }
+        // Every iteration, except DISABLED: only when it changes.
+        if self.state != HelmState::Disabled || self.last_state_post.as_deref() != Some(&text) {
+            posts.push(Post::new("IVPHELM_STATE", text.as_str()));
+        }
+        self.last_state_post = Some(text);
+        if !enabled {
             self.info.clear_delta_vectors();
             return;
         }
@@ -693,7 +918,12 @@ impl Helm {
         if now - self.start_time < 1.0 {
             return;
         }
-        self.decide(now, out);
+        // Step 10: a restarted helm confirms once it decides again.
+        if self.restart_post_pending {
+            self.restart_post_pending = false;
+            posts.push(Post::new("IVPHELM_RESTARTED", "true"));
+        }
+        self.decide(now, out, clock);
         if !self.allstop_msg.is_empty()
             && self.allstop_msg != "clear"
             && self.cfg.allow_park
@@ -778,7 +1008,7 @@ impl Helm {
         }
     }
 
-    fn decide(&mut self, now: f64, out: &mut Output) {
+    fn decide(&mut self, now: f64, out: &mut Output, clock: &mut dyn TickClock) {
         self.iteration += 1;
         let iter = self.iteration;
         let rel = self.rel(now);
@@ -795,6 +1025,12 @@ impl Helm {
         let mut halted: Option<String> = None;
         let mut lists: [Vec<String>; 4] = Default::default(); // active, running, idle, disabled
         let mut completed_now: Vec<usize> = Vec::new();
+        // Per behaviour: its time in the run-state machine, and whether its function
+        // was made this iteration (it posted BHV_IPF) rather than reused.
+        let mut bhv_cpu: Vec<f64> = Vec::with_capacity(self.slots.len());
+        let mut fresh: Vec<bool> = Vec::with_capacity(self.slots.len());
+        let mut active_cpu: Vec<f64> = Vec::new();
+        let t_create = clock.seconds();
         for (i, slot) in self.slots.iter_mut().enumerate() {
             let ctx = BhvCtx {
                 info: &self.info,
@@ -803,10 +1039,31 @@ impl Helm {
                 iteration: iter,
                 contacts: &self.ledger,
             };
+            let t0 = clock.seconds();
             let produced = produce(slot, &ctx, rel, &mut updates);
+            bhv_cpu.push(clock.seconds() - t0);
+            fresh.push(produced && slot.core.posts.iter().any(|p| p.var == "BHV_IPF"));
+            match slot.bhv.take_helm_directive() {
+                Some(HelmDirective::Abort) => {
+                    // The reference's process dies inside the completion handler:
+                    // nothing of this iteration is posted, and nothing after it.
+                    self.aborted = true;
+                    out.posts
+                        .retain(|p| p.var == "IVPHELM_CPU" || p.var == "IVPHELM_STATE");
+                    out.aborted = true;
+                    return;
+                }
+                Some(HelmDirective::Stall(secs)) => {
+                    out.stall = Some(out.stall.unwrap_or(0.0) + secs);
+                }
+                None => {}
+            }
             let f = slot.last_fn.as_ref().filter(|_| produced);
             match slot.core.state {
-                RunState::Active => lists[0].push(slot.core.name.clone()),
+                RunState::Active => {
+                    lists[0].push(slot.core.name.clone());
+                    active_cpu.push(bhv_cpu[i]);
+                }
                 RunState::Running => lists[1].push(slot.core.name.clone()),
                 RunState::Idle => lists[2].push(slot.core.name.clone()),
                 RunState::Disabled => lists[3].push(slot.core.name.clone()),
@@ -830,6 +1087,7 @@ impl Helm {
                 break;
             }
         }
+        let t_solve = clock.seconds();
         // Parameters applied (fully or not) may change the variables behaviours read.
         if updates
             .iter()
@@ -893,6 +1151,20 @@ impl Helm {
                 Err(e) => halted = Some(format!("{e}")),
             }
         }
+        let t_end = clock.seconds();
+        self.timing.record(t_solve - t_create, t_end - t_solve);
+        // Pieces of the functions made this iteration and of the ones reused.
+        let (mut pcs_formed, mut pcs_cached) = (0usize, 0usize);
+        for &i in &fn_slots {
+            let n = self.slots[i].last_fn.as_ref().map_or(0, |f| f.len());
+            if fresh.get(i).copied().unwrap_or(false) {
+                pcs_formed += n;
+            } else {
+                pcs_cached += n;
+            }
+        }
+        let goal_active = fn_slots.iter().any(|&i| !self.slots[i].bhv.is_constraint());
+        let new_vars = self.registered.take_new(self.info_vars());
         let posts = &mut out.posts;
         // Step 12: update results.
         for u in &updates {
@@ -904,6 +1176,10 @@ impl Helm {
             self.last_map_clear = Some(now);
             self.dedup.clear();
             self.mode_last = None;
+        }
+        // Step 14: registrations of variables new behaviours (or updates) brought.
+        for v in new_vars {
+            posts.push(Post::new("IVPHELM_REGISTER", v));
         }
         // Step 15: mode posts (one dedup key for all mode variables, quirk §14.12).
         for (k, v) in &mode_vals {
@@ -927,6 +1203,20 @@ impl Helm {
             aux.push(':');
             aux.push_str(&slot.core.name);
             for p in std::mem::take(&mut slot.core.posts) {
+                if p.var == "BHV_IPF" {
+                    // Chunked, not stored, not deduplicated; src-aux = the behaviour.
+                    if let Value::Str(whole) = &p.value {
+                        let id = format!("{}^{iter}", slot.core.name);
+                        for chunk in crate::ivp::encode::packets(whole, &id) {
+                            posts.push(Post {
+                                var: "BHV_IPF".into(),
+                                value: Value::Str(chunk),
+                                src_aux: slot.core.name.clone(),
+                            });
+                        }
+                    }
+                    continue;
+                }
                 self.info.set_value(&p.var, &p.value, now);
                 let admit = match &p.key {
                     None => true,
@@ -987,10 +1277,22 @@ impl Helm {
             posts.push(Post::new("IVPHELM_LIFE_EVENT", e.to_post(iter)));
         }
         // Step 19: summary and lists.
-        self.post_summary(
-            now, iter, ofnum, &decision, &halted, &mode_vals, &lists, posts,
-        );
+        let report = SummaryIn {
+            now,
+            iter,
+            ofnum,
+            pcs: (pcs_formed, pcs_cached),
+            goal_active,
+            decision: &decision,
+            halted: &halted,
+            modes: &mode_vals,
+            lists: &lists,
+            active_cpu: &active_cpu,
+        };
+        self.post_summary(&report, posts);
         posts.push(Post::new("IVPHELM_IPF_CNT", ofnum as f64));
+        posts.push(Post::new("IVPHELM_TOTAL_PCS_FORMED", pcs_formed as f64));
+        posts.push(Post::new("IVPHELM_TOTAL_PCS_CACHED", pcs_cached as f64));
         let names = ["ACTIVE", "RUNNING", "IDLE", "DISABLED"];
         for (i, l) in lists.iter().enumerate() {
             let text = l.join(",");
@@ -1022,7 +1324,6 @@ impl Helm {
                 }
             }
         }
-        let goal_active = !fn_slots.is_empty();
         let allstop = if halted.is_some() {
             Some("BehaviorError".to_string())
         } else if ofnum == 0 {
@@ -1059,7 +1360,10 @@ impl Helm {
                 out.decision = decision;
             }
         }
-        // Step 22: update-variable map (recomputed with the state variables).
+        // Step 22: timing, then the update-variable map (recomputed with the state
+        // variables).
+        posts.push(Post::new("IVPHELM_CREATE_CPU", self.timing.create));
+        posts.push(Post::new("IVPHELM_LOOP_CPU", self.timing.loop_time()));
         if !dirty && completed_now.is_empty() {
             out.iteration = Some(iter);
             return;
@@ -1113,7 +1417,21 @@ impl Helm {
     }
 
     fn summary_keys(&self) -> Vec<String> {
-        let mut k = vec!["ofnum".to_string()];
+        let mut k: Vec<String> = [
+            "ofnum",
+            "total_pcs_formed",
+            "total_pcs_cached",
+            "warnings",
+            "solve_time",
+            "create_time",
+            "max_create_time",
+            "max_solve_time",
+            "max_loop_time",
+            "loop_time",
+        ]
+        .iter()
+        .map(|x| x.to_string())
+        .collect();
         k.extend(
             self.domain
                 .dims()
@@ -1124,10 +1442,10 @@ impl Helm {
             "halted",
             "active_goal",
             "modes",
-            "active_bhvs",
             "running_bhvs",
-            "idle_bhvs",
+            "active_bhvs",
             "disabled_bhvs",
+            "idle_bhvs",
             "completed_bhvs",
             "ivpdomain",
             "halt_msg",
@@ -1138,54 +1456,73 @@ impl Helm {
     }
 
     /// `IVPHELM_SUMMARY` (§4.10): `iter`, `utc_time`, then the fields that changed since
-    /// the previous report (all of them in a full report). Timing fields are omitted.
-    #[allow(clippy::too_many_arguments)]
-    fn post_summary(
-        &mut self,
-        now: f64,
-        iter: u64,
-        ofnum: usize,
-        decision: &Option<Decision>,
-        halted: &Option<String>,
-        modes: &[(String, String)],
-        lists: &[Vec<String>; 4],
-        posts: &mut Vec<Post>,
-    ) {
+    /// the previous report (all of them in a full report), in the reference's order.
+    /// Active behaviours are listed as `name$entered$pwt$pcs$cpu$updates$ipfs$$`,
+    /// the others as `name$entered$updates`.
+    fn post_summary(&mut self, r: &SummaryIn, posts: &mut Vec<Post>) {
         if self.summary_keys.is_empty() {
             self.summary_keys = self.summary_keys();
             let dom: Vec<String> = self.domain.dims().iter().map(|d| d.to_string()).collect();
             self.summary_domain = format!("\"{}\"", dom.join(":"));
         }
+        let fixed2 = |v: f64| {
+            let mut s = String::new();
+            push_fixed(&mut s, v, 2);
+            s
+        };
+        let t = &self.timing;
         let mut values: Vec<String> = Vec::with_capacity(self.summary_keys.len());
-        values.push(ofnum.to_string());
+        values.push(r.ofnum.to_string());
+        values.push(r.pcs.0.to_string());
+        values.push(r.pcs.1.to_string());
+        values.push("0".to_string());
+        values.push(fixed2(t.solve));
+        values.push(fixed2(t.create));
+        values.push(fixed2(t.max_create));
+        values.push(fixed2(t.max_solve));
+        values.push(fixed2(t.max_loop));
+        values.push(fixed2(t.loop_time()));
         for d in self.domain.dims() {
-            let v = decision
+            let v = r
+                .decision
                 .as_ref()
                 .and_then(|dec| dec.values.iter().find(|(n, _)| n == d.name()))
                 .map(|(_, v)| crate::logic::format_double(*v))
                 .unwrap_or_else(|| "varbalk".into());
             values.push(v);
         }
-        values.push(halted.is_some().to_string());
-        values.push((ofnum > 0).to_string());
-        values.push(if modes.is_empty() {
+        values.push(r.halted.is_some().to_string());
+        values.push(r.goal_active.to_string());
+        values.push(if r.modes.is_empty() {
             "none".to_string()
         } else {
-            ModeSet::summary_string(modes)
+            ModeSet::summary_string(r.modes)
         });
-        for list in lists {
+        // lists: active, running, idle, disabled; reported running, active, disabled, idle.
+        for li in [1usize, 0, 3, 2] {
             let mut v = String::new();
-            for n in list {
-                if let Some(s) = self.slots.iter().find(|s| &s.core.name == n) {
-                    if !v.is_empty() {
-                        v.push(':');
-                    }
-                    // `<name>$<entered:.2>$<updates>`.
-                    v.push_str(&s.core.name);
+            for (k, n) in r.lists[li].iter().enumerate() {
+                let Some(s) = self.slots.iter().find(|s| &s.core.name == n) else {
+                    continue;
+                };
+                if !v.is_empty() {
+                    v.push(':');
+                }
+                v.push_str(&s.core.name);
+                v.push('$');
+                push_fixed(&mut v, s.core.state_time_entered, 2);
+                if li == 0 {
                     v.push('$');
-                    push_fixed(&mut v, s.core.state_time_entered, 2);
+                    push_fixed(&mut v, s.core.pwt, 5);
                     v.push('$');
-                    s.core.push_update_summary(&mut v);
+                    push_uint(&mut v, s.last_fn.as_ref().map_or(0, |f| f.len()) as u64);
+                    v.push('$');
+                    push_fixed(&mut v, r.active_cpu.get(k).copied().unwrap_or(0.0), 5);
+                }
+                v.push('$');
+                s.core.push_update_summary(&mut v);
+                if li == 0 {
+                    v.push_str("$1$$");
                 }
             }
             if v.is_empty() {
@@ -1199,16 +1536,28 @@ impl Helm {
             self.completed.join(":")
         });
         values.push(self.summary_domain.clone());
-        values.push(halted.clone().unwrap_or_else(|| "none".into()));
+        values.push(r.halted.clone().unwrap_or_else(|| "none".into()));
         let mut s = String::with_capacity(256);
         s.push_str("iter=");
-        push_uint(&mut s, iter);
+        push_uint(&mut s, r.iter);
         s.push_str(",utc_time=");
-        push_fixed(&mut s, now, 2);
+        push_fixed(&mut s, r.now, 2);
         let full = self.rejournal || self.last_summary.len() != values.len();
         self.rejournal = false;
+        // The decision is one field for the diff: any changed variable reposts them all.
+        let is_var = |i: usize| self.summary_keys[i].starts_with("var=");
+        let var_changed = full
+            || values
+                .iter()
+                .enumerate()
+                .any(|(i, v)| is_var(i) && self.last_summary[i] != *v);
         for (i, v) in values.iter().enumerate() {
-            if full || self.last_summary[i] != *v {
+            let changed = if is_var(i) {
+                var_changed
+            } else {
+                full || self.last_summary[i] != *v
+            };
+            if changed {
                 let k = &self.summary_keys[i];
                 s.push(',');
                 s.push_str(k);
@@ -1221,9 +1570,27 @@ impl Helm {
     }
 }
 
+/// What one iteration's `IVPHELM_SUMMARY` reports.
+struct SummaryIn<'a> {
+    now: f64,
+    iter: u64,
+    ofnum: usize,
+    /// Pieces formed this iteration and reused from the previous one.
+    pcs: (usize, usize),
+    goal_active: bool,
+    decision: &'a Option<Decision>,
+    halted: &'a Option<String>,
+    modes: &'a [(String, String)],
+    /// Active, running, idle, disabled behaviour names.
+    lists: &'a [Vec<String>; 4],
+    /// CPU time of each active behaviour (order of `lists[0]`).
+    active_cpu: &'a [f64],
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::engine::posts::value_text;
     use crate::mission::parse_bhv;
 
     fn cfg() -> HelmConfig {
@@ -1459,5 +1826,295 @@ mod tests {
         );
         assert_eq!(desired_var("course"), "DESIRED_HEADING");
         assert_eq!(desired_var("depth"), "DESIRED_DEPTH");
+    }
+
+    fn cfg_with(k: &str, v: &str) -> HelmConfig {
+        HelmConfig::from_params(
+            "alpha",
+            &[
+                ("domain".into(), "course:0:359:360".into()),
+                ("domain".into(), "speed:0:4:41".into()),
+                (k.into(), v.into()),
+            ],
+        )
+    }
+
+    fn drive_mail(t: f64) -> Vec<Mail> {
+        let mut m = nav(t);
+        m.push(Mail::new("MOOS_MANUAL_OVERRIDE", "false", t));
+        m
+    }
+
+    fn text(v: &[&Value]) -> Vec<String> {
+        v.iter().map(|x| value_text(x)).collect()
+    }
+
+    fn from(var: &str, v: &str, t: f64, src: &str) -> Mail {
+        let mut m = Mail::new(var, v, t);
+        m.src = src.into();
+        m
+    }
+
+    #[test]
+    fn standby_helm_waits_for_the_primary_then_takes_over() {
+        let c = cfg_with("standby", "2");
+        let mut h = Helm::new(c, parse_bhv(WPT, "t").unwrap()).unwrap();
+        let o = h.tick(0.0, &drive_mail(0.0));
+        assert_eq!(o.state, HelmState::Standby);
+        assert_eq!(text(&var(&o, "IVPHELM_STATE")), ["STANDBY"]);
+        // Heartbeats of the primary keep it in standby, without decisions.
+        for k in 1..=4 {
+            let t = f64::from(k);
+            let o = h.tick(t, &[from("IVPHELM_STATE", "DRIVE", t - 0.1, "pHelmIvP_A")]);
+            assert_eq!(o.state, HelmState::Standby, "t={t}");
+            assert!(o.decision.is_none());
+            assert!(var(&o, "DESIRED_HEADING").is_empty());
+        }
+        // 2 s without a heartbeat: not yet (last one at 4).
+        let o = h.tick(5.5, &[]);
+        assert_eq!(o.state, HelmState::Standby);
+        // More than 2 s: the standby helm drives (it has control) and says DRIVE+.
+        let o = h.tick(6.25, &nav(6.2));
+        assert_eq!(o.state, HelmState::Drive);
+        assert_eq!(text(&var(&o, "IVPHELM_STATE")), ["DRIVE+"]);
+        assert!(o.decision.is_some(), "the first second counts from start");
+        assert_eq!(var(&o, "DESIRED_SPEED"), [&Value::Double(2.0)]);
+        // A tardy primary: everything is posted again (the full summary).
+        let o = h.tick(6.5, &[from("IVPHELM_STATE", "DRIVE", 6.4, "pHelmIvP_A")]);
+        assert_eq!(o.state, HelmState::Drive);
+        let summ = text(&var(&o, "IVPHELM_SUMMARY"));
+        assert!(summ[0].contains("ivpdomain="), "{summ:?}");
+    }
+
+    #[test]
+    fn standby_helm_without_control_parks_with_plus() {
+        let c = cfg_with("standby", "1");
+        let mut h = Helm::new(c, parse_bhv(WPT, "t").unwrap()).unwrap();
+        h.tick(0.0, &nav(0.0));
+        h.tick(0.5, &[from("IVPHELM_STATE", "PARK", 0.4, "pHelmIvP_A")]);
+        let o = h.tick(2.0, &[]);
+        assert_eq!(o.state, HelmState::Park);
+        assert_eq!(text(&var(&o, "IVPHELM_STATE")), ["PARK+"]);
+        assert_eq!(text(&var(&o, "IVPHELM_ALLSTOP")), ["ManualOverride"]);
+    }
+
+    #[test]
+    fn primary_yields_to_a_standby_helm_that_took_over() {
+        let mut h = Helm::new(cfg(), parse_bhv(WPT, "t").unwrap()).unwrap();
+        h.tick(0.0, &drive_mail(0.0));
+        let o = h.tick(1.0, &[]);
+        assert!(o.decision.is_some());
+        // Another helm's STANDBY heartbeat changes nothing.
+        let o = h.tick(1.25, &[from("IVPHELM_STATE", "STANDBY", 1.2, "pHelmIvP_B")]);
+        assert_eq!(o.state, HelmState::Drive);
+        let o = h.tick(1.5, &[from("IVPHELM_STATE", "DRIVE+", 1.4, "pHelmIvP_B")]);
+        assert_eq!(o.state, HelmState::Disabled);
+        assert_eq!(text(&var(&o, "IVPHELM_ALLSTOP")), ["DisabledByStandbyHelm"]);
+        assert_eq!(var(&o, "DESIRED_HEADING"), [&Value::Double(0.0)]);
+        assert_eq!(text(&var(&o, "IVPHELM_STATE")), ["DISABLED"]);
+        // DISABLED is posted only when it changes, and the helm decides no more.
+        let o = h.tick(1.75, &nav(1.7));
+        assert!(var(&o, "IVPHELM_STATE").is_empty());
+        assert!(o.decision.is_none() && var(&o, "DESIRED_HEADING").is_empty());
+        // Its own echo does not count as another helm.
+        let mut h = Helm::new(cfg(), parse_bhv(WPT, "t").unwrap()).unwrap();
+        h.tick(0.0, &drive_mail(0.0));
+        let o = h.tick(1.0, &[from("IVPHELM_STATE", "DRIVE", 0.9, "pHelmIvP")]);
+        assert_eq!(o.state, HelmState::Drive);
+    }
+
+    #[test]
+    fn restart_helm_rebuilds_the_behaviours() {
+        let bhv = "initialize GO = true\nBehavior = BHV_Waypoint\n{\n name = w\n \
+                   speed = 2\n points = 0,100\n condition = GO = true\n endflag = GO = false\n}\n";
+        let mut h = Helm::new(cfg(), parse_bhv(bhv, "t").unwrap()).unwrap();
+        h.tick(0.0, &drive_mail(0.0));
+        for k in 4..=8 {
+            h.tick(f64::from(k) * 0.25, &nav(f64::from(k) * 0.25 - 0.1));
+        }
+        assert_eq!(h.iteration(), 5);
+        let o = h.tick(2.25, &[Mail::new("RESTART_HELM", "type1", 2.2)]);
+        let regs = text(&var(&o, "IVPHELM_REGISTER"));
+        assert!(regs.contains(&"RESTART_HELM".to_string()) && regs.contains(&"GO".to_string()));
+        assert_eq!(var(&o, "IVPHELM_DOMAIN").len(), 1);
+        assert!(
+            var(&o, "GO").is_empty(),
+            "type1 keeps the initialize values"
+        );
+        assert!(o.decision.is_none(), "the first second again");
+        let o = h.tick(3.25, &nav(3.2));
+        assert_eq!(h.iteration(), 1);
+        assert_eq!(text(&var(&o, "IVPHELM_RESTARTED")), ["true"]);
+        assert!(o.decision.is_some());
+        let o = h.tick(3.5, &nav(3.4));
+        assert!(var(&o, "IVPHELM_RESTARTED").is_empty(), "once");
+        // type2 posts the initialize variables again.
+        let o = h.tick(3.75, &[Mail::new("RESTART_HELM", "type2", 3.7)]);
+        assert_eq!(text(&var(&o, "GO")), ["true"]);
+        // Anything else is ignored.
+        let o = h.tick(4.0, &[Mail::new("RESTART_HELM", "now", 3.9)]);
+        assert!(var(&o, "IVPHELM_REGISTER").is_empty());
+    }
+
+    #[test]
+    fn goals_mandatory_needs_a_goal_behaviour() {
+        let speed_only = |goals: &str| {
+            HelmConfig::from_params(
+                "alpha",
+                &[
+                    ("domain".into(), "speed:0:4:41".into()),
+                    ("goals_mandatory".into(), goals.into()),
+                ],
+            )
+        };
+        let cap = "Behavior = BHV_MaxSpeed\n{\n name = ms\n max_speed = 1\n}\n";
+        let mut h = Helm::new(speed_only("true"), parse_bhv(cap, "t").unwrap()).unwrap();
+        h.tick(0.0, &drive_mail(0.0));
+        let o = h.tick(1.0, &nav(0.9));
+        assert!(o.decision.is_none());
+        assert_eq!(text(&var(&o, "IVPHELM_ALLSTOP")), ["NoGoalBehavior"]);
+        let summ = text(&var(&o, "IVPHELM_SUMMARY"));
+        assert!(summ[0].contains("active_goal=false"), "{summ:?}");
+        // Without goals_mandatory the constraint alone decides.
+        let mut h = Helm::new(speed_only("false"), parse_bhv(cap, "t").unwrap()).unwrap();
+        h.tick(0.0, &drive_mail(0.0));
+        let o = h.tick(1.0, &nav(0.9));
+        assert!(o.decision.is_some());
+        // With a goal behaviour beside it, goals_mandatory is satisfied.
+        let spd = "Behavior = BHV_ConstantSpeed\n{\n name = cs\n speed = 3\n \
+                   duration = no-time-limit\n}\n";
+        let both = format!("{cap}{spd}");
+        let mut h = Helm::new(speed_only("true"), parse_bhv(&both, "t").unwrap()).unwrap();
+        h.tick(0.0, &drive_mail(0.0));
+        let o = h.tick(1.0, &nav(0.9));
+        assert!(o.decision.is_some(), "{:?}", var(&o, "IVPHELM_ALLSTOP"));
+        assert!(text(&var(&o, "IVPHELM_SUMMARY"))[0].contains("active_goal=true"));
+    }
+
+    #[test]
+    fn test_failure_crash_silences_the_helm_and_hang_stalls() {
+        let bhv = format!("Behavior = BHV_TestFailure\n{{\n name = tf\n duration = 1\n}}\n{WPT}");
+        let mut h = Helm::new(cfg(), parse_bhv(&bhv, "t").unwrap()).unwrap();
+        h.tick(0.0, &drive_mail(0.0));
+        let o = h.tick(1.0, &nav(0.9));
+        assert!(o.decision.is_some() && !o.aborted);
+        let o = h.tick(2.25, &nav(2.2));
+        assert!(o.aborted);
+        assert!(o.decision.is_none());
+        assert!(
+            o.posts
+                .iter()
+                .all(|p| p.var == "IVPHELM_CPU" || p.var == "IVPHELM_STATE"),
+            "{:?}",
+            o.posts
+        );
+        let o = h.tick(2.5, &nav(2.4));
+        assert!(o.aborted && o.posts.is_empty() && o.decision.is_none());
+
+        let bhv = format!(
+            "Behavior = BHV_TestFailure\n{{\n name = tf\n duration = 1\n \
+             failure_type = hang,4\n}}\n{WPT}"
+        );
+        let mut h = Helm::new(cfg(), parse_bhv(&bhv, "t").unwrap()).unwrap();
+        h.tick(0.0, &drive_mail(0.0));
+        h.tick(1.0, &nav(0.9));
+        let o = h.tick(2.25, &nav(2.2));
+        assert_eq!(o.stall, Some(4.0));
+        assert!(!o.aborted && o.decision.is_some());
+        let o = h.tick(2.5, &nav(2.4));
+        assert_eq!(o.stall, None, "once");
+    }
+
+    #[test]
+    fn functions_are_posted_as_bhv_ipf_packets() {
+        let mut h = Helm::new(cfg(), parse_bhv(WPT, "t").unwrap()).unwrap();
+        h.tick(0.0, &drive_mail(0.0));
+        let o = h.tick(1.0, &nav(0.9));
+        let ipf: Vec<&Post> = o.posts.iter().filter(|p| p.var == "BHV_IPF").collect();
+        assert!(!ipf.is_empty());
+        let first = value_text(&ipf[0].value);
+        assert!(first.starts_with("P,w^1,1,"), "{first}");
+        assert!(first.contains("1:w,"), "context iteration:name: {first}");
+        assert!(ipf.iter().all(|p| p.src_aux == "w"));
+        // Every iteration with a function posts it again.
+        let o = h.tick(1.25, &[]);
+        let again = o.posts.iter().find(|p| p.var == "BHV_IPF").unwrap();
+        assert!(value_text(&again.value).starts_with("P,w^2,1,"));
+        assert_eq!(var(&o, "IVPHELM_TOTAL_PCS_CACHED"), [&Value::Double(0.0)]);
+    }
+
+    #[test]
+    fn registrations_follow_the_reference_order() {
+        let bhv = "Behavior = BHV_Waypoint\n{\n name = w\n speed = 2\n points = 0,100\n \
+                   condition = DEPLOY = true\n updates = WUP\n}\n";
+        let mut h = Helm::new(cfg(), parse_bhv(bhv, "t").unwrap()).unwrap();
+        let o = h.tick(0.0, &[]);
+        let regs = text(&var(&o, "IVPHELM_REGISTER"));
+        assert_eq!(
+            &regs[..6],
+            [
+                "DB_CLIENTS",
+                "MOOS_MANUAL_OVERIDE",
+                "MOOS_MANUAL_OVERRIDE",
+                "RESTART_HELM",
+                "IVPHELM_REJOURNAL",
+                "BHV_ABLE_FILTER"
+            ]
+        );
+        for v in ["DEPLOY", "WUP", "IVPHELM_STATE", "NAV_X"] {
+            assert!(regs.contains(&v.to_string()), "{v}: {regs:?}");
+        }
+        let mut m = drive_mail(0.25);
+        m.push(Mail::new("DEPLOY", "true", 0.25));
+        h.tick(0.25, &m);
+        // The first decision registers the behaviours' variables again (the
+        // reference's first `getNewInfoVars`), in behaviour-set order.
+        let o = h.tick(1.0, &[]);
+        assert_eq!(
+            text(&var(&o, "IVPHELM_REGISTER")),
+            ["DEPLOY", "NAV_X", "NAV_Y", "NAV_SPEED", "WUP"]
+        );
+        // An update bringing a new condition variable registers it once.
+        let o = h.tick(1.25, &[Mail::new("WUP", "condition = GO = true", 1.2)]);
+        assert_eq!(text(&var(&o, "IVPHELM_REGISTER")), ["GO"]);
+        let o = h.tick(1.5, &[]);
+        assert!(var(&o, "IVPHELM_REGISTER").is_empty());
+    }
+
+    /// A clock that advances 10 ms per reading, with a fixed CPU load.
+    struct StepClock(f64);
+
+    impl TickClock for StepClock {
+        fn seconds(&mut self) -> f64 {
+            self.0 += 0.01;
+            self.0
+        }
+        fn cpu_load(&mut self) -> f64 {
+            12.5
+        }
+    }
+
+    #[test]
+    fn timed_ticks_report_the_callers_clock() {
+        let mut h = Helm::new(cfg(), parse_bhv(WPT, "t").unwrap()).unwrap();
+        let mut clock = StepClock(0.0);
+        h.tick_timed(0.0, &drive_mail(0.0), &mut clock);
+        let o = h.tick_timed(1.0, &nav(0.9), &mut clock);
+        assert_eq!(var(&o, "IVPHELM_CPU"), [&Value::Double(12.5)]);
+        assert_eq!(o.posts[0].var, "IVPHELM_CPU", "first post of the iteration");
+        // One behaviour: create = its 10 ms + the reading before it; solve 10 ms.
+        let create = match var(&o, "IVPHELM_CREATE_CPU")[..] {
+            [Value::Double(c)] => *c,
+            ref other => panic!("{other:?}"),
+        };
+        assert!((create - 0.03).abs() < 1e-9, "{create}");
+        let summ = text(&var(&o, "IVPHELM_SUMMARY"));
+        assert!(summ[0].contains("create_time=0.03,"), "{summ:?}");
+        assert!(summ[0].contains("solve_time=0.01,"), "{summ:?}");
+        assert!(summ[0].contains("w$1.00$100.00000$"), "{summ:?}");
+        // The decision does not depend on the clock.
+        let mut plain = Helm::new(cfg(), parse_bhv(WPT, "t").unwrap()).unwrap();
+        plain.tick(0.0, &drive_mail(0.0));
+        assert_eq!(plain.tick(1.0, &nav(0.9)).decision, o.decision);
     }
 }

@@ -14,12 +14,15 @@ pub mod config;
 pub mod engine;
 pub mod ledger;
 pub mod posts;
+pub mod register;
 pub mod replay;
+pub mod timing;
 
 pub use config::HelmConfig;
 pub use engine::{desired_var, Helm};
 pub use ledger::{ContactLedger, ContactRecord};
 pub use posts::{LifeEvent, LifeKind, Post};
+pub use timing::{NoClock, TickClock};
 
 use crate::behaviors::RunState;
 use crate::logic::Value;
@@ -139,6 +142,11 @@ pub struct Output {
     pub reports: Vec<BehaviorReport>,
     /// Iteration number if this tick decided.
     pub iteration: Option<u64>,
+    /// A behaviour stalled the iteration for this many seconds (BHV_TestFailure
+    /// `burn`/`hang`, §8.22): the caller should hold the helm's next tick back.
+    pub stall: Option<f64>,
+    /// The helm aborted (BHV_TestFailure `crash`): it posts nothing from now on.
+    pub aborted: bool,
 }
 
 /// Errors building a helm.

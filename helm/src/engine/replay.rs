@@ -14,10 +14,16 @@
 //! `t < s_n − 4 ms` are fed before ticking at s_n; the reference posts of that call are
 //! the OUT events in `[s_n, s_{n+1})`. The [`ReplayReport`] gives match rates for the
 //! event sequences (IVPHELM_STATE changes, IVPHELM_ALLSTOP, WPT_INDEX, WPT_STAT,
-//! endflag variables, IVPHELM_LIFE_EVENT without `time=`), each element matched when
-//! the same value occurs within one call of the reference's, and the share of the
-//! reference's deciding calls whose DESIRED_HEADING (±1°, wrapping) and DESIRED_SPEED
-//! (±0.01 m/s) we reproduce.
+//! endflag variables, IVPHELM_LIFE_EVENT without `time=`, and the others of
+//! [`compared_vars`]), each element matched when the same value occurs within one call
+//! of the reference's, and the share of the reference's deciding calls whose
+//! DESIRED_HEADING (±1°, wrapping) and DESIRED_SPEED (±0.01 m/s) we reproduce.
+//!
+//! "The same value" is exact, except: numbers in BHV_IPF and WPT_EFF_* that the
+//! reference computes from NAV values and times the trace keeps to 5 decimals may
+//! differ by 1.5 units of their last printed digit; IVPHELM_SUMMARY times are absolute
+//! in the reference (shifted by the header's `# time origin:`), and its CPU-time fields
+//! (which a replay cannot measure) are left out of the comparison.
 
 use std::collections::BTreeSet;
 use std::fmt;
@@ -382,6 +388,7 @@ fn match_seq(
     var: &str,
     reference: &[(usize, String)],
     ours: &[(usize, String)],
+    same: &dyn Fn(&str, &str) -> bool,
     mism: &mut Vec<String>,
 ) -> EventMatch {
     let mut used = vec![false; ours.len()];
@@ -399,7 +406,7 @@ fn match_seq(
             if *cj > ci + 1 {
                 break;
             }
-            if w == v {
+            if same(v, w) {
                 found = Some(j);
                 break;
             }
@@ -432,6 +439,141 @@ fn match_seq(
     }
 }
 
+/// The MOOS time of trace time 0, from the header line
+/// `# time origin: t = MOOS time - LOGSTART (<origin>, ...`.
+pub fn time_origin(text: &str) -> Option<f64> {
+    let line = text
+        .lines()
+        .take_while(|l| l.starts_with('#'))
+        .find_map(|l| l.strip_prefix("# time origin:"))?;
+    let inner = line.split_once('(')?.1;
+    let num: String = inner
+        .chars()
+        .take_while(|c| c.is_ascii_digit() || *c == '.' || *c == '-')
+        .collect();
+    num.parse().ok()
+}
+
+/// Whether our post `o` reproduces the reference's `r` of variable `var`. Most
+/// variables must match exactly. Numbers the reference computes from NAV values or
+/// times that the trace keeps to 5 decimals only (BHV_IPF pieces, WPT_EFF_* ratios) may
+/// differ in their last printed digit; IVPHELM_SUMMARY times are absolute in the
+/// reference (`time_origin` + ours) and printed with 2 decimals.
+fn post_matches(var: &str, r: &str, o: &str, time_origin: f64) -> bool {
+    if r == o {
+        return true;
+    }
+    match var {
+        "BHV_IPF" => tokens_close(r, o),
+        v if v.starts_with("WPT_EFF_") => tokens_close(r, o),
+        "IVPHELM_SUMMARY" => summary_close(r, o, time_origin),
+        _ => false,
+    }
+}
+
+/// Splits `s` into tokens at the separators of helm reports (`,:;$=`), keeping them.
+fn report_tokens(s: &str) -> Vec<&str> {
+    let mut out = Vec::new();
+    let mut start = 0;
+    for (i, c) in s.char_indices() {
+        if matches!(c, ',' | ':' | ';' | '$' | '=') {
+            if start < i {
+                out.push(&s[start..i]);
+            }
+            out.push(&s[i..i + 1]);
+            start = i + 1;
+        }
+    }
+    if start < s.len() {
+        out.push(&s[start..]);
+    }
+    out
+}
+
+/// Decimal places of a number as printed.
+fn decimals(s: &str) -> i32 {
+    s.split_once('.').map_or(0, |(_, f)| f.len() as i32)
+}
+
+/// Token by token equal, except that decimal numbers may differ by up to 1.5 units of
+/// their last printed place.
+fn tokens_close(r: &str, o: &str) -> bool {
+    let (a, b) = (report_tokens(r), report_tokens(o));
+    a.len() == b.len()
+        && a.iter().zip(&b).all(|(x, y)| {
+            if x == y {
+                return true;
+            }
+            if !x.contains('.') && !y.contains('.') {
+                return false;
+            }
+            match (x.parse::<f64>(), y.parse::<f64>()) {
+                (Ok(p), Ok(q)) => {
+                    let tol = 1.5 * 10f64.powi(-decimals(x).max(decimals(y)));
+                    (p - q).abs() <= tol
+                }
+                _ => false,
+            }
+        })
+}
+
+/// The IVPHELM_SUMMARY fields that report measured CPU time, which a replay cannot
+/// reproduce (the replay's helm measures nothing, so they stay 0.00).
+const TIMING_FIELDS: &[&str] = &[
+    "solve_time=",
+    "create_time=",
+    "max_create_time=",
+    "max_solve_time=",
+    "max_loop_time=",
+    "loop_time=",
+];
+
+/// IVPHELM_SUMMARY: equal field by field, with `utc_time` and the entry times of the
+/// behaviour lists shifted by `origin` and compared within 0.011 s (2 decimals). The
+/// timing fields and the CPU time of active behaviours are not compared.
+fn summary_close<'a>(r: &'a str, o: &'a str, origin: f64) -> bool {
+    let time_ok = |x: &str, y: &str| match (x.parse::<f64>(), y.parse::<f64>()) {
+        (Ok(p), Ok(q)) => (p - (q + origin)).abs() <= 0.011,
+        _ => false,
+    };
+    let fields = |s: &'a str| -> Vec<&'a str> {
+        s.split(',')
+            .filter(|f| !TIMING_FIELDS.iter().any(|t| f.starts_with(t)))
+            .collect()
+    };
+    let (fa, fb) = (fields(r), fields(o));
+    fa.len() == fb.len()
+        && fa.iter().zip(&fb).all(|(x, y)| {
+            if x == y {
+                return true;
+            }
+            let (Some((kx, vx)), Some((ky, vy))) = (x.split_once('='), y.split_once('=')) else {
+                return false;
+            };
+            if kx != ky {
+                return false;
+            }
+            if kx == "utc_time" {
+                return time_ok(vx, vy);
+            }
+            if !kx.ends_with("_bhvs") {
+                return false;
+            }
+            let (ea, eb): (Vec<&str>, Vec<&str>) =
+                (vx.split(':').collect(), vy.split(':').collect());
+            ea.len() == eb.len()
+                && ea.iter().zip(&eb).all(|(p, q)| {
+                    let (pa, pb): (Vec<&str>, Vec<&str>) =
+                        (p.split('$').collect(), q.split('$').collect());
+                    pa.len() == pb.len()
+                        && pa.iter().zip(&pb).enumerate().all(|(i, (u, w))| {
+                            // 1: time entered; 4 (active entries): CPU time.
+                            u == w || (i == 1 && time_ok(u, w)) || (i == 4 && kx == "active_bhvs")
+                        })
+                })
+        })
+}
+
 /// Variables posted only from inside an `Iterate()` call (never at startup).
 const ITERATE_VARS: &[&str] = &[
     "PHELMIVP_STATUS",
@@ -454,11 +596,15 @@ fn unlogged_first_call(events: &[TraceEvent], first_open: Option<usize>) -> Opti
 
 /// Replays a parsed trace through `helm`. `event_vars` are the variables whose post
 /// sequences are compared (besides IVPHELM_STATE changes and IVPHELM_LIFE_EVENT).
+///
+/// `time_origin` is the MOOS time of trace time 0 (see [`time_origin`]): the reference's
+/// IVPHELM_SUMMARY reports absolute times, ours the trace's.
 pub fn replay_events(
     helm: &mut Helm,
     events: &[TraceEvent],
     late: &[(String, f64)],
     event_vars: &[String],
+    time_origin: f64,
 ) -> ReplayReport {
     let opens: Vec<usize> = events
         .iter()
@@ -642,9 +788,10 @@ pub fn replay_events(
     }
     let mut mism = Vec::new();
     for (k, var) in seq_vars.iter().enumerate() {
+        let same = |r: &str, o: &str| post_matches(var, r, o, time_origin);
         report
             .events
-            .push(match_seq(var, &refs[k], &ours[k], &mut mism));
+            .push(match_seq(var, &refs[k], &ours[k], &same, &mut mism));
     }
     report.mismatches.extend(mism);
     report
@@ -662,8 +809,11 @@ pub fn endflag_vars(mission: &MissionSpec) -> Vec<String> {
 }
 
 /// The variables whose post sequences a trace replay compares: WPT_INDEX, WPT_STAT,
-/// IVPHELM_BHV_ACTIVE, BHV_WARNING, BHV_ERROR, IVPHELM_LEDGER_SUMMARY, then the endflag variables, then every
-/// other variable the mission writes (flags of all kinds, mode variables, initialize).
+/// IVPHELM_BHV_ACTIVE, BHV_WARNING, BHV_ERROR, IVPHELM_LEDGER_SUMMARY, IVPHELM_REGISTER,
+/// BHV_IPF, the WPT_EFF_* reports, IVPHELM_TOTAL_PCS_FORMED/CACHED, IVPHELM_SUMMARY
+/// (some with tolerances, see the module doc), then the endflag variables, then
+/// every other variable the mission writes (flags of all kinds, mode variables,
+/// initialize).
 pub fn compared_vars(mission: &MissionSpec) -> Vec<String> {
     let mut v: Vec<String> = [
         "WPT_INDEX",
@@ -672,6 +822,17 @@ pub fn compared_vars(mission: &MissionSpec) -> Vec<String> {
         "BHV_WARNING",
         "BHV_ERROR",
         "IVPHELM_LEDGER_SUMMARY",
+        "IVPHELM_REGISTER",
+        "BHV_IPF",
+        "WPT_EFF_SUMM_LEG",
+        "WPT_EFF_SUMM_ALL",
+        "WPT_EFF_DIST_ALL",
+        "WPT_EFF_TIME_ALL",
+        "WPT_EFF_DIST_LEG",
+        "WPT_EFF_TIME_LEG",
+        "IVPHELM_TOTAL_PCS_FORMED",
+        "IVPHELM_TOTAL_PCS_CACHED",
+        "IVPHELM_SUMMARY",
     ]
     .iter()
     .map(|s| s.to_string())
@@ -714,7 +875,8 @@ pub fn replay_trace(trace: &Path, moos: &Path) -> Result<ReplayReport, Error> {
     let mut helm = Helm::new(cfg, mission)?;
     let (events, _) = parse_trace(&text);
     let late = late_events(&text);
-    Ok(replay_events(&mut helm, &events, &late, &vars))
+    let origin = time_origin(&text).unwrap_or(0.0);
+    Ok(replay_events(&mut helm, &events, &late, &vars, origin))
 }
 
 /// The `.moos` file a trace was made from, located beside the traces: the header line

@@ -7,6 +7,7 @@
 //!   for fast neighbourhood lookups and upper bounds.
 
 mod domain;
+pub mod encode;
 mod function;
 mod grid;
 mod piece;

@@ -81,7 +81,8 @@ pub fn config(ownship: &str) -> HelmConfig {
 
 /// Runs mission `bhv` for `ownship` with `script` for `end` seconds; returns the
 /// outputs and checks them against `<golden>.expected`, leaving out VIEW_* posts, the
-/// summaries, repeated IVPHELM_STATE values and the variables in `skip`.
+/// summaries, the serialised functions (BHV_IPF), the CPU and piece counts, repeated
+/// IVPHELM_STATE values and the variables in `skip`.
 pub fn run(
     ownship: &str,
     bhv: &str,
@@ -112,6 +113,9 @@ pub fn run(
             if p.var.starts_with("VIEW_")
                 || p.var == "IVPHELM_SUMMARY"
                 || p.var == "IVPHELM_LEDGER_SUMMARY"
+                || p.var == "BHV_IPF"
+                || p.var.ends_with("_CPU")
+                || p.var.starts_with("IVPHELM_TOTAL_PCS_")
                 || skip.contains(&p.var.as_str())
             {
                 continue;
