@@ -260,6 +260,9 @@ pub enum CliError {
     /// The helm (replay).
     #[error(transparent)]
     Helm(#[from] backseat_helm::engine::Error),
+    /// `check`: the mission does not parse, or the helm would refuse it.
+    #[error(transparent)]
+    Check(#[from] backseat_helm::mission::CheckError),
 }
 
 /// An error and its causes on one line, `outer: cause: root`, leaving out a cause whose
@@ -466,38 +469,8 @@ fn run_check(args: CheckArgs) -> Result<(), CliError> {
         .map(|e| e.to_string_lossy().to_ascii_lowercase())
         .unwrap_or_default();
     match ext.as_str() {
-        "bhv" => {
-            let s = backseat_helm::mission::check_bhv_file(&args.file)?;
-            print!("{s}");
-        }
-        "moos" => {
-            let m = backseat_helm::mission::parse_moos_file(&args.file)?;
-            println!("community: {}", m.community().unwrap_or("(none)"));
-            for b in &m.blocks {
-                println!(
-                    "  line {:>4}  ProcessConfig = {} ({} parameters)",
-                    b.line,
-                    b.name,
-                    b.params.len()
-                );
-            }
-            // The helm's behaviour files, beside the .moos as pHelmIvP reads them.
-            let dir = args.file.parent().unwrap_or(std::path::Path::new("."));
-            for b in m
-                .blocks
-                .iter()
-                .filter(|b| b.name.eq_ignore_ascii_case("pHelmIvP"))
-            {
-                for f in b.values("behaviors") {
-                    if f.contains("$(") || f.contains("%(") {
-                        println!("  {f}: not checked (nsplug macros; run `backseat nsplug` first)");
-                        continue;
-                    }
-                    let s = backseat_helm::mission::check_bhv_file(&dir.join(f.trim()))?;
-                    print!("{s}");
-                }
-            }
-        }
+        // Every behaviour instantiated, as the helm does at start (helm::mission::check).
+        "bhv" | "moos" => print!("{}", backseat_helm::mission::check_file(&args.file)?),
         "toml" => {
             let cfg = RawConfig::load(&args.file)?.validate()?;
             println!("{cfg:?}");

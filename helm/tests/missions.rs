@@ -111,6 +111,47 @@ fn strict_in(dir: &Path) -> Options {
 
 // ---------------------------------------------------------------- shared fixtures
 
+/// `backseat check` instantiates every behaviour, as the helm does at start: the
+/// reference missions pass it, and a misspelt parameter in one of them is reported at
+/// its own line and column.
+#[test]
+fn fixture_missions_pass_check() {
+    let Some(dir) = shared_missions() else { return };
+    for m in [
+        "s1_alpha/alpha.moos",
+        "s3_charlie/charlie.moos",
+        "s4_delta/delta.moos",
+        "s5_echo/echo.moos",
+    ] {
+        let r = backseat_helm::mission::check_file(&dir.join(m));
+        let r = r.unwrap_or_else(|e| panic!("{m}: {e}"));
+        assert!(!r.missions.is_empty(), "{m}");
+    }
+    let text = std::fs::read_to_string(dir.join("s1_alpha/alpha.bhv")).unwrap();
+    let (line, l) = text
+        .lines()
+        .enumerate()
+        .find(|(_, l)| l.trim_start().starts_with("capture_radius"))
+        .expect("s1_alpha sets capture_radius");
+    let col = l.len() - l.trim_start().len() + 1;
+    let bad = text.replacen("capture_radius", "capture_radiuz", 1);
+    let cfg = backseat_helm::engine::HelmConfig::from_params(
+        "alpha",
+        &[
+            ("domain".into(), "course:0:359:360".into()),
+            ("domain".into(), "speed:0:4:41".into()),
+        ],
+    );
+    match backseat_helm::mission::check::check_bhv(&bad, "alpha.bhv", &cfg) {
+        Err(backseat_helm::mission::CheckError::Refused(e)) => {
+            assert_eq!(e.len(), 1, "{e:?}");
+            assert_eq!((e[0].line, e[0].col), (line + 1, col));
+            assert!(e[0].to_string().contains("capture_radiuz"));
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
 #[test]
 fn fixture_s1_alpha() {
     let Some(dir) = shared_missions() else { return };

@@ -58,6 +58,8 @@ pub struct Param {
     pub line: usize,
     /// Column of the value.
     pub col: usize,
+    /// Column of the parameter name.
+    pub name_col: usize,
 }
 
 /// `duration` (§5.4).
@@ -418,6 +420,8 @@ pub struct BehaviorSpec {
     pub kind: String,
     /// Line of the `Behavior =` declaration.
     pub line: usize,
+    /// Column of the type in that line.
+    pub kind_col: usize,
     /// Every parameter line in file order (including generic ones, `templating` and
     /// `max_spawnings`).
     pub params: Vec<Param>,
@@ -782,6 +786,7 @@ impl<'a> Parser<'a> {
             value: value.to_string(),
             line,
             col: vcol,
+            name_col: col + text.chars().take_while(|c| c.is_whitespace()).count(),
         });
         match bare.as_str() {
             "templating" => {
@@ -930,9 +935,14 @@ impl<'a> Parser<'a> {
                         kind,
                     ));
                 }
+                let raw = &text[eq + 1..];
+                let kind_col = col
+                    + text[..eq + 1].chars().count()
+                    + raw[..raw.len() - raw.trim_start().len()].chars().count();
                 self.spec.behaviors.push(BehaviorSpec {
                     kind: kind.to_string(),
                     line,
+                    kind_col,
                     params: Vec::new(),
                     generic: GenericParams::default(),
                     templating: Templating::Disallow,

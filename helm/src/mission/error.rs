@@ -69,6 +69,10 @@ pub enum ErrorKind {
     /// A file could not be read.
     #[error("cannot read file: {0}")]
     Io(String),
+    /// The file parses, but the helm would refuse this line at start (`backseat check`
+    /// instantiating the behaviours, [`check`](super::check)).
+    #[error("{0}")]
+    Refused(String),
 }
 
 /// A mission-file error with its location.

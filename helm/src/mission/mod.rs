@@ -5,6 +5,7 @@
 //! functions that read files.
 
 pub mod bhv;
+pub mod check;
 pub mod error;
 pub mod moos_file;
 pub mod nsplug;
@@ -12,6 +13,7 @@ pub mod nsplug;
 pub use bhv::{
     parse_bhv, parse_bhv_file, BehaviorSpec, GenericParams, InitVar, MissionSpec, Param, Templating,
 };
+pub use check::{check_file, CheckError, CheckReport};
 pub use error::{Error, ErrorKind};
 pub use moos_file::{parse_moos, parse_moos_file, MoosFile, MoosParam, ProcessConfig};
 
