@@ -757,17 +757,31 @@ mod tests {
         run_check(CheckArgs { file: out }).unwrap();
         // A helm block's behaviour file is checked too, relative to the .moos.
         let moos = d.join("m.moos");
+        let helm = |files: &str| {
+            format!("ProcessConfig = pHelmIvP\n{{\n domain = course:0:359:360\n{files}}}\n")
+        };
+        std::fs::write(&moos, helm(" behaviors = t.bhv\n")).unwrap();
+        run_check(CheckArgs { file: moos.clone() }).unwrap();
+        // The helm would refuse a block without a domain.
         std::fs::write(
             &moos,
             "ProcessConfig = pHelmIvP\n{\n behaviors = t.bhv\n}\n",
         )
         .unwrap();
-        run_check(CheckArgs { file: moos.clone() }).unwrap();
+        let e = run_check(CheckArgs { file: moos.clone() }).unwrap_err();
+        assert!(error_report(&e).contains("domain"), "{e}");
+        // Every behaviour is instantiated: a misspelt parameter is refused at its line.
         std::fs::write(
-            &moos,
-            "ProcessConfig = pHelmIvP\n{\n behaviors = gone.bhv\n}\n",
+            d.join("typo.bhv"),
+            "Behavior = BHV_Waypoint\n{\n name = w\n capture_radiuz = 5\n}\n",
         )
         .unwrap();
+        let e = run_check(CheckArgs {
+            file: d.join("typo.bhv"),
+        })
+        .unwrap_err();
+        assert!(error_report(&e).contains("typo.bhv:4:2: "), "{e}");
+        std::fs::write(&moos, helm(" behaviors = gone.bhv\n")).unwrap();
         let e = run_check(CheckArgs { file: moos }).unwrap_err();
         assert!(error_report(&e).contains("gone.bhv"), "{e}");
         std::fs::remove_dir_all(&d).unwrap();

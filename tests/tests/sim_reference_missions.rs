@@ -43,8 +43,8 @@ fn s3_charlie_legacy_apps_and_dual_state() {
     let s = &run.summary;
     assert_eq!(s.vehicles[0].name, "charlie");
     let notes = s.notes.join("\n");
-    // Its uTimerScript uses random variables and resets, which the subset lacks.
-    assert!(notes.contains("uTimerScript"), "{notes}");
+    // Its uTimerScript (random variables, resets, time warp, gated by WIND_GUSTS) runs.
+    assert!(!notes.contains("uTimerScript"), "{notes}");
     assert!(notes.contains("not simulated: pMarineViewer"), "{notes}");
     let (x, y) = s.vehicles[0].position.unwrap();
     assert!(x > 10.0 && y < -20.0, "({x},{y})");

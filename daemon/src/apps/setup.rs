@@ -133,10 +133,18 @@ pub fn add_apps(
                 let a = HelmApp::new(app, connect(app)?, core, period);
                 v.add_app(Box::new(a), true, offset);
             }
-            "uTimerScript" => match TimerScriptApp::from_pairs(app, connect(app)?, period, &p) {
-                Ok(a) => v.add_app(Box::new(a), false, offset),
-                Err(e) => notes.push(format!("{vname}: {e}; uTimerScript not started")),
-            },
+            "uTimerScript" => {
+                // Its own random stream per vehicle and launch slot, from the run's seed.
+                let seed = opts.seed
+                    ^ (i as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+                    ^ vname
+                        .bytes()
+                        .fold(0u64, |h, b| h.wrapping_mul(31).wrapping_add(u64::from(b)));
+                match TimerScriptApp::from_pairs(app, vname, connect(app)?, period, &p, seed) {
+                    Ok(a) => v.add_app(Box::new(a), false, offset),
+                    Err(e) => notes.push(format!("{vname}: {e}; uTimerScript not started")),
+                }
+            }
             "MOOSDB" => {
                 let a = DbApp::new(bus.clone(), Duration::from_secs(1));
                 v.add_app(Box::new(a), false, offset);

@@ -523,6 +523,25 @@ impl Helm {
         }
         if !self.started {
             out.posts = self.startup(now);
+            // In the reference the MOOSDB's copies of the `initialize` posts arrive
+            // before the first Iterate, one AppTick after startup (s1_alpha trace:
+            // echoes at 6.691 s, first Iterate at 6.944 s), so an `initialize
+            // MOOS_MANUAL_OVERRIDE = false` has the helm in DRIVE from its first
+            // iteration (s5_echo). A caller that starts and first iterates in one tick
+            // gets those echoes here; the bus's own copies later change nothing.
+            let echoes: Vec<Mail> = out
+                .posts
+                .iter()
+                .filter(|p| p.src_aux == "HELM_VAR_INIT")
+                .map(|p| Mail {
+                    var: p.var.clone(),
+                    value: p.value.clone(),
+                    src: self.cfg.app_name.clone(),
+                    src_aux: p.src_aux.clone(),
+                    time: now,
+                })
+                .collect();
+            self.on_new_mail(now, &echoes, &mut out.posts);
         }
         self.on_new_mail(now, mail, &mut out.posts);
         self.post_start_msgs(&mut out.posts);
@@ -2116,5 +2135,16 @@ mod tests {
         let mut plain = Helm::new(cfg(), parse_bhv(WPT, "t").unwrap()).unwrap();
         plain.tick(0.0, &drive_mail(0.0));
         assert_eq!(plain.tick(1.0, &nav(0.9)).decision, o.decision);
+    }
+
+    #[test]
+    fn an_initialized_override_drives_from_the_first_iteration() {
+        let bhv = format!("initialize MOOS_MANUAL_OVERRIDE = false\n{WPT}");
+        let mut h = Helm::new(cfg(), parse_bhv(&bhv, "t").unwrap()).unwrap();
+        let o = h.tick(0.0, &nav(0.0));
+        assert_eq!(text(&var(&o, "MOOS_MANUAL_OVERRIDE")), ["false"]);
+        assert_eq!(o.state, HelmState::Drive);
+        assert_eq!(text(&var(&o, "IVPHELM_STATE")), ["DRIVE"]);
+        assert!(var(&o, "IVPHELM_ALLSTOP").is_empty(), "no ManualOverride");
     }
 }
