@@ -187,12 +187,7 @@ pub fn build(opts: &SimOptions) -> Result<(Runner, Summary), SimError> {
         macros: &opts.macros,
         bhv_files: &opts.bhv_files,
     };
-    let setup = AppSetup {
-        helm: &opts.helm,
-        seed: opts.seed,
-        start_epoch: opts.start_epoch,
-        simulate_vehicle: true,
-    };
+    let setup = AppSetup::mission_as_is(&opts.helm, opts.seed, opts.start_epoch);
     for spec in specs {
         let l = load_vehicle(&load, spec)?;
         if names.contains(&l.name) {
@@ -216,10 +211,9 @@ pub fn build(opts: &SimOptions) -> Result<(Runner, Summary), SimError> {
                 let w: Box<dyn std::io::Write + Send> =
                     Box::new(std::io::BufWriter::with_capacity(1 << 16, f));
                 summary.files.push(path.clone());
-                Some(
-                    AlogWriter::new(w, &fname, opts.start_epoch)
-                        .map_err(|source| SimError::Io { path, source })?,
-                )
+                let a = AlogWriter::new(w, &fname, opts.start_epoch)
+                    .map_err(|source| SimError::Io { path, source })?;
+                Some(Box::new(a) as Box<dyn crate::apps::logger::LogSink>)
             }
             None => None,
         };
