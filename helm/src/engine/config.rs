@@ -62,7 +62,8 @@ pub struct HelmConfig {
     pub node_skews: Vec<(String, f64)>,
     /// The helm's MOOS application name (`pHelmIvP`, or an Antler alias such as
     /// `pHelmIvP_Standby`): `IVPHELM_STATE` mail from another source is another helm's
-    /// heartbeat. Not a configuration line; the embedding sets it.
+    /// heartbeat. Not a configuration line: [`HelmConfig::from_process_config`] takes the
+    /// block's name.
     pub app_name: String,
     /// Config warnings (each makes the helm MALCONFIG).
     pub warnings: Vec<String>,
@@ -125,7 +126,13 @@ impl HelmConfig {
             .params_as_delivered()
             .map(|p| (p.key.clone(), p.value.clone()))
             .collect();
-        HelmConfig::from_params(ownship, &params)
+        let mut c = HelmConfig::from_params(ownship, &params);
+        // The process reads the block of its own name (a standby helm runs under an
+        // alias such as `pHelmIvP_Standby`): its own posts come back from that source.
+        if !pc.name.is_empty() {
+            c.app_name.clone_from(&pc.name);
+        }
+        c
     }
 
     fn warn(&mut self, msg: String) {
