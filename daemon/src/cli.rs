@@ -287,6 +287,9 @@ pub enum CliError {
     /// The helm (replay).
     #[error(transparent)]
     Helm(#[from] backseat_helm::engine::Error),
+    /// `check`: the mission does not parse, or the helm would refuse it.
+    #[error(transparent)]
+    Check(#[from] backseat_helm::mission::CheckError),
     /// The daemon.
     #[error(transparent)]
     Daemon(#[from] crate::service::daemon::DaemonError),
@@ -503,38 +506,8 @@ fn run_check(args: CheckArgs) -> Result<(), CliError> {
         .map(|e| e.to_string_lossy().to_ascii_lowercase())
         .unwrap_or_default();
     match ext.as_str() {
-        "bhv" => {
-            let s = backseat_helm::mission::check_bhv_file(&args.file)?;
-            print!("{s}");
-        }
-        "moos" => {
-            let m = backseat_helm::mission::parse_moos_file(&args.file)?;
-            println!("community: {}", m.community().unwrap_or("(none)"));
-            for b in &m.blocks {
-                println!(
-                    "  line {:>4}  ProcessConfig = {} ({} parameters)",
-                    b.line,
-                    b.name,
-                    b.params.len()
-                );
-            }
-            // The helm's behaviour files, beside the .moos as pHelmIvP reads them.
-            let dir = args.file.parent().unwrap_or(std::path::Path::new("."));
-            for b in m
-                .blocks
-                .iter()
-                .filter(|b| b.name.eq_ignore_ascii_case("pHelmIvP"))
-            {
-                for f in b.values("behaviors") {
-                    if f.contains("$(") || f.contains("%(") {
-                        println!("  {f}: not checked (nsplug macros; run `backseat nsplug` first)");
-                        continue;
-                    }
-                    let s = backseat_helm::mission::check_bhv_file(&dir.join(f.trim()))?;
-                    print!("{s}");
-                }
-            }
-        }
+        // Every behaviour instantiated, as the helm does at start (helm::mission::check).
+        "bhv" | "moos" => print!("{}", backseat_helm::mission::check_file(&args.file)?),
         "toml" => {
             let file = ConfigFile::load(&args.file)?;
             let cfg = file.validate()?;
@@ -972,17 +945,31 @@ mod tests {
         run_check(CheckArgs { file: out }).unwrap();
         // A helm block's behaviour file is checked too, relative to the .moos.
         let moos = d.join("m.moos");
+        let helm = |files: &str| {
+            format!("ProcessConfig = pHelmIvP\n{{\n domain = course:0:359:360\n{files}}}\n")
+        };
+        std::fs::write(&moos, helm(" behaviors = t.bhv\n")).unwrap();
+        run_check(CheckArgs { file: moos.clone() }).unwrap();
+        // The helm would refuse a block without a domain.
         std::fs::write(
             &moos,
             "ProcessConfig = pHelmIvP\n{\n behaviors = t.bhv\n}\n",
         )
         .unwrap();
-        run_check(CheckArgs { file: moos.clone() }).unwrap();
+        let e = run_check(CheckArgs { file: moos.clone() }).unwrap_err();
+        assert!(error_report(&e).contains("domain"), "{e}");
+        // Every behaviour is instantiated: a misspelt parameter is refused at its line.
         std::fs::write(
-            &moos,
-            "ProcessConfig = pHelmIvP\n{\n behaviors = gone.bhv\n}\n",
+            d.join("typo.bhv"),
+            "Behavior = BHV_Waypoint\n{\n name = w\n capture_radiuz = 5\n}\n",
         )
         .unwrap();
+        let e = run_check(CheckArgs {
+            file: d.join("typo.bhv"),
+        })
+        .unwrap_err();
+        assert!(error_report(&e).contains("typo.bhv:4:2: "), "{e}");
+        std::fs::write(&moos, helm(" behaviors = gone.bhv\n")).unwrap();
         let e = run_check(CheckArgs { file: moos }).unwrap_err();
         assert!(error_report(&e).contains("gone.bhv"), "{e}");
         std::fs::remove_dir_all(&d).unwrap();

@@ -15,7 +15,9 @@ and prints every RawCommand and NodeStatus it decodes from other nodes:
   RawCommand src=<n> cmd=<a,b,...>
   NodeStatus src=<n> uptime=<s> health=<h> mode=<m>
 
-then "END". Lines are flushed as they are printed.
+then "END". Lines are flushed as they are printed. It ends early, once it has heard both
+a RawCommand and a NodeStatus from another node (SECONDS is the longest it waits: an
+emulated VM on a loaded machine may process only a few frames a second).
 """
 
 import sys
@@ -31,12 +33,16 @@ def main():
         kwargs.update(baudrate=115200, bitrate=1000000)
     node = dronecan.make_node(iface, **kwargs)
 
+    heard = set()
+
     def on_raw(e):
         cmd = ",".join(str(int(x)) for x in e.message.cmd)
         print("RawCommand src=%d cmd=%s" % (e.transfer.source_node_id, cmd), flush=True)
+        heard.add("raw")
 
     def on_status(e):
         m = e.message
+        heard.add("status")
         print(
             "NodeStatus src=%d uptime=%d health=%d mode=%d"
             % (e.transfer.source_node_id, m.uptime_sec, m.health, m.mode),
@@ -60,8 +66,14 @@ def main():
 
     node.periodic(0.05, send_status)
     print("READY", flush=True)
+    import time
+
+    end = time.monotonic() + seconds
     try:
-        node.spin(timeout=seconds)
+        while time.monotonic() < end and heard != {"raw", "status"}:
+            node.spin(timeout=0.2)
+        # A little longer, so the other side also hears our esc.Status.
+        node.spin(timeout=1.0)
     finally:
         node.close()
     print("END", flush=True)

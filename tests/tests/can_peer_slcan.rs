@@ -49,7 +49,7 @@ async fn pydronecan_over_slcan_ptys_and_an_unplugged_adapter() {
     let peer_tty = dir.join("peer");
     let ours_tty = dir.join("ours");
     let (peer_guard, peer_adapter) = adapter(&peer_tty, &bus, stop.clone());
-    let Some(peer) = esc_peer(&format!("slcan:{}", peer_tty.display()), 30, 1, 6.0) else {
+    let Some(peer) = esc_peer(&format!("slcan:{}", peer_tty.display()), 30, 1, 30.0) else {
         return;
     };
     let (ours_guard, ours_adapter) = adapter(&ours_tty, &bus, stop.clone());

@@ -188,7 +188,7 @@ async fn vm_pydronecan_on_vcan0() {
     if !in_vm() {
         return;
     }
-    let Some(peer) = esc_peer("vcan0", 30, 1, 5.0) else {
+    let Some(peer) = esc_peer("vcan0", 30, 1, 30.0) else {
         return;
     };
     let mut h = Harness::start(&driver("socketcan:vcan0", &[0, 1]), "escs");
@@ -323,8 +323,9 @@ async fn vm_kernel_slcan_reads_our_twin() {
             |r| matches!(r, Reading::Thruster(t) if t.index == 1 && t.rpm == Some(-750.0)),
         )
         .await;
+    // esc.Status carries float16: 14.8 V arrives as 14.796875.
     assert!(
-        matches!(&r, Reading::Thruster(t) if t.voltage_v == Some(14.8)),
+        matches!(&r, Reading::Thruster(t) if t.voltage_v.is_some_and(|v| (v - 14.8).abs() < 0.01)),
         "{r:?}"
     );
     let v = vehicle.0.lock().unwrap().clone();
@@ -340,5 +341,7 @@ async fn vm_kernel_slcan_reads_our_twin() {
     escs.await.unwrap();
     drop(guard);
     println!("SLCAN adapter twin under the kernel's slcan: {stats:?}");
-    assert!(stats.to_bus > 10 && stats.to_host > 10, "{stats:?}");
+    // Frames went both ways through the kernel's slcan (the commanded thrust reaching
+    // the twin ESCs above is the proof; how many depends on the machine's load).
+    assert!(stats.to_bus > 0 && stats.to_host > 0, "{stats:?}");
 }

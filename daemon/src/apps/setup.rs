@@ -238,8 +238,16 @@ pub fn add_apps(
                     .map_err(err)?;
             }
             "uTimerScript" => {
+                // Its own random stream per vehicle and launch slot, from the run's seed
+                // (a restarted instance draws the same stream again).
+                let seed = opts.seed
+                    ^ (i as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+                    ^ vname
+                        .bytes()
+                        .fold(0u64, |h, b| h.wrapping_mul(31).wrapping_add(u64::from(b)));
+                let community = vname.to_string();
                 let first = connect(&bus, &name).map_err(err)?;
-                match TimerScriptApp::from_pairs(&name, first, period, &p) {
+                match TimerScriptApp::from_pairs(&name, &community, first, period, &p, seed) {
                     Ok(built) => {
                         // The first instance is the one just checked; a restart builds anew.
                         let mut built = Some(built);
@@ -248,7 +256,7 @@ pub fn add_apps(
                                 return Ok(Box::new(a));
                             }
                             let c = connect(&bus, &name)?;
-                            TimerScriptApp::from_pairs(&name, c, period, &p)
+                            TimerScriptApp::from_pairs(&name, &community, c, period, &p, seed)
                                 .map(|a| Box::new(a) as Box<dyn App>)
                                 .map_err(|e| e.to_string())
                         };
