@@ -179,12 +179,19 @@ impl DriverIo {
         *self.shutdown.borrow()
     }
 
-    /// Resolves when shutdown is signalled (or the daemon side is gone).
+    /// Resolves when shutdown is signalled (or the daemon side is gone). Inside a
+    /// `select!` that also uses other fields of the [`DriverIo`], call
+    /// [`shutdown_signalled`] on `&mut io.shutdown` instead.
     pub async fn shutdown_signalled(&mut self) {
-        while !*self.shutdown.borrow() {
-            if self.shutdown.changed().await.is_err() {
-                return;
-            }
+        shutdown_signalled(&mut self.shutdown).await
+    }
+}
+
+/// Resolves when `rx` says shutdown (or its sender is gone).
+pub async fn shutdown_signalled(rx: &mut watch::Receiver<bool>) {
+    while !*rx.borrow() {
+        if rx.changed().await.is_err() {
+            return;
         }
     }
 }
@@ -256,6 +263,18 @@ impl From<Closed> for DriverError {
     }
 }
 
+/// Which setpoints a driver turns into commands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Accepts {
+    /// None: a sensor (GPS, compass).
+    Nothing,
+    /// [`Setpoint::Thrust`]: the driver drives thrusters itself (ESCs, a front seat taking
+    /// per-thruster commands such as the Heron's `$PYDIR`).
+    Thrust,
+    /// [`Setpoint::Course`]: the vehicle runs its own loops (an autopilot, most front seats).
+    Course,
+}
+
 /// A driver's running task.
 pub type DriverTask = Pin<Box<dyn Future<Output = Result<(), DriverError>> + Send>>;
 
@@ -266,6 +285,10 @@ pub trait Driver: Send + Sync {
     fn kind(&self) -> &'static str;
     /// A one-line description of the link (`serial:/dev/ttyUSB0:4800`).
     fn describe(&self) -> String;
+    /// Which setpoints it takes. The platform adapter gives every driver that accepts
+    /// something the matching form of the current command ([`Setpoint::Stop`] whenever the
+    /// back seat may not command).
+    fn accepts(&self) -> Accepts;
     /// Start the driver.
     fn start(&self, io: DriverIo) -> DriverTask;
 }
