@@ -12,22 +12,24 @@
 #   2. turns on the test-only fault hook in /etc/backseat/vehicle.toml and checks the
 #      file with `backseat check` as the backseat user;
 #   3. adds a drop-in that brings vcan1 down and up with `ExecStartPre=+` (full
-#      privileges), sends a CAN frame on vcan0 from the unit's own sandbox and checks
-#      that the sandbox cannot reconfigure an interface (INSTALL.md, "CAN interfaces");
+#      privileges), sends a CAN frame on vcan0 from the unit's own sandbox, checks that
+#      the sandbox cannot reconfigure an interface (INSTALL.md, "CAN interfaces") and
+#      cannot open a serial device the unit does not allow (DevicePolicy=closed);
 #   4. `systemctl start`: active once READY=1 arrived, with a status line, as the
 #      backseat user with no capabilities, WATCHDOG=1 arriving, the frame on vcan0;
 #   5. pokes DEPLOY over MOOS and sees the mission run (NAV_X changes, the status line
 #      changes, the .alog under /var/log/backseat grows);
 #   6. stalls the helm (BACKSEAT_TEST_FAULT=helm_stall): WATCHDOG=1 stops, systemd
 #      logs the watchdog timeout and restarts the daemon (NRestarts 1, a new PID), which
-#      comes back undeployed;
+#      comes back undeployed, and may now open the serial device, through a
+#      `DeviceAllow=` drop-in added before (INSTALL.md, "Serial devices");
 #   7. reinstalls the package under the running daemon: it keeps running;
 #   8. `systemctl stop`: STOPPING=1, exit status 0, Result=success;
 #   9. purges the package: unit, binary, config, logs gone; the user stays.
 # systemd's debug log (systemd-analyze log-level debug) shows every sd_notify message
 # it receives, which is how READY=1, WATCHDOG=1 and STOPPING=1 are seen.
 # Exit 0 on success; on failure the unit's status and journal go to stderr.
-set -euo pipefail
+set -eEuo pipefail
 
 DEB=${1:?usage: service-test.sh PATH_TO_BACKSEAT_DEB}
 UNIT=backseat.service
@@ -42,7 +44,9 @@ diag() {
         echo "---- systemctl status"
         systemctl status --no-pager -l "$UNIT" || true
         echo "---- journal of $UNIT (last 120 lines)"
-        journalctl --no-pager -o short-monotonic -u "$UNIT" | tail -n 120 || true
+        journalctl --no-pager -o short-monotonic -u "$UNIT" |
+            grep -vE 'Bind-mounting|namespace mount|Followed source symlinks|Successfully mounted' |
+            tail -n 120 || true
     } >&2
 }
 fail() {
@@ -111,24 +115,35 @@ systemd-analyze verify --man=no --generators=no "$UNIT" 2>"$WORK/verify.err" ||
 [ ! -s "$WORK/verify.err" ] || fail "systemd-analyze verify: $(cat "$WORK/verify.err")"
 
 step "2. the fault hook on in $CONF, checked as the backseat user"
-if grep -qE '^[[:space:]]*#?[[:space:]]*test_hooks[[:space:]]*=' "$CONF"; then
-    sed -i -E 's/^[[:space:]]*#?[[:space:]]*test_hooks[[:space:]]*=.*/test_hooks = true/' "$CONF"
-elif grep -qE '^\[faults\]' "$CONF"; then
-    sed -i -E 's/^\[faults\].*/&\ntest_hooks = true/' "$CONF"
+# As an operator would edit it: any test_hooks line out, `test_hooks = true` under the
+# [faults] header (added at the end if there is none).
+sed -i -E '/^[[:space:]]*test_hooks[[:space:]]*=/d' "$CONF"
+if grep -qE '^[[:space:]]*\[faults\]' "$CONF"; then
+    sed -i -E 's/^[[:space:]]*\[faults\].*/&\ntest_hooks = true/' "$CONF"
 else
     printf '\n[faults]\ntest_hooks = true\n' >>"$CONF"
 fi
 runuser -u backseat -- backseat check "$CONF" >"$WORK/check.log" 2>&1 ||
     { cat "$WORK/check.log" >&2; fail "backseat check $CONF failed"; }
 
-step "3. a drop-in: vcan1 set up by ExecStartPre=+, a CAN frame from the sandbox"
+step "3. a drop-in: vcan1 set up by ExecStartPre=+; from the sandbox a CAN frame and a tty"
+# The unit's sandbox, tried by ExecStartPost= lines (they run as the daemon does: same
+# user, no capabilities, same seccomp, namespaces and device policy): it sends a CAN
+# frame on vcan0, cannot reconfigure vcan1, and may open the serial device
+# /dev/backseat-test-tty (a symlink to the console's /dev/ttyS0, group dialout as udev
+# would make it) only once a drop-in allows it ($EXPECT_TTY: denied, then allowed).
+chgrp dialout /dev/ttyS0
+chmod 660 /dev/ttyS0
+ln -sfn ttyS0 /dev/backseat-test-tty
 mkdir -p "$DROPIN"
-cat >"$DROPIN/test-can.conf" <<'EOF'
+cat >"$DROPIN/test-sandbox.conf" <<'EOF'
 [Service]
+Environment=EXPECT_TTY=denied
 ExecStartPre=+/sbin/ip link set vcan1 down
 ExecStartPre=+/sbin/ip link set vcan1 up
 ExecStartPost=/usr/bin/cansend vcan0 5A1#BAC5EA7000000001
 ExecStartPost=/bin/sh -c 'if e=$(/sbin/ip link set vcan1 down 2>&1); then echo "the sandbox reconfigured vcan1" >&2; exit 1; fi; case $e in *"Operation not permitted"*) ;; *) echo "$e" >&2; exit 1 ;; esac'
+ExecStartPost=/bin/sh -c 'if e=$(dd if=/dev/backseat-test-tty count=0 iflag=nonblock 2>&1); then r=allowed; else case $e in *"Operation not permitted"*) r=denied ;; *) echo "$e" >&2; exit 1 ;; esac; fi; echo "serial device $r"; [ "$r" = "$EXPECT_TTY" ]'
 EOF
 systemctl daemon-reload
 # Debug logging of PID 1: every notification message the unit sends is logged.
@@ -156,6 +171,7 @@ grep -qE '^CapEff:[[:space:]]+0+$' "/proc/$pid1/status" ||
 wait_for 20 "WATCHDOG=1 from the helm loop" test -n "$(notified "$c0" WATCHDOG)"
 status0=$(prop StatusText)
 echo "   StatusText with the helm running: $status0"
+journal_since "$c0" | grep -q 'serial device denied' || fail "no serial device check at the first start"
 wait "$candump_pid" || fail "no CAN frame from the sandboxed ExecStartPost: $(cat "$WORK/can.log")"
 grep -q '5A1#BAC5EA7000000001' "$WORK/can.log" || fail "wrong CAN frame: $(cat "$WORK/can.log")"
 
@@ -181,6 +197,13 @@ printf '%s\n' "${wd[@]}" | awk -v wsec="$(prop WatchdogUSec)" '
 [ "$(prop NRestarts)" = 0 ] || fail "restarted before the stall (NRestarts $(prop NRestarts))"
 
 step "6. stall the helm: systemd's watchdog restarts the daemon"
+# The restarted daemon may open the serial device (INSTALL.md, "Serial devices").
+cat >"$DROPIN/serial-devices.conf" <<'EOF'
+[Service]
+DeviceAllow=/dev/backseat-test-tty r
+Environment=EXPECT_TTY=allowed
+EOF
+systemctl daemon-reload
 c1=$(cursor)
 t1=$SECONDS
 backseat poke "$MOOS" BACKSEAT_TEST_FAULT=helm_stall >"$WORK/poke.log" 2>&1 ||
@@ -197,6 +220,7 @@ timeout_at=$(journal_since "$c1" | grep -m1 'Watchdog timeout' | sed -E 's/^\[ *
 [ -z "$last_wd" ] || awk -v a="$last_wd" -v b="$timeout_at" \
     'BEGIN { printf "   last WATCHDOG=1 of PID '"$pid1"' to the timeout: %.2fs\n", b - a }'
 [ -n "$(notified "$c1" READY)" ] || fail "no READY=1 from the restarted daemon"
+journal_since "$c1" | grep -q 'serial device allowed' || fail "DeviceAllow= drop-in did not allow the tty"
 # A restarted daemon waits for a new deploy, as the first one did.
 wait_for 30 "the restarted daemon's status back to the undeployed one ($status0)" \
     status_is "$status0"

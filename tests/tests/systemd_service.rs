@@ -135,8 +135,12 @@ fn package_under_real_systemd() {
         .args(["--systemd", "--", "bash", "tests/systemd/service-test.sh"])
         .arg(&deb)
         .current_dir(&workspace);
-    if std::env::var_os("VCAN_VM_TIMEOUT").is_none() {
-        cmd.env("VCAN_VM_TIMEOUT", "900");
+    // Generous limits: on a loaded 2-core machine without KVM the guest's boot alone
+    // has taken over a minute (vcan-vm's default boot limit is 60 s, then exit 77).
+    for (var, secs) in [("VCAN_VM_TIMEOUT", "900"), ("VCAN_VM_BOOT_TIMEOUT", "240")] {
+        if std::env::var_os(var).is_none() {
+            cmd.env(var, secs);
+        }
     }
     let out = cmd.output().expect("run vcan-vm");
     let secs = started.elapsed().as_secs_f64();
