@@ -8,5 +8,9 @@
 #![warn(missing_docs)]
 #![deny(unsafe_code)]
 
+pub mod can;
+pub mod dronecan;
 pub mod moos;
 pub mod msg;
+pub mod slcan;
+pub mod vesc_can;
