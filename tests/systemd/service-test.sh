@@ -45,7 +45,7 @@ diag() {
         systemctl status --no-pager -l "$UNIT" || true
         echo "---- journal of $UNIT (last 120 lines)"
         journalctl --no-pager -o short-monotonic -u "$UNIT" |
-            grep -vE 'Bind-mounting|namespace mount|Followed source symlinks|Successfully mounted' |
+            grep -vE 'Bind-mount|namespace mount|Followed (source|mount entry)|Successfully mounted|mount_setattr|is duplicate|made redundant|unit-root' |
             tail -n 120 || true
     } >&2
 }
@@ -62,7 +62,9 @@ on_exit() {
 }
 trap on_exit EXIT
 prop() { systemctl show -P "$1" "$UNIT"; }
-# wait_for SECONDS WHAT COMMAND...: poll COMMAND (every 0.2 s) until it succeeds.
+# wait_for SECONDS WHAT COMMAND...: poll COMMAND (every 0.2 s) until it succeeds. The
+# arguments are expanded once, so COMMAND is one of the predicates below, never
+# `test "$(...)"`.
 wait_for() {
     local limit=$1 what=$2
     shift 2
@@ -88,6 +90,9 @@ nav_x_moved() {
     x=$(scope_value NAV_X)
     [ -n "$x" ] && [ "$x" != n/a ] && [ "$x" != "$x0" ]
 }
+prop_is() { [ "$(prop "$1")" = "$2" ]; }
+has_notified() { [ -n "$(notified "$1" "$2")" ]; }
+alog_grew() { [ "$(alog_bytes)" -gt "$1" ]; }
 status_is() { [ "$(prop StatusText)" = "$1" ]; }
 status_is_not() { [ "$(prop StatusText)" != "$1" ]; }
 active_running() { [ "$(prop ActiveState)/$(prop SubState)" = active/running ]; }
@@ -132,17 +137,23 @@ step "3. a drop-in: vcan1 set up by ExecStartPre=+; from the sandbox a CAN frame
 # frame on vcan0, cannot reconfigure vcan1, and may open the serial device
 # /dev/backseat-test-tty (a symlink to the console's /dev/ttyS0, group dialout as udev
 # would make it) only once a drop-in allows it ($EXPECT_TTY: denied, then allowed).
+# (busybox's ip, because iproute2's exits at once, silently, in this sandbox: it drops
+# capabilities with capset(2), which the unit's seccomp filter refuses.)
 chgrp dialout /dev/ttyS0
 chmod 660 /dev/ttyS0
 ln -sfn ttyS0 /dev/backseat-test-tty
 mkdir -p "$DROPIN"
-cat >"$DROPIN/test-sandbox.conf" <<'EOF'
+cat >"$DROPIN/00-test-sandbox.conf" <<'EOF'
 [Service]
+# The unit's 5 s is meant for a vehicle's computer. Under software emulation on a
+# loaded 2-core host the helm loop's keep-alives have come 4.9 s apart; twice the
+# margin keeps the test to the stall it causes.
+WatchdogSec=10s
 Environment=EXPECT_TTY=denied
 ExecStartPre=+/sbin/ip link set vcan1 down
 ExecStartPre=+/sbin/ip link set vcan1 up
 ExecStartPost=/usr/bin/cansend vcan0 5A1#BAC5EA7000000001
-ExecStartPost=/bin/sh -c 'if e=$(/sbin/ip link set vcan1 down 2>&1); then echo "the sandbox reconfigured vcan1" >&2; exit 1; fi; case $e in *"Operation not permitted"*) ;; *) echo "$e" >&2; exit 1 ;; esac'
+ExecStartPost=/bin/sh -c 'if e=$(/bin/busybox ip link set vcan1 down 2>&1); then echo "the sandbox reconfigured vcan1" >&2; exit 1; fi; case $e in *"Operation not permitted"*) ;; *) echo "$e" >&2; exit 1 ;; esac'
 ExecStartPost=/bin/sh -c 'if e=$(dd if=/dev/backseat-test-tty count=0 iflag=nonblock 2>&1); then r=allowed; else case $e in *"Operation not permitted"*) r=denied ;; *) echo "$e" >&2; exit 1 ;; esac; fi; echo "serial device $r"; [ "$r" = "$EXPECT_TTY" ]'
 EOF
 systemctl daemon-reload
@@ -168,7 +179,7 @@ grep -qE '^Uid:[[:space:]]+'"$(id -u backseat)"'[[:space:]]' "/proc/$pid1/status
     fail "the daemon does not run as backseat: $(grep Uid "/proc/$pid1/status")"
 grep -qE '^CapEff:[[:space:]]+0+$' "/proc/$pid1/status" ||
     fail "the daemon has capabilities: $(grep CapEff "/proc/$pid1/status")"
-wait_for 20 "WATCHDOG=1 from the helm loop" test -n "$(notified "$c0" WATCHDOG)"
+wait_for 30 "WATCHDOG=1 from the helm loop" has_notified "$c0" WATCHDOG
 status0=$(prop StatusText)
 echo "   StatusText with the helm running: $status0"
 journal_since "$c0" | grep -q 'serial device denied' || fail "no serial device check at the first start"
@@ -184,8 +195,7 @@ wait_for 60 "change of NAV_X after DEPLOY (was $x0)" nav_x_moved
 wait_for 30 "status line change after DEPLOY (was: $status0)" status_is_not "$status0"
 echo "   NAV_X $x0 -> $(scope_value NAV_X), MODE $(scope_value MODE)"
 echo "   StatusText: $(prop StatusText)"
-wait_for 30 ".alog growth under /var/log/backseat (was ${bytes0} bytes)" \
-    test "$(alog_bytes)" -gt "$bytes0"
+wait_for 30 ".alog growth under /var/log/backseat (was ${bytes0} bytes)" alog_grew "$bytes0"
 
 # The helm loop's keep-alives so far: at least two, never further apart than
 # WatchdogSec (systemd would have restarted the daemon otherwise).
@@ -197,7 +207,8 @@ printf '%s\n' "${wd[@]}" | awk -v wsec="$(prop WatchdogUSec)" '
 [ "$(prop NRestarts)" = 0 ] || fail "restarted before the stall (NRestarts $(prop NRestarts))"
 
 step "6. stall the helm: systemd's watchdog restarts the daemon"
-# The restarted daemon may open the serial device (INSTALL.md, "Serial devices").
+# The restarted daemon may open the serial device (INSTALL.md, "Serial devices"). This
+# drop-in sorts after 00-test-sandbox.conf, so its EXPECT_TTY wins.
 cat >"$DROPIN/serial-devices.conf" <<'EOF'
 [Service]
 DeviceAllow=/dev/backseat-test-tty r
@@ -208,7 +219,7 @@ c1=$(cursor)
 t1=$SECONDS
 backseat poke "$MOOS" BACKSEAT_TEST_FAULT=helm_stall >"$WORK/poke.log" 2>&1 ||
     { cat "$WORK/poke.log" >&2; fail "backseat poke BACKSEAT_TEST_FAULT failed"; }
-wait_for 60 "restart (NRestarts 1)" test "$(prop NRestarts)" = 1
+wait_for 60 "restart (NRestarts 1)" prop_is NRestarts 1
 wait_for 60 "active daemon after the restart" active_running
 step "   restarted in $((SECONDS - t1))s"
 pid2=$(prop MainPID)
@@ -218,7 +229,7 @@ journal_since "$c1" | grep -E 'Watchdog timeout|Main process exited|Scheduled re
 last_wd=$(watchdog_times "$c0" "$pid1" | tail -n 1)
 timeout_at=$(journal_since "$c1" | grep -m1 'Watchdog timeout' | sed -E 's/^\[ *([0-9.]+)\].*/\1/')
 [ -z "$last_wd" ] || awk -v a="$last_wd" -v b="$timeout_at" \
-    'BEGIN { printf "   last WATCHDOG=1 of PID '"$pid1"' to the timeout: %.2fs\n", b - a }'
+    'BEGIN { printf "   last WATCHDOG=1 of PID '"$pid1"' to the timeout: %.2fs (journal times)\n", b - a }'
 [ -n "$(notified "$c1" READY)" ] || fail "no READY=1 from the restarted daemon"
 journal_since "$c1" | grep -q 'serial device allowed' || fail "DeviceAllow= drop-in did not allow the tty"
 # A restarted daemon waits for a new deploy, as the first one did.
@@ -243,6 +254,10 @@ step "   stopped in $((SECONDS - t2))s"
 [ "$(prop Result)" = success ] || fail "Result=$(prop Result) after stop"
 [ "$(prop ExecMainStatus)" = 0 ] || fail "exit status $(prop ExecMainStatus) after stop"
 journal_since "$c2" | grep -E 'STOPPING=1|Main process exited|Deactivated' | sed 's/^/   /'
+journal_since "$c2" | awk '
+    /STOPPING=1/ && !a { a = substr($1 $2, 2) + 0 }
+    /Main process exited/ && !b { b = substr($1 $2, 2) + 0 }
+    END { if (a && b) printf "   STOPPING=1 to exit: %.2fs (journal times)\n", b - a }'
 systemd-analyze log-level info
 
 step "9. purge the package"
