@@ -9,7 +9,7 @@
 //! * `$BACKSEAT_DEB` (`.ci/run` builds the package with `cargo deb -p backseat` first and
 //!   sets it; the file must then exist);
 //! * the newest `backseat_*.deb` in the build directory's `debian/` (where `cargo deb`
-//!   writes it), with a warning if it is older than this test binary;
+//!   writes it), with a warning if a source file it is built from is newer;
 //! * else built here with `cargo deb -p backseat` when cargo-deb is installed (in a
 //!   separate build directory, so as not to wait on the lock of the running cargo).
 //!
@@ -42,6 +42,26 @@ fn modified(p: &Path) -> Option<SystemTime> {
     std::fs::metadata(p).and_then(|m| m.modified()).ok()
 }
 
+/// The newest modification time of the files below `dir`.
+fn newest_mtime(dir: &Path) -> Option<SystemTime> {
+    let mut newest = None;
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                newest = newest.max(modified(&p));
+            }
+        }
+    }
+    newest
+}
+
 /// The newest `backseat_*.deb` in `dir`.
 fn newest_deb(dir: &Path) -> Option<PathBuf> {
     let entries = std::fs::read_dir(dir).ok()?;
@@ -72,12 +92,15 @@ fn find_or_build_deb(workspace: &Path) -> Option<PathBuf> {
     }
     let out_dir = target_dir().join("debian");
     if let Some(deb) = newest_deb(&out_dir) {
-        let exe = std::env::current_exe().ok();
-        if let (Some(d), Some(t)) = (modified(&deb), exe.as_deref().and_then(modified)) {
-            if d < t {
+        let sources = ["daemon", "drivers", "protocols", "helm", "systemd"]
+            .iter()
+            .filter_map(|d| newest_mtime(&workspace.join(d)))
+            .max();
+        if let (Some(d), Some(s)) = (modified(&deb), sources) {
+            if d < s {
                 loud(&format!(
-                    "warning: {} is older than this test binary; it may not hold the current \
-                     daemon (rebuild it with `cargo deb -p backseat`)",
+                    "warning: {} is older than the sources it is built from; it may not hold \
+                     the current daemon (rebuild it with `cargo deb -p backseat`)",
                     deb.display()
                 ));
             }
@@ -158,11 +181,14 @@ fn package_under_real_systemd() {
                 "the package passed under systemd in {secs:.0} s (VM boot included)"
             ));
         }
-        Some(77) => loud(&format!(
-            "SKIPPED: vcan-vm cannot start a VM here (exit 77): {}; the package was NOT \
-             tested under systemd",
-            stderr.trim()
-        )),
+        Some(77) => {
+            let lines: Vec<&str> = stderr.trim().lines().collect();
+            let why = lines[lines.len().saturating_sub(2)..].join(" / ");
+            loud(&format!(
+                "SKIPPED: vcan-vm cannot start a VM here (exit 77: {why}); the package was \
+                 NOT tested under systemd"
+            ))
+        }
         code => panic!("service-test.sh failed in the VM (exit {code:?}) after {secs:.0} s"),
     }
 }
