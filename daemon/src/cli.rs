@@ -637,10 +637,10 @@ async fn run_sim_platform(
             .macros
             .insert(k.clone(), toml::Value::String(v.clone()));
     }
-    raw.logging.dir = match &opts.out_dir {
+    raw.logging.dir = Some(match &opts.out_dir {
         Some(d) => d.display().to_string(),
         None => String::new(),
-    };
+    });
     let mut config = raw.validate()?;
     config.moos.mode = match args.moos_port {
         Some(p) => MoosMode::Serve(std::net::SocketAddr::from(([127, 0, 0, 1], p))),

@@ -84,7 +84,7 @@ async fn the_helm_drives_a_moos_front_seat_through_the_served_bus() {
     // Thresholds in MOOS time; half a second of wall time at warp 10.
     file.raw.platform.nav_stale_after = 5.0;
     file.raw.platform.command_stale_after = 5.0;
-    file.raw.logging.dir = String::new();
+    file.raw.logging.dir = Some(String::new());
     file.raw.moos.port = 0;
     file.raw.moos.time_warp = WARP;
     let config = file.validate().unwrap();

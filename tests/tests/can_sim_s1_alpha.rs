@@ -47,7 +47,7 @@ fn platform(mission: &Path, name: &str) -> Outcome {
     let mut raw = RawConfig::default();
     raw.mission.moos = Some(mission.to_path_buf());
     // No .alog files (as `--no-log`).
-    raw.logging.dir = String::new();
+    raw.logging.dir = Some(String::new());
     let mut config = raw.validate().expect("default config");
     config.moos.mode = MoosMode::Off;
     let deploy = ["DEPLOY=true", "MOOS_MANUAL_OVERRIDE=false"]

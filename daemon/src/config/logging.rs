@@ -4,6 +4,8 @@
 //! ```toml
 //! [logging]
 //! dir = "/var/log/backseat"   # .alog directory, relative to this file; "" = no .alog
+//!                             # (default: $LOGS_DIRECTORY from systemd's LogsDirectory=,
+//!                             # else backseat-logs beside this file)
 //! max_file_mb = 100           # start a new file past this size
 //! max_files = 20              # keep at most this many .alog files (oldest removed)
 //! level = "info"              # tracing filter; RUST_LOG overrides it
@@ -22,8 +24,8 @@ use super::ConfigError;
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RawLogging {
-    /// Directory.
-    pub dir: String,
+    /// Directory (`None`: `$LOGS_DIRECTORY`, else `backseat-logs`).
+    pub dir: Option<String>,
     /// MB per file.
     pub max_file_mb: f64,
     /// Files kept.
@@ -35,7 +37,7 @@ pub struct RawLogging {
 impl Default for RawLogging {
     fn default() -> Self {
         RawLogging {
-            dir: "backseat-logs".into(),
+            dir: None,
             max_file_mb: 100.0,
             max_files: 20,
             level: "info".into(),
@@ -80,8 +82,16 @@ impl RawLogging {
                 "not a tracing filter (e.g. info, debug, backseat=debug)",
             ));
         }
-        let dir = (!self.dir.is_empty()).then(|| {
-            let p = PathBuf::from(&self.dir);
+        // Under systemd, LogsDirectory= names the writable log directory.
+        let dir = self.dir.unwrap_or_else(|| {
+            std::env::var("LOGS_DIRECTORY")
+                .ok()
+                .and_then(|d| d.split(':').next().map(str::to_string))
+                .filter(|d| !d.is_empty())
+                .unwrap_or_else(|| "backseat-logs".into())
+        });
+        let dir = (!dir.is_empty()).then(|| {
+            let p = PathBuf::from(&dir);
             if p.is_absolute() {
                 p
             } else {
