@@ -11,6 +11,7 @@
 //! * [`logic`]: conditions, InfoBuffer, flags, modes, updates and macros (spec §4.4, §5.5–§7.1).
 //! * [`behaviors`]: the Behavior trait, generic behaviour state and Waypoint/Constant* (spec §5.4, §8).
 //! * [`engine`]: the helm engine (pHelmIvP: config, iterate, behaviour set, posts, replay; spec §4, §7).
+//! * [`contacts`]: CPA geometry, filters, the contact and obstacle manager cores (spec §8.6–§8.8, §10).
 //! * [`geometry`]: angles, shapes, their string formats and NODE_REPORT (`lib_geometry`).
 #![warn(missing_docs)]
 #![deny(unsafe_code)]
@@ -18,6 +19,7 @@
 pub mod behaviors;
 pub mod bench_problems;
 pub mod build;
+pub mod contacts;
 pub mod engine;
 pub mod geometry;
 pub mod ivp;

@@ -11,11 +11,14 @@
 //! Behaviour posts are buffered in the core ([`BehaviorCore::posts`]) and flushed by the
 //! engine after all behaviours ran (§4.6, quirk §14.8).
 
+pub mod avoid_collision;
 pub mod constant_depth;
 pub mod constant_heading;
 pub mod constant_speed;
+pub mod contact_base;
 pub mod loiter;
 pub mod loiter_engine;
+pub mod reflect;
 pub mod station_keep;
 pub mod waypoint;
 
@@ -213,6 +216,10 @@ pub struct BehaviorCore {
     pub last_pieces: usize,
     /// Helm-start messages collected at configuration time.
     pub start_msgs: Vec<BhvPost>,
+    /// Built from a spec with `templating = spawn|clone` (MOOS-IvP
+    /// `isDynamicallySpawnable`): contact and obstacle templates then post their alert
+    /// requests at helm start.
+    pub spawnable: bool,
 }
 
 /// Lookup chain: behaviour-specific macros, then the generic ones.
@@ -264,6 +271,7 @@ impl BehaviorCore {
             last_tick: None,
             last_pieces: 0,
             start_msgs: Vec::new(),
+            spawnable: false,
         }
     }
 
@@ -513,6 +521,8 @@ pub const KNOWN_TYPES: &[&str] = &[
     "BHV_ConstantDepth",
     "BHV_Loiter",
     "BHV_StationKeep",
+    // Contact and obstacle behaviours.
+    "BHV_AvoidCollision",
 ];
 
 /// A default-configured behaviour of registered type `kind` (case-sensitive, as the
@@ -525,6 +535,8 @@ pub fn new_behavior(kind: &str) -> Option<Box<dyn Behavior>> {
         "BHV_ConstantDepth" => Some(Box::new(constant_depth::ConstantDepth::new())),
         "BHV_Loiter" => Some(Box::new(loiter::Loiter::new())),
         "BHV_StationKeep" => Some(Box::new(station_keep::StationKeep::new())),
+        // Contact and obstacle behaviours.
+        "BHV_AvoidCollision" => Some(Box::new(avoid_collision::AvoidCollision::new())),
         _ => None,
     }
 }
@@ -557,6 +569,18 @@ pub fn build_behavior<'a>(
     us: &str,
     lines: impl IntoIterator<Item = (&'a str, &'a str)>,
 ) -> Result<(Box<dyn Behavior>, BehaviorCore), BuildBhvError> {
+    build_behavior_spawnable(kind, helm_domain, us, lines, false)
+}
+
+/// [`build_behavior`] for a spec that may be spawnable (`templating = spawn|clone`):
+/// [`BehaviorCore::spawnable`] is set before `on_helm_start` runs.
+pub fn build_behavior_spawnable<'a>(
+    kind: &str,
+    helm_domain: &Domain,
+    us: &str,
+    lines: impl IntoIterator<Item = (&'a str, &'a str)>,
+    spawnable: bool,
+) -> Result<(Box<dyn Behavior>, BehaviorCore), BuildBhvError> {
     let mut bhv = new_behavior(kind).ok_or_else(|| BuildBhvError::UnknownType(kind.to_string()))?;
     let mut core = BehaviorCore::new(kind, helm_domain, bhv.sub_domain_vars());
     core.us = us.to_string();
@@ -574,6 +598,7 @@ pub fn build_behavior<'a>(
         }
     }
     core.us = us.to_string();
+    core.spawnable = spawnable;
     bhv.on_set_param_complete(&mut core);
     bhv.on_helm_start(&mut core);
     Ok((bhv, core))

@@ -8,7 +8,7 @@
 //! with it there instead of with a copy.
 
 use crate::behaviors::{
-    apply_param, build_behavior, Behavior, BehaviorCore, BhvCtx, BuildBhvError, RunState,
+    apply_param, build_behavior_spawnable, Behavior, BehaviorCore, BhvCtx, BuildBhvError, RunState,
 };
 use crate::geometry::{push_fixed, push_uint};
 use crate::ivp::{Domain, IvpFunction};
@@ -60,12 +60,13 @@ pub fn build_from_spec(
     domain: &Domain,
     us: &str,
 ) -> Result<(Box<dyn Behavior>, BehaviorCore), BuildBhvError> {
-    build_behavior(
+    build_behavior_spawnable(
         &spec.kind,
         domain,
         us,
         spec.config_lines()
             .map(|p| (p.name.as_str(), p.value.as_str())),
+        spec.templating != crate::mission::Templating::Disallow,
     )
 }
 

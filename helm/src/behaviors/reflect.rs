@@ -1,0 +1,73 @@
+//! Building a behaviour's objective with the Reflector (spec §3.6, §5.4 `build_info`):
+//! the create string a behaviour hands the Reflector, and the build itself.
+//!
+//! The create string follows the reference: each `build_info` line is lower-cased and
+//! put in *front* of the string so far, after the behaviour's own defaults, which were
+//! set first in its constructor. So the Reflector reads the user's lines first and the
+//! defaults last — a default `uniform_piece` therefore overrides a user's, as in the
+//! reference (kept: missions tuned against pHelmIvP rely on what it really built).
+
+use super::BehaviorCore;
+use crate::build::{Aof, Reflector, ReflectorParams};
+use crate::ivp::IvpFunction;
+
+/// The Reflector create string for `core` with the behaviour's `defaults` (in the order
+/// its constructor set them).
+pub fn build_info(core: &BehaviorCore, defaults: &[&str]) -> String {
+    let mut s = String::new();
+    for entry in defaults
+        .iter()
+        .map(|d| d.to_lowercase())
+        .chain(core.params.build_info.iter().map(|b| b.to_lowercase()))
+    {
+        if entry == "clear" {
+            s.clear();
+            continue;
+        }
+        if s.is_empty() {
+            s = entry;
+        } else {
+            s = format!("{entry} # {s}");
+        }
+    }
+    s
+}
+
+/// Reflects `aof` with the create string `create` (plus any regions `extra` adds) and
+/// extracts the function, normalised to [0,100] when `normalize`. The error text names
+/// what went wrong (a bad create string, no pieces).
+pub fn reflect<A: Aof + ?Sized>(
+    aof: &A,
+    create: &str,
+    extra: impl FnOnce(&mut ReflectorParams),
+    normalize: bool,
+) -> Result<(IvpFunction, Vec<String>), String> {
+    let mut r = Reflector::new(aof);
+    r.set_params_str(create).map_err(|e| e.to_string())?;
+    extra(r.params_mut());
+    r.build().map_err(|e| e.to_string())?;
+    let warnings = r.warnings().to_vec();
+    let f = r.into_function(normalize).map_err(|e| e.to_string())?;
+    Ok((f, warnings))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ivp::Domain;
+
+    #[test]
+    fn user_lines_go_in_front() {
+        let d: Domain = "course:0:359:360 speed:0:4:21".parse().unwrap();
+        let mut core = BehaviorCore::new("BHV_X", &d, &["course", "speed"]);
+        assert_eq!(build_info(&core, &["A=1", "B=2"]), "b=2 # a=1");
+        core.set_generic("build_info", "C=3").unwrap();
+        assert_eq!(build_info(&core, &["A=1", "B=2"]), "c=3 # b=2 # a=1");
+        core.set_generic("build_info", "clear").unwrap();
+        assert_eq!(
+            build_info(&core, &["A=1"]),
+            "a=1",
+            "the generic list was emptied"
+        );
+    }
+}

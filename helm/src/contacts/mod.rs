@@ -1,0 +1,19 @@
+//! Contacts and obstacles: the geometry and bookkeeping the contact behaviours share,
+//! and the pure cores of the contact manager and the obstacle manager (spec §4.13,
+//! §8.6–§8.8, §10).
+//!
+//! * [`cpa_engine`]: closest point of approach, rate of closure, bearing rate, passing
+//!   and crossing tests between ownship and one contact (§8.7.2).
+//! * [`extrapolator`]: a contact's position moved forward in time with speed decay.
+//! * [`filter`]: match/ignore filters by name, group, type and region.
+//!
+//! The cores take time as an input and return the variables they would post; the
+//! daemon's bus adapters (`daemon/src/apps/`) feed them mail and publish their posts.
+
+pub mod cpa_engine;
+pub mod extrapolator;
+pub mod filter;
+
+pub use cpa_engine::CpaEngine;
+pub use extrapolator::LinearExtrapolator;
+pub use filter::ExFilterSet;
