@@ -16,10 +16,14 @@ pub mod constant_depth;
 pub mod constant_heading;
 pub mod constant_speed;
 pub mod contact_base;
+pub mod convoy;
+pub mod cut_range;
 pub mod loiter;
 pub mod loiter_engine;
 pub mod reflect;
+pub mod shadow;
 pub mod station_keep;
+pub mod trail;
 pub mod waypoint;
 
 use crate::geometry::push_uint;
@@ -523,6 +527,10 @@ pub const KNOWN_TYPES: &[&str] = &[
     "BHV_StationKeep",
     // Contact and obstacle behaviours.
     "BHV_AvoidCollision",
+    "BHV_CutRange",
+    "BHV_Trail",
+    "BHV_Shadow",
+    "BHV_Convoy",
 ];
 
 /// A default-configured behaviour of registered type `kind` (case-sensitive, as the
@@ -537,6 +545,10 @@ pub fn new_behavior(kind: &str) -> Option<Box<dyn Behavior>> {
         "BHV_StationKeep" => Some(Box::new(station_keep::StationKeep::new())),
         // Contact and obstacle behaviours.
         "BHV_AvoidCollision" => Some(Box::new(avoid_collision::AvoidCollision::new())),
+        "BHV_CutRange" => Some(Box::new(cut_range::CutRange::new())),
+        "BHV_Trail" => Some(Box::new(trail::Trail::new())),
+        "BHV_Shadow" => Some(Box::new(shadow::Shadow::new())),
+        "BHV_Convoy" => Some(Box::new(convoy::Convoy::new())),
         _ => None,
     }
 }
