@@ -12,6 +12,8 @@
 //! engine after all behaviours ran (§4.6, quirk §14.8).
 
 pub mod avoid_collision;
+pub mod avoid_obstacle_v21;
+pub mod avoid_obstacle_v24;
 pub mod constant_depth;
 pub mod constant_heading;
 pub mod constant_speed;
@@ -20,6 +22,7 @@ pub mod convoy;
 pub mod cut_range;
 pub mod loiter;
 pub mod loiter_engine;
+pub mod obstacle_model;
 pub mod reflect;
 pub mod shadow;
 pub mod station_keep;
@@ -142,6 +145,11 @@ pub trait Behavior: std::fmt::Debug + Send {
     /// behaviours with `can_disable = true`, §8.12).
     fn can_disable(&self) -> bool {
         false
+    }
+    /// The obstacle this behaviour avoids, matched by `BHV_ABLE_FILTER =
+    /// obstacle_id=<id>,...` (obstacle behaviours, §8.8).
+    fn obstacle_id(&self) -> Option<&str> {
+        None
     }
     /// Text for the `post_mortem=` field of the behaviour's death life event (§7.3).
     fn post_mortem(&self) -> String {
@@ -531,6 +539,9 @@ pub const KNOWN_TYPES: &[&str] = &[
     "BHV_Trail",
     "BHV_Shadow",
     "BHV_Convoy",
+    "BHV_AvoidObstacle",
+    "BHV_AvoidObstacleV21",
+    "BHV_AvoidObstacleV24",
 ];
 
 /// A default-configured behaviour of registered type `kind` (case-sensitive, as the
@@ -549,6 +560,11 @@ pub fn new_behavior(kind: &str) -> Option<Box<dyn Behavior>> {
         "BHV_Trail" => Some(Box::new(trail::Trail::new())),
         "BHV_Shadow" => Some(Box::new(shadow::Shadow::new())),
         "BHV_Convoy" => Some(Box::new(convoy::Convoy::new())),
+        "BHV_AvoidObstacle" => Some(Box::new(avoid_obstacle_v21::AvoidObstacleV21::new(
+            "BHV_AvoidObstacle",
+        ))),
+        "BHV_AvoidObstacleV21" => Some(Box::new(avoid_obstacle_v21::AvoidObstacleV21::default())),
+        "BHV_AvoidObstacleV24" => Some(Box::new(avoid_obstacle_v24::AvoidObstacleV24::new())),
         _ => None,
     }
 }

@@ -6,6 +6,8 @@
 //!   and crossing tests between ownship and one contact (§8.7.2).
 //! * [`extrapolator`]: a contact's position moved forward in time with speed decay.
 //! * [`filter`]: match/ignore filters by name, group, type and region.
+//! * [`polygon_ops`]: obstacle buffers, heading rays against polygons, bearing extents,
+//!   convex hulls.
 //!
 //! The cores take time as an input and return the variables they would post; the
 //! daemon's bus adapters (`daemon/src/apps/`) feed them mail and publish their posts.
@@ -13,6 +15,7 @@
 pub mod cpa_engine;
 pub mod extrapolator;
 pub mod filter;
+pub mod polygon_ops;
 
 pub use cpa_engine::CpaEngine;
 pub use extrapolator::LinearExtrapolator;

@@ -535,6 +535,7 @@ impl Helm {
     fn able_filter(&mut self, text: &str) {
         let mut action = "";
         let (mut contact, mut btype, mut vsource) = (None, None, None);
+        let mut obstacle: Option<String> = None;
         for part in text.split(',') {
             let Some((k, v)) = part.split_once('=') else {
                 return;
@@ -545,6 +546,7 @@ impl Helm {
                 "contact" => contact = Some(v.to_string()),
                 "bhv_type" => btype = Some(v.to_string()),
                 "vsource" => vsource = Some(v.to_string()),
+                "obstacle_id" => obstacle = Some(v.to_string()),
                 _ => return,
             }
         }
@@ -566,14 +568,18 @@ impl Helm {
                 continue;
             }
             let cn = slot.bhv.contact_name().map(str::to_string);
-            let hit = match (&contact, &btype, &vsource) {
-                (Some(c), _, _) => cn.as_deref() == Some(c.as_str()),
-                (_, Some(t), _) => slot.core.kind.eq_ignore_ascii_case(t),
-                (_, _, Some(v)) => cn
-                    .as_deref()
-                    .and_then(|c| self.ledger.get(c))
-                    .is_some_and(|r| r.vsource == *v),
-                _ => false,
+            // Obstacle behaviours match by obstacle id (§8.8).
+            let hit = match &obstacle {
+                Some(o) => slot.bhv.obstacle_id() == Some(o.as_str()),
+                None => match (&contact, &btype, &vsource) {
+                    (Some(c), _, _) => cn.as_deref() == Some(c.as_str()),
+                    (_, Some(t), _) => slot.core.kind.eq_ignore_ascii_case(t),
+                    (_, _, Some(v)) => cn
+                        .as_deref()
+                        .and_then(|c| self.ledger.get(c))
+                        .is_some_and(|r| r.vsource == *v),
+                    _ => false,
+                },
             };
             if !hit {
                 continue;
