@@ -59,7 +59,8 @@ pub struct ContactLedger {
     summary: Option<(usize, u64, String)>,
 }
 
-fn default_length(vtype: &str) -> f64 {
+/// Default vessel length by (normalised) type (§4.13).
+pub(crate) fn default_length(vtype: &str) -> f64 {
     match vtype {
         "auv" | "kayak" | "heron" => 3.0,
         "glider" => 2.0,
@@ -70,7 +71,8 @@ fn default_length(vtype: &str) -> f64 {
     }
 }
 
-fn normal_type(t: &str) -> String {
+/// Type normalisation of §4.13: `uuv` → `auv`, unknown or missing → `ship`.
+pub(crate) fn normal_type(t: &str) -> String {
     let t = t.trim().to_ascii_lowercase();
     match t.as_str() {
         "uuv" => "auv".to_string(),
