@@ -34,7 +34,7 @@ pub fn build_info(core: &BehaviorCore, defaults: &[&str]) -> String {
 }
 
 /// Reflects `aof` with the create string `create` (plus any regions `extra` adds) and
-/// extracts the function, normalised to [0,100] when `normalize`. The error text names
+/// extracts the function, normalised to 0..100 when `normalize`. The error text names
 /// what went wrong (a bad create string, no pieces).
 pub fn reflect<A: Aof + ?Sized>(
     aof: &A,
