@@ -96,6 +96,10 @@ pub struct SimArgs {
     /// is applied with each vehicle's macros), e.g. a mission's meta_vehicle.bhv.
     #[arg(long = "bhv", value_name = "FILE")]
     pub bhv: Vec<PathBuf>,
+    /// Obstacle file (`poly = pts={..},label=..` lines, as uFldObstacleSim reads): a
+    /// simulated obstacle field posting GIVEN_OBSTACLE on every vehicle.
+    #[arg(long = "obstacles", value_name = "FILE")]
+    pub obstacles: Option<PathBuf>,
     /// Random seed.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -333,6 +337,7 @@ pub fn sim_options(args: &SimArgs) -> Result<crate::sim::SimOptions, CliError> {
     }
     o.seed = args.seed;
     o.bhv_files.clone_from(&args.bhv);
+    o.obstacles.clone_from(&args.obstacles);
     o.out_dir = (!args.no_log).then(|| args.out.clone());
     Ok(o)
 }

@@ -9,13 +9,19 @@
 //! * [`helm`]: pHelmIvP over any [`HelmCore`]; [`engine_helm`] is the helm engine as one.
 //! * [`timer_script`]: a uTimerScript subset.
 //! * [`db`]: the MOOSDB's own periodic posts, where no MOOS server runs.
+//! * [`contact_manager`]: pContactMgrV20 (contact alerts that spawn contact behaviours).
+//! * [`obstacle_manager`]: pObstacleMgr (obstacle alerts that spawn obstacle behaviours).
+//! * [`obstacle_field`]: a fixed simulated obstacle field (uFldObstacleSim subset).
 //!
 //! A tick reads all queued mail (MOOS `OnNewMail`), then iterates (MOOS `Iterate`).
 
+pub mod contact_manager;
 pub mod db;
 pub mod engine_helm;
 pub mod helm;
 pub mod node_reporter;
+pub mod obstacle_field;
+pub mod obstacle_manager;
 pub mod pid;
 pub mod runner;
 pub mod setup;

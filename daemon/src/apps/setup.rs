@@ -9,9 +9,12 @@ use std::time::Duration;
 use backseat_helm::mission::ProcessConfig;
 
 use super::app_period;
+use super::contact_manager::ContactMgrApp;
 use super::db::DbApp;
 use super::helm::{HelmApp, HelmFactory, HelmSetup};
 use super::node_reporter::{NodeReporter, NodeReporterApp, NodeReporterConfig};
+use super::obstacle_field::ObstacleFieldApp;
+use super::obstacle_manager::ObstacleMgrApp;
 use super::pid::PidApp;
 use super::runner::VehicleRun;
 use super::sim_marine::SimApp;
@@ -34,6 +37,11 @@ pub struct AppSetup<'a> {
     /// Start the mission's vehicle simulator (uSimMarineV22 / uSimMarine). False where a
     /// platform provides the vehicle side.
     pub simulate_vehicle: bool,
+    /// An obstacle file for a simulated obstacle field on every vehicle (`backseat sim
+    /// --obstacles`), overriding a uFldObstacleSim block's `obstacle_file`.
+    pub obstacle_file: Option<std::path::PathBuf>,
+    /// The mission's directory, where a uFldObstacleSim `obstacle_file` is looked up.
+    pub mission_dir: Option<std::path::PathBuf>,
 }
 
 const LAUNCH_GAP_DEFAULT_MS: u64 = 100;
@@ -63,6 +71,7 @@ pub fn add_apps(
     let start = opts.start_epoch;
     let mut skipped = Vec::new();
     let mut started = 0;
+    let mut field_started = false;
     for (i, app) in runs.iter().enumerate() {
         let offset = Duration::from_millis(gap.saturating_mul(i as u64));
         let empty = ProcessConfig {
@@ -133,6 +142,43 @@ pub fn add_apps(
                 let a = HelmApp::new(app, connect(app)?, core, period);
                 v.add_app(Box::new(a), true, offset);
             }
+            "pContactMgrV20" => {
+                let (a, warnings) =
+                    ContactMgrApp::new(app, connect(app)?, period, vname, &p, geodesy);
+                for w in warnings {
+                    notes.push(format!("{vname}: {app}: {w}"));
+                }
+                v.add_app(Box::new(a), false, offset);
+            }
+            "pObstacleMgr" => {
+                let (a, warnings) = ObstacleMgrApp::new(app, connect(app)?, period, &p);
+                for w in warnings {
+                    notes.push(format!("{vname}: {app}: {w}"));
+                }
+                v.add_app(Box::new(a), false, offset);
+            }
+            "uFldObstacleSim" => {
+                let file = opts.obstacle_file.clone().or_else(|| {
+                    block.get("obstacle_file").map(|f| {
+                        let f = std::path::PathBuf::from(f.trim());
+                        match &opts.mission_dir {
+                            Some(d) if f.is_relative() => d.join(f),
+                            _ => f,
+                        }
+                    })
+                });
+                let Some(file) = file else {
+                    notes.push(format!("{vname}: {app}: no obstacle_file; not started"));
+                    continue;
+                };
+                let a = ObstacleFieldApp::new(app, connect(app)?, period, &file, &p, opts.seed)
+                    .map_err(|e| app_err(vname, app, e))?;
+                for w in a.1 {
+                    notes.push(format!("{vname}: {app}: {w}"));
+                }
+                v.add_app(Box::new(a.0), false, offset);
+                field_started = true;
+            }
             "uTimerScript" => match TimerScriptApp::from_pairs(app, connect(app)?, period, &p) {
                 Ok(a) => v.add_app(Box::new(a), false, offset),
                 Err(e) => notes.push(format!("{vname}: {e}; uTimerScript not started")),
@@ -151,6 +197,20 @@ pub fn add_apps(
             }
         }
         started += 1;
+    }
+    if let (Some(file), false) = (&opts.obstacle_file, field_started) {
+        // `--obstacles` without a uFldObstacleSim in the mission: the field still runs.
+        let name = "uFldObstacleSim";
+        let client = bus.connect(name, ClientOptions::default())?;
+        let (a, warnings) =
+            ObstacleFieldApp::new(name, client, app_period(Some(1.0)), file, &[], opts.seed)
+                .map_err(|e| app_err(&l.name, name, e))?;
+        notes.extend(
+            warnings
+                .into_iter()
+                .map(|w| format!("{}: {name}: {w}", l.name)),
+        );
+        v.add_app(Box::new(a), false, Duration::ZERO);
     }
     if !skipped.is_empty() {
         notes.push(format!("{}: not simulated: {}", l.name, skipped.join(", ")));

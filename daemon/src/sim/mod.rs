@@ -91,6 +91,9 @@ pub struct SimOptions {
     /// mission's `meta_vehicle.bhv`, expanded with each vehicle's macros, where its
     /// launch script would have written `targ_<vehicle>.bhv`).
     pub bhv_files: Vec<PathBuf>,
+    /// An obstacle file: a simulated obstacle field on every vehicle (uFldObstacleSim),
+    /// used instead of a uFldObstacleSim block's `obstacle_file`.
+    pub obstacles: Option<PathBuf>,
 }
 
 impl std::fmt::Debug for SimOptions {
@@ -125,6 +128,7 @@ impl SimOptions {
             helm,
             start_epoch: 1_750_000_000.0,
             bhv_files: Vec::new(),
+            obstacles: None,
         }
     }
 }
@@ -192,6 +196,17 @@ pub fn build(opts: &SimOptions) -> Result<(Runner, Summary), SimError> {
         seed: opts.seed,
         start_epoch: opts.start_epoch,
         simulate_vehicle: true,
+        obstacle_file: opts.obstacles.clone(),
+        mission_dir: match &opts.mission {
+            MissionSource::File(p) => p.parent().map(|d| {
+                if d.as_os_str().is_empty() {
+                    PathBuf::from(".")
+                } else {
+                    d.to_path_buf()
+                }
+            }),
+            MissionSource::Bundled => None,
+        },
     };
     for spec in specs {
         let l = load_vehicle(&load, spec)?;
