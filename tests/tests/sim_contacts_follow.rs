@@ -16,8 +16,14 @@ use backseat::alog::parse_record;
 use backseat::sim::{self, MissionSource, SimOptions, VehicleSpec};
 use backseat_e2e::manifest_dir;
 
-/// Nav per 0.1-s step: (x, y, heading, speed).
-type Nav = BTreeMap<i64, (f64, f64, f64, f64)>;
+/// One nav sample: (x, y, heading, speed).
+type Pose = (f64, f64, f64, f64);
+
+/// Nav per 0.1-s step.
+type Nav = BTreeMap<i64, Pose>;
+
+/// (time, leader, follower).
+type Step = (f64, Pose, Pose);
 
 fn nav(alog: &str) -> Nav {
     let mut out = Nav::new();
@@ -41,11 +47,7 @@ fn nav(alog: &str) -> Nav {
 
 /// Runs the follower with `bhv` from `start`; returns (time, leader, follower) at every
 /// common nav step.
-fn run(
-    tag: &str,
-    bhv: &str,
-    start: &str,
-) -> Vec<(f64, (f64, f64, f64, f64), (f64, f64, f64, f64))> {
+fn run(tag: &str, bhv: &str, start: &str) -> Vec<Step> {
     let out = std::env::temp_dir().join(format!("backseat-follow-{tag}-{}", std::process::id()));
     let mut o = SimOptions::new(
         MissionSource::File(manifest_dir().join("missions/contacts/follow.moos")),
@@ -110,9 +112,7 @@ fn shadow_matches_heading_and_speed() {
 #[test]
 fn cut_range_closes_on_the_contact() {
     let steps = run("cut", "cutrange.bhv", "x=-40,y=-40,heading=0,speed=0");
-    let range = |s: &(f64, (f64, f64, f64, f64), (f64, f64, f64, f64))| {
-        (s.1 .0 - s.2 .0).hypot(s.1 .1 - s.2 .1)
-    };
+    let range = |s: &Step| (s.1 .0 - s.2 .0).hypot(s.1 .1 - s.2 .1);
     let first = range(&steps[0]);
     let min = steps.iter().map(range).fold(f64::INFINITY, f64::min);
     assert!(first > 50.0);
