@@ -36,12 +36,20 @@ use crate::ivp::{Domain, IvpFunction};
 use crate::logic::macros::format_double;
 use crate::logic::Value;
 
-/// The V21 objective (see the module doc).
+/// The V21 objective (see the module doc). The heading-only parts (the arcs and the
+/// ray CPA) are remembered per domain heading, and the distances to the outer buffer
+/// are computed once per build.
 #[derive(Debug)]
 pub struct AofAvoidObstacleV21<'a> {
     domain: &'a Domain,
     model: &'a ObstacleModel,
     crs: usize,
+    /// Distance to the outer buffer's edges without its closing edge (rule 4).
+    open_dist: f64,
+    /// Distance to the outer buffer (rule 6).
+    buff_dist: f64,
+    /// Per heading: (basin major, plat major, ray CPA); NaN CPA = not yet computed.
+    memo: std::cell::RefCell<Vec<(bool, bool, f64)>>,
 }
 
 impl<'a> AofAvoidObstacleV21<'a> {
@@ -56,31 +64,62 @@ impl<'a> AofAvoidObstacleV21<'a> {
         if model.ownship_in_obstacle() {
             return Err("m_obstacle contains osx,osy".into());
         }
-        Ok(AofAvoidObstacleV21 { domain, model, crs })
+        let (x, y, _) = model.pose();
+        let n = domain.dim(crs).points() as usize;
+        Ok(AofAvoidObstacleV21 {
+            domain,
+            model,
+            crs,
+            open_dist: crate::contacts::polygon_ops::dist_to_open_edges(model.buff_max(), x, y),
+            buff_dist: model.buff_max().dist_to_poly(x, y).unwrap_or(0.0),
+            memo: std::cell::RefCell::new(vec![(false, false, f64::NAN); n]),
+        })
+    }
+
+    fn heading_parts(&self, h: f64) -> (bool, bool, f64) {
+        let m = self.model;
+        let (x, y, _) = m.pose();
+        let compute = || {
+            (
+                m.in_basin_major(h),
+                m.in_plat_major(h),
+                ray_poly_cpa(m.gut(), x, y, h),
+            )
+        };
+        let d = self.domain.dim(self.crs);
+        let i = ((h - d.low()) / d.delta()).round();
+        let mut memo = self.memo.borrow_mut();
+        match memo.get_mut(i as usize).filter(|_| i >= 0.0) {
+            Some(e) if !e.2.is_nan() => *e,
+            Some(e) => {
+                *e = compute();
+                *e
+            }
+            None => compute(),
+        }
     }
 
     /// The utility of (course, speed).
     pub fn utility(&self, h: f64, v: f64) -> f64 {
         let m = self.model;
-        if m.in_basin_major(h) {
+        let (basin_major, plat_major, cpa) = self.heading_parts(h);
+        if basin_major {
             return 20.0;
         }
-        if m.in_plat_major(h) {
+        if plat_major {
             return 100.0;
         }
         if m.in_basin_minor(h, v) {
             return 20.0;
         }
-        if m.in_plat_minor(v) {
+        // Too slow to reach the outer buffer within the allowed time (rule 4).
+        if v < self.open_dist / m.allowable_ttc {
             return 100.0;
         }
-        let (x, y, _) = m.pose();
-        let cpa = ray_poly_cpa(m.gut(), x, y, h);
         if cpa > m.max_util_cpa {
             return 100.0;
         }
-        let dist = m.buff_max().dist_to_poly(x, y).unwrap_or(0.0);
-        if dist / v > m.allowable_ttc {
+        if self.buff_dist / v > m.allowable_ttc {
             return 100.0;
         }
         if cpa <= m.min_util_cpa {

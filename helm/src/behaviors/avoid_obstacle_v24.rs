@@ -43,13 +43,15 @@ use crate::ivp::{Domain, IvpFunction};
 use crate::logic::macros::format_double;
 use crate::logic::Value;
 
-/// The V24 objective (see the module doc).
+/// The V24 objective (see the module doc). The utility depends on the heading only,
+/// so each domain heading is evaluated once and remembered for the other speeds.
 #[derive(Debug)]
 pub struct AofAvoidObstacleV24<'a> {
     domain: &'a Domain,
     model: &'a ObstacleModel,
     lock: Side,
     crs: usize,
+    memo: std::cell::RefCell<Vec<f64>>,
 }
 
 impl<'a> AofAvoidObstacleV24<'a> {
@@ -61,11 +63,13 @@ impl<'a> AofAvoidObstacleV24<'a> {
         if model.ownship_in_obstacle() {
             return Err("ownship is inside the obstacle".into());
         }
+        let n = domain.dim(crs).points() as usize;
         Ok(AofAvoidObstacleV24 {
             domain,
             model,
             lock,
             crs,
+            memo: std::cell::RefCell::new(vec![f64::NAN; n]),
         })
     }
 
@@ -110,7 +114,18 @@ impl Aof for AofAvoidObstacleV24<'_> {
         self.domain
     }
     fn eval_point(&self, vals: &[f64]) -> f64 {
-        self.utility(vals[self.crs])
+        let h = vals[self.crs];
+        let d = self.domain.dim(self.crs);
+        let i = ((h - d.low()) / d.delta()).round();
+        let mut memo = self.memo.borrow_mut();
+        match memo.get_mut(i as usize).filter(|_| i >= 0.0) {
+            Some(m) if !m.is_nan() => *m,
+            Some(m) => {
+                *m = self.utility(h);
+                *m
+            }
+            None => self.utility(h),
+        }
     }
 }
 

@@ -1,0 +1,216 @@
+//! Contact-behaviour benchmark: the wall time to build the objective functions of
+//! BHV_AvoidCollision, BHV_AvoidObstacleV21 and BHV_AvoidObstacleV24 (one function per
+//! geometry, on the course:0:359:360 × speed:0:4:21 domain), and of a whole
+//! `Helm::tick` with five spawned BHV_AvoidCollision behaviours (each producing a
+//! function every iteration) plus a waypoint. Prints median, p99 and max.
+//!
+//! Run: `cargo run --release -p backseat-helm --example contacts-bench`
+
+use std::time::Instant;
+
+use backseat_helm::behaviors::build_behavior;
+use backseat_helm::behaviors::{BhvCtx, RunState};
+use backseat_helm::engine::{ContactLedger, Helm, HelmConfig, Mail};
+use backseat_helm::ivp::Domain;
+use backseat_helm::logic::InfoBuffer;
+use backseat_helm::mission::parse_bhv;
+
+fn stats(name: &str, mut t: Vec<f64>) {
+    t.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let q = |p: f64| t[((t.len() as f64 - 1.0) * p).round() as usize];
+    println!(
+        "| {name:<44} | {:>6} | {:>9.3} | {:>9.3} | {:>9.3} |",
+        t.len(),
+        q(0.5) * 1e3,
+        q(0.99) * 1e3,
+        t[t.len() - 1] * 1e3
+    );
+}
+
+fn domain() -> Domain {
+    "course:0:359:360 speed:0:4:21".parse().unwrap()
+}
+
+/// Builds one behaviour's function `n` times at varying ownship positions.
+fn function_build(kind: &str, lines: &[(&str, &str)], n: usize, contact: bool) -> Vec<f64> {
+    let d = domain();
+    let (mut bhv, mut core) = build_behavior(kind, &d, "abe", lines.iter().copied()).unwrap();
+    let mut times = Vec::with_capacity(n);
+    let mut built = 0;
+    for k in 0..n {
+        let now = 10.0 + k as f64;
+        let mut info = InfoBuffer::new(now);
+        let x = -30.0 + (k % 20) as f64;
+        for (v, val) in [
+            ("NAV_X", x),
+            ("NAV_Y", -5.0),
+            ("NAV_HEADING", 80.0),
+            ("NAV_SPEED", 2.0),
+        ] {
+            info.set_double(v, val, now);
+        }
+        let mut led = ContactLedger::new();
+        if contact {
+            led.process(
+                &format!("NAME=ben,X=40,Y={},HDG=250,SPD=1.5,TIME={now}", 10 + k % 7),
+                "abe",
+                now,
+            )
+            .unwrap();
+        }
+        let ctx = BhvCtx {
+            info: &info,
+            helm_domain: &d,
+            now,
+            iteration: k as u64 + 1,
+            contacts: &led,
+        };
+        let t0 = Instant::now();
+        bhv.on_every_state(&mut core, &ctx, RunState::Running);
+        let f = bhv.on_run_state(&mut core, &ctx);
+        times.push(t0.elapsed().as_secs_f64());
+        built += usize::from(f.is_some());
+        core.posts.clear();
+    }
+    assert_eq!(built, n, "{kind}: every iteration builds a function");
+    times
+}
+
+const HELM_BHV: &str = r#"
+Behavior = BHV_Waypoint
+{
+  name   = transit
+  pwt    = 100
+  speed  = 2
+  points = 0,500
+}
+
+Behavior = BHV_AvoidCollision
+{
+  name       = avd_
+  pwt        = 300
+  updates    = CONTACT_INFO
+  templating = spawn
+  contact    = to-be-set
+  pwt_outer_dist    = 200
+  pwt_inner_dist    = 50
+  completed_dist    = 400
+  min_util_cpa_dist = 10
+  max_util_cpa_dist = 40
+}
+"#;
+
+fn helm_tick(n: usize) -> Vec<f64> {
+    let cfg = HelmConfig::from_params(
+        "abe",
+        &[
+            ("domain".into(), "course:0:359:360".into()),
+            ("domain".into(), "speed:0:4:41".into()),
+        ],
+    );
+    let mut helm = Helm::new(cfg, parse_bhv(HELM_BHV, "bench.bhv").unwrap()).unwrap();
+    let names = ["c1", "c2", "c3", "c4", "c5"];
+    // Five contacts on a ring of 60..140 m around ownship (which runs north at
+    // 0.5 m/s), each circling slowly: always within the 200 m relevance range.
+    let report = |i: usize, t: f64| {
+        let a = (i as f64) * 72.0 + 0.2 * t;
+        let r = 100.0 + 40.0 * ((i as f64) + 0.05 * t).sin();
+        let (x, y) = (r * a.to_radians().sin(), 0.5 * t + r * a.to_radians().cos());
+        format!(
+            "NAME={},X={x:.2},Y={y:.2},HDG={:.1},SPD=1.5,TIME={t:.2},TYPE=kayak",
+            names[i],
+            (a + 200.0) % 360.0
+        )
+    };
+    let nav = |t: f64| {
+        vec![
+            Mail::new("NAV_X", 0.0, t),
+            Mail::new("NAV_Y", 0.5 * t, t),
+            Mail::new("NAV_HEADING", 0.0, t),
+            Mail::new("NAV_SPEED", 2.0, t),
+        ]
+    };
+    let mut mail = nav(0.0);
+    mail.push(Mail::new("MOOS_MANUAL_OVERRIDE", "false", 0.0));
+    helm.tick(0.0, &mail);
+    let mut spawn = nav(1.0);
+    for (i, n) in names.iter().enumerate() {
+        spawn.push(Mail::new("NODE_REPORT", report(i, 1.0), 1.0));
+        spawn.push(Mail::new(
+            "CONTACT_INFO",
+            format!("name={n} # contact={n}"),
+            1.0,
+        ));
+    }
+    helm.tick(1.0, &spawn);
+    let mut times = Vec::with_capacity(n);
+    for k in 0..n {
+        let t = 1.25 + 0.25 * k as f64;
+        let mut m = nav(t);
+        for i in 0..names.len() {
+            m.push(Mail::new("NODE_REPORT", report(i, t), t));
+        }
+        let t0 = Instant::now();
+        let out = helm.tick(t, &m);
+        times.push(t0.elapsed().as_secs_f64());
+        let active = out
+            .reports
+            .iter()
+            .filter(|r| r.kind == "BHV_AvoidCollision" && r.pieces > 0)
+            .count();
+        assert_eq!(active, 5, "five avoidance functions every iteration");
+    }
+    times
+}
+
+fn main() {
+    // An optional argument picks one measurement: ac, v21, v24 or tick.
+    let only = std::env::args().nth(1);
+    let want = |k: &str| only.as_deref().is_none_or(|o| o == k);
+    println!("| measurement                                  |      n | median ms |    p99 ms |    max ms |");
+    println!("|----------------------------------------------|-------:|----------:|----------:|----------:|");
+    let ac = [
+        ("name", "avd_ben"),
+        ("contact", "ben"),
+        ("pwt_outer_dist", "200"),
+        ("pwt_inner_dist", "50"),
+    ];
+    if want("ac") {
+        stats(
+            "AvoidCollision function build",
+            function_build("BHV_AvoidCollision", &ac, 2000, true),
+        );
+    }
+    let ob = [
+        ("name", "avd_rock"),
+        ("poly", "pts={50,-10:50,20:80,20:80,-10},label=rock"),
+        ("min_util_cpa_dist", "8"),
+        ("max_util_cpa_dist", "16"),
+        ("allowable_ttc", "20"),
+        ("pwt_outer_dist", "100"),
+        ("pwt_inner_dist", "10"),
+        ("completed_dist", "150"),
+    ];
+    let mut v21 = ob.to_vec();
+    v21.push(("i_understand_this_behavior_is_deprecated", "true"));
+    if want("v21") {
+        stats(
+            "AvoidObstacleV21 function build",
+            function_build("BHV_AvoidObstacleV21", &v21, 2000, false),
+        );
+    }
+    let mut v24 = ob.to_vec();
+    v24.push(("holonomic_ok", "true"));
+    if want("v24") {
+        stats(
+            "AvoidObstacleV24 function build",
+            function_build("BHV_AvoidObstacleV24", &v24, 2000, false),
+        );
+    }
+    if want("tick") {
+        stats(
+            "Helm::tick, 5 spawned AvoidCollision + waypoint",
+            helm_tick(2000),
+        );
+    }
+}
