@@ -1339,4 +1339,24 @@ mod tests {
             "bare ids post no flags"
         );
     }
+
+    proptest::proptest! {
+        #[test]
+        fn mail_and_config_never_panic(
+            k in "[a-z_]{1,20}",
+            v in "\\PC{0,60}",
+            mail in proptest::collection::vec(("[A-Z_]{1,18}", "\\PC{0,80}"), 0..8),
+        ) {
+            let (mut m, _) = ContactManager::new("abe", &[(k, v.clone())]);
+            for (var, val) in &mail {
+                m.on_mail(var, &Value::Str(val.clone()), "p");
+                m.on_mail("NODE_REPORT", &Value::Str(val.clone()), "p");
+                m.on_mail("BCM_ALERT_REQUEST", &Value::Str(val.clone()), "p");
+                m.on_mail("BCM_REPORT_REQUEST", &Value::Str(val.clone()), "p");
+            }
+            m.on_mail("NAV_X", &Value::Double(f64::NAN), "p");
+            let _ = m.iterate(1.0);
+            let _ = m.iterate(f64::NAN);
+        }
+    }
 }

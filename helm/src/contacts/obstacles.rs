@@ -774,4 +774,23 @@ mod tests {
         let o = m.iterate(7.0);
         assert_eq!(vars(&o, "OBM_RESOLVED"), [&s("rock")], "points aged out");
     }
+
+    proptest::proptest! {
+        #[test]
+        fn mail_and_config_never_panic(
+            k in "[a-z_]{1,20}",
+            v in "\\PC{0,60}",
+            mail in proptest::collection::vec("\\PC{0,80}", 0..8),
+        ) {
+            let (mut m, _) = ObstacleManager::new(&[(k, v)]);
+            for val in &mail {
+                for var in ["GIVEN_OBSTACLE", "TRACKED_FEATURE", "OBM_ALERT_REQUEST", "NAV_Y"] {
+                    m.on_mail(var, &Value::Str(val.clone()));
+                }
+            }
+            let _ = m.iterate(1.0);
+            let _ = m.iterate(100.0);
+            let _ = crate::contacts::ObstacleField::parse(&mail.join("\n"));
+        }
+    }
 }
