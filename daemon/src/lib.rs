@@ -14,5 +14,7 @@ pub mod control;
 pub mod geodesy;
 pub mod mission;
 pub mod moos;
+pub mod platform;
+pub mod service;
 pub mod sim;
 pub mod vehicle;

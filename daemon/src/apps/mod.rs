@@ -8,6 +8,7 @@
 //! * [`node_reporter`]: pNodeReporter (`NODE_REPORT_LOCAL`).
 //! * [`helm`]: pHelmIvP over any [`HelmCore`]; [`engine_helm`] is the helm engine as one.
 //! * [`timer_script`]: a uTimerScript subset.
+//! * [`logger`]: where the runner's logger writes (rotating `.alog` files for `run`).
 //! * [`db`]: the MOOSDB's own periodic posts, where no MOOS server runs.
 //! * [`contact_manager`]: pContactMgrV20 (contact alerts that spawn contact behaviours).
 //! * [`obstacle_manager`]: pObstacleMgr (obstacle alerts that spawn obstacle behaviours).
@@ -19,6 +20,7 @@ pub mod contact_manager;
 pub mod db;
 pub mod engine_helm;
 pub mod helm;
+pub mod logger;
 pub mod node_reporter;
 pub mod obstacle_field;
 pub mod obstacle_manager;

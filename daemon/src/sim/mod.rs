@@ -191,23 +191,9 @@ pub fn build(opts: &SimOptions) -> Result<(Runner, Summary), SimError> {
         macros: &opts.macros,
         bhv_files: &opts.bhv_files,
     };
-    let setup = AppSetup {
-        helm: &opts.helm,
-        seed: opts.seed,
-        start_epoch: opts.start_epoch,
-        simulate_vehicle: true,
-        obstacle_file: opts.obstacles.clone(),
-        mission_dir: match &opts.mission {
-            MissionSource::File(p) => p.parent().map(|d| {
-                if d.as_os_str().is_empty() {
-                    PathBuf::from(".")
-                } else {
-                    d.to_path_buf()
-                }
-            }),
-            MissionSource::Bundled => None,
-        },
-    };
+    let mut setup = AppSetup::mission_as_is(&opts.helm, opts.seed, opts.start_epoch);
+    setup.obstacle_file = opts.obstacles.clone();
+    setup.mission_dir = crate::apps::setup::mission_dir(&opts.mission);
     for spec in specs {
         let l = load_vehicle(&load, spec)?;
         if names.contains(&l.name) {
@@ -231,10 +217,9 @@ pub fn build(opts: &SimOptions) -> Result<(Runner, Summary), SimError> {
                 let w: Box<dyn std::io::Write + Send> =
                     Box::new(std::io::BufWriter::with_capacity(1 << 16, f));
                 summary.files.push(path.clone());
-                Some(
-                    AlogWriter::new(w, &fname, opts.start_epoch)
-                        .map_err(|source| SimError::Io { path, source })?,
-                )
+                let a = AlogWriter::new(w, &fname, opts.start_epoch)
+                    .map_err(|source| SimError::Io { path, source })?;
+                Some(Box::new(a) as Box<dyn crate::apps::logger::LogSink>)
             }
             None => None,
         };
