@@ -2,7 +2,8 @@
 //! BHV_AvoidCollision, BHV_AvoidObstacleV21 and BHV_AvoidObstacleV24 (one function per
 //! geometry, on the course:0:359:360 × speed:0:4:21 domain), and of a whole
 //! `Helm::tick` with five spawned BHV_AvoidCollision behaviours (each producing a
-//! function every iteration) plus a waypoint. Prints median, p99 and max.
+//! function every iteration) plus a waypoint, on speed domains of 21 (m2_berta's) and
+//! 41 points (s1_alpha's). Prints median, p99 and max.
 //!
 //! Run: `cargo run --release -p backseat-helm --example contacts-bench`
 
@@ -19,7 +20,7 @@ fn stats(name: &str, mut t: Vec<f64>) {
     t.sort_by(|a, b| a.partial_cmp(b).unwrap());
     let q = |p: f64| t[((t.len() as f64 - 1.0) * p).round() as usize];
     println!(
-        "| {name:<44} | {:>6} | {:>9.3} | {:>9.3} | {:>9.3} |",
+        "| {name:<52} | {:>6} | {:>9.3} | {:>9.3} | {:>9.3} |",
         t.len(),
         q(0.5) * 1e3,
         q(0.99) * 1e3,
@@ -100,12 +101,12 @@ Behavior = BHV_AvoidCollision
 }
 "#;
 
-fn helm_tick(n: usize) -> Vec<f64> {
+fn helm_tick(n: usize, speed_domain: &str) -> Vec<f64> {
     let cfg = HelmConfig::from_params(
         "abe",
         &[
             ("domain".into(), "course:0:359:360".into()),
-            ("domain".into(), "speed:0:4:41".into()),
+            ("domain".into(), speed_domain.into()),
         ],
     );
     let mut helm = Helm::new(cfg, parse_bhv(HELM_BHV, "bench.bhv").unwrap()).unwrap();
@@ -167,8 +168,14 @@ fn main() {
     // An optional argument picks one measurement: ac, v21, v24 or tick.
     let only = std::env::args().nth(1);
     let want = |k: &str| only.as_deref().is_none_or(|o| o == k);
-    println!("| measurement                                  |      n | median ms |    p99 ms |    max ms |");
-    println!("|----------------------------------------------|-------:|----------:|----------:|----------:|");
+    println!(
+        "| {:<52} |      n | median ms |    p99 ms |    max ms |",
+        "measurement"
+    );
+    println!(
+        "|{}|-------:|----------:|----------:|----------:|",
+        "-".repeat(54)
+    );
     let ac = [
         ("name", "avd_ben"),
         ("contact", "ben"),
@@ -209,8 +216,12 @@ fn main() {
     }
     if want("tick") {
         stats(
-            "Helm::tick, 5 spawned AvoidCollision + waypoint",
-            helm_tick(2000),
+            "Helm::tick, 5 AvoidCollision + waypoint, speed:0:4:21",
+            helm_tick(2000, "speed:0:4:21"),
+        );
+        stats(
+            "Helm::tick, 5 AvoidCollision + waypoint, speed:0:4:41",
+            helm_tick(1000, "speed:0:4:41"),
         );
     }
 }
