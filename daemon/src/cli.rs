@@ -134,8 +134,9 @@ pub struct SimArgs {
     #[arg(long, value_name = "NAME")]
     pub platform: Option<String>,
     /// Serve each vehicle's bus over the MOOS protocol on 127.0.0.1, vehicle i on PORT+i
-    /// (0 = any free port), so MOOS tools can watch or poke a `--warp` run. Writes from
-    /// such clients make the log depend on them.
+    /// (0 = any free port), so MOOS tools can watch or poke a `--warp` run. The run is then
+    /// on MOOS time, Unix time × warp, as a MOOSDB's (so its log depends on when it ran);
+    /// writes from such clients make the log depend on them too.
     #[arg(long = "moos-port", value_name = "PORT")]
     pub moos_port: Option<u16>,
 }
@@ -383,7 +384,11 @@ async fn run_sim(args: SimArgs, shutdown: impl Future<Output = ()>) -> Result<()
     if let Some(name) = args.platform.clone() {
         return run_sim_platform(args, name, shutdown).await;
     }
-    let opts = sim_options(&args)?;
+    let mut opts = sim_options(&args)?;
+    if args.moos_port.is_some() {
+        // Real MOOS apps attach: run on their clock (issue 9).
+        crate::sim::use_moos_time(&mut opts);
+    }
     let (mut runner, base) = crate::sim::build(&opts)?;
     let cancel = runner.cancel_flag();
     let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
@@ -641,7 +646,11 @@ async fn run_sim_platform(
             "--platform runs real transports in real time: use --warp N, not --fast".into(),
         ));
     }
-    let opts = sim_options(&args)?;
+    let mut opts = sim_options(&args)?;
+    if args.moos_port.is_some() {
+        // Real MOOS apps attach: run on their clock (issue 9).
+        crate::sim::use_moos_time(&mut opts);
+    }
     if !opts.vehicles.is_empty() {
         return Err(CliError::Usage(
             "--platform runs one vehicle; --vehicle is for the plain sim".into(),
