@@ -1,9 +1,10 @@
 //! Contact-behaviour benchmark: the wall time to build the objective functions of
 //! BHV_AvoidCollision, BHV_AvoidObstacleV21 and BHV_AvoidObstacleV24 (one function per
 //! geometry, on the course:0:359:360 × speed:0:4:21 domain), and of a whole
-//! `Helm::tick` with five spawned BHV_AvoidCollision behaviours (each producing a
+//! `Helm::tick` with one and with five spawned BHV_AvoidCollision behaviours (each producing a
 //! function every iteration) plus a waypoint, on speed domains of 21 (m2_berta's) and
-//! 41 points (s1_alpha's). Prints median, p99 and max.
+//! 41 points (s1_alpha's). Prints the median, p99 and max wall time per iteration and
+//! the thread's mean CPU time per iteration (from `/proc/thread-self/schedstat`).
 //!
 //! Run: `cargo run --release -p backseat-helm --example contacts-bench`
 
@@ -16,11 +17,32 @@ use backseat_helm::ivp::Domain;
 use backseat_helm::logic::InfoBuffer;
 use backseat_helm::mission::parse_bhv;
 
-fn stats(name: &str, mut t: Vec<f64>) {
+/// This thread's CPU time so far (s), from `/proc/thread-self/schedstat` (Linux);
+/// `None` elsewhere.
+fn cpu_time() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: f64 = s.split_whitespace().next()?.parse().ok()?;
+    Some(ns * 1e-9)
+}
+
+/// Runs `f`, returning its per-iteration wall times and the thread's mean CPU time
+/// per iteration over the whole loop (on a loaded machine the wall median includes
+/// time the thread waited for a core; the CPU mean does not).
+fn measured(f: impl FnOnce() -> Vec<f64>) -> (Vec<f64>, Option<f64>) {
+    let c0 = cpu_time();
+    let t = f();
+    let cpu = c0
+        .zip(cpu_time())
+        .map(|(a, b)| (b - a) / t.len().max(1) as f64);
+    (t, cpu)
+}
+
+fn stats(name: &str, (mut t, cpu): (Vec<f64>, Option<f64>)) {
     t.sort_by(|a, b| a.partial_cmp(b).unwrap());
     let q = |p: f64| t[((t.len() as f64 - 1.0) * p).round() as usize];
+    let cpu = cpu.map_or_else(|| "n/a".to_string(), |c| format!("{:.3}", c * 1e3));
     println!(
-        "| {name:<52} | {:>6} | {:>9.3} | {:>9.3} | {:>9.3} |",
+        "| {name:<54} | {:>6} | {:>9.3} | {:>9.3} | {:>9.3} | {cpu:>12} |",
         t.len(),
         q(0.5) * 1e3,
         q(0.99) * 1e3,
@@ -101,7 +123,7 @@ Behavior = BHV_AvoidCollision
 }
 "#;
 
-fn helm_tick(n: usize, speed_domain: &str) -> Vec<f64> {
+fn helm_tick(n: usize, speed_domain: &str, contacts: usize) -> Vec<f64> {
     let cfg = HelmConfig::from_params(
         "abe",
         &[
@@ -110,7 +132,7 @@ fn helm_tick(n: usize, speed_domain: &str) -> Vec<f64> {
         ],
     );
     let mut helm = Helm::new(cfg, parse_bhv(HELM_BHV, "bench.bhv").unwrap()).unwrap();
-    let names = ["c1", "c2", "c3", "c4", "c5"];
+    let names = &["c1", "c2", "c3", "c4", "c5"][..contacts];
     // Five contacts on a ring of 60..140 m around ownship (which runs north at
     // 0.5 m/s), each circling slowly: always within the 200 m relevance range.
     let report = |i: usize, t: f64| {
@@ -159,7 +181,10 @@ fn helm_tick(n: usize, speed_domain: &str) -> Vec<f64> {
             .iter()
             .filter(|r| r.kind == "BHV_AvoidCollision" && r.pieces > 0)
             .count();
-        assert_eq!(active, 5, "five avoidance functions every iteration");
+        assert_eq!(
+            active, contacts,
+            "an avoidance function per contact every iteration"
+        );
     }
     times
 }
@@ -169,12 +194,12 @@ fn main() {
     let only = std::env::args().nth(1);
     let want = |k: &str| only.as_deref().is_none_or(|o| o == k);
     println!(
-        "| {:<52} |      n | median ms |    p99 ms |    max ms |",
+        "| {:<54} |      n | median ms |    p99 ms |    max ms | CPU mean ms |",
         "measurement"
     );
     println!(
-        "|{}|-------:|----------:|----------:|----------:|",
-        "-".repeat(54)
+        "|{}|-------:|----------:|----------:|----------:|-------------:|",
+        "-".repeat(56)
     );
     let ac = [
         ("name", "avd_ben"),
@@ -185,7 +210,7 @@ fn main() {
     if want("ac") {
         stats(
             "AvoidCollision function build",
-            function_build("BHV_AvoidCollision", &ac, 2000, true),
+            measured(|| function_build("BHV_AvoidCollision", &ac, 2000, true)),
         );
     }
     let ob = [
@@ -203,7 +228,7 @@ fn main() {
     if want("v21") {
         stats(
             "AvoidObstacleV21 function build",
-            function_build("BHV_AvoidObstacleV21", &v21, 2000, false),
+            measured(|| function_build("BHV_AvoidObstacleV21", &v21, 2000, false)),
         );
     }
     let mut v24 = ob.to_vec();
@@ -211,17 +236,21 @@ fn main() {
     if want("v24") {
         stats(
             "AvoidObstacleV24 function build",
-            function_build("BHV_AvoidObstacleV24", &v24, 2000, false),
+            measured(|| function_build("BHV_AvoidObstacleV24", &v24, 2000, false)),
         );
     }
     if want("tick") {
         stats(
+            "Helm::tick, 1 AvoidCollision + waypoint, speed:0:4:21",
+            measured(|| helm_tick(2000, "speed:0:4:21", 1)),
+        );
+        stats(
             "Helm::tick, 5 AvoidCollision + waypoint, speed:0:4:21",
-            helm_tick(2000, "speed:0:4:21"),
+            measured(|| helm_tick(2000, "speed:0:4:21", 5)),
         );
         stats(
             "Helm::tick, 5 AvoidCollision + waypoint, speed:0:4:41",
-            helm_tick(1000, "speed:0:4:41"),
+            measured(|| helm_tick(1000, "speed:0:4:41", 5)),
         );
     }
 }

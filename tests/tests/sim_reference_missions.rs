@@ -95,5 +95,7 @@ fn m2_berta_two_vehicles_from_the_meta_files() {
     let (_, _, d, _) = s.closest.clone().unwrap();
     assert!((d - 180.0).abs() < 1.0, "{d}");
     let notes = s.notes.join("\n");
-    assert!(notes.contains("pContactMgrV20"), "{notes}");
+    // pContactMgrV20 runs as a simulated app (daemon/src/apps/contact_manager.rs).
+    assert!(notes.contains("not simulated"), "{notes}");
+    assert!(!notes.contains("pContactMgrV20"), "{notes}");
 }
