@@ -3,7 +3,8 @@
 //! geometry, on the course:0:359:360 × speed:0:4:21 domain), and of a whole
 //! `Helm::tick` with one and with five spawned BHV_AvoidCollision behaviours (each producing a
 //! function every iteration) plus a waypoint, on speed domains of 21 (m2_berta's) and
-//! 41 points (s1_alpha's). Prints the median, p99 and max wall time per iteration and
+//! 41 points (s1_alpha's), and with five on coarser piece layouts (`build_info = clear`
+//! then a `uniform_piece`). Prints the median, p99 and max wall time per iteration and
 //! the thread's mean CPU time per iteration (from `/proc/thread-self/schedstat`).
 //!
 //! Run: `cargo run --release -p backseat-helm --example contacts-bench`
@@ -123,7 +124,17 @@ Behavior = BHV_AvoidCollision
 }
 "#;
 
-fn helm_tick(n: usize, speed_domain: &str, contacts: usize) -> Vec<f64> {
+/// `build_info`: a piece layout for the AvoidCollision template, replacing its defaults
+/// (`build_info = clear` first: a user's `uniform_piece` alone would not override the
+/// default one, see `behaviors::reflect`).
+/// `pieces`: the size each avoidance function must have (checked every iteration).
+fn helm_tick(
+    n: usize,
+    speed_domain: &str,
+    contacts: usize,
+    build_info: Option<&str>,
+    pieces: usize,
+) -> Vec<f64> {
     let cfg = HelmConfig::from_params(
         "abe",
         &[
@@ -131,7 +142,14 @@ fn helm_tick(n: usize, speed_domain: &str, contacts: usize) -> Vec<f64> {
             ("domain".into(), speed_domain.into()),
         ],
     );
-    let mut helm = Helm::new(cfg, parse_bhv(HELM_BHV, "bench.bhv").unwrap()).unwrap();
+    let bhv = match build_info {
+        Some(b) => HELM_BHV.replace(
+            "  templating = spawn",
+            &format!("  templating = spawn\n  build_info = clear\n  build_info = {b}"),
+        ),
+        None => HELM_BHV.to_string(),
+    };
+    let mut helm = Helm::new(cfg, parse_bhv(&bhv, "bench.bhv").unwrap()).unwrap();
     let names = &["c1", "c2", "c3", "c4", "c5"][..contacts];
     // Five contacts on a ring of 60..140 m around ownship (which runs north at
     // 0.5 m/s), each circling slowly: always within the 200 m relevance range.
@@ -179,7 +197,7 @@ fn helm_tick(n: usize, speed_domain: &str, contacts: usize) -> Vec<f64> {
         let active = out
             .reports
             .iter()
-            .filter(|r| r.kind == "BHV_AvoidCollision" && r.pieces > 0)
+            .filter(|r| r.kind == "BHV_AvoidCollision" && r.pieces == pieces)
             .count();
         assert_eq!(
             active, contacts,
@@ -242,15 +260,39 @@ fn main() {
     if want("tick") {
         stats(
             "Helm::tick, 1 AvoidCollision + waypoint, speed:0:4:21",
-            measured(|| helm_tick(2000, "speed:0:4:21", 1)),
+            measured(|| helm_tick(2000, "speed:0:4:21", 1, None, 840)),
         );
         stats(
             "Helm::tick, 5 AvoidCollision + waypoint, speed:0:4:21",
-            measured(|| helm_tick(2000, "speed:0:4:21", 5)),
+            measured(|| helm_tick(2000, "speed:0:4:21", 5, None, 840)),
+        );
+        stats(
+            "  same, build_info = clear, course:6,speed:3 (420 pcs)",
+            measured(|| {
+                helm_tick(
+                    2000,
+                    "speed:0:4:21",
+                    5,
+                    Some("uniform_piece = discrete @ course:6,speed:3 # uniform_grid = discrete @ course:18,speed:6"),
+                    420,
+                )
+            }),
+        );
+        stats(
+            "  same, build_info = clear, course:12,speed:7 (90 pcs)",
+            measured(|| {
+                helm_tick(
+                    2000,
+                    "speed:0:4:21",
+                    5,
+                    Some("uniform_piece = discrete @ course:12,speed:7 # uniform_grid = discrete @ course:24,speed:7"),
+                    90,
+                )
+            }),
         );
         stats(
             "Helm::tick, 5 AvoidCollision + waypoint, speed:0:4:41",
-            measured(|| helm_tick(1000, "speed:0:4:41", 5)),
+            measured(|| helm_tick(1000, "speed:0:4:41", 5, None, 1680)),
         );
     }
 }

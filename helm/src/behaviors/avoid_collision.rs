@@ -624,6 +624,24 @@ mod tests {
     }
 
     #[test]
+    fn build_info_layout_and_clear() {
+        let cn = "NAME=ben,X=0,Y=60,HDG=180,SPD=2,TIME=1";
+        let lines = [("pwt_outer_dist", "100"), ("pwt_inner_dist", "20")];
+        // The default layout: 3×3 pieces over 360×21 points.
+        let (mut ac, mut c) = build(&lines, false);
+        assert_eq!(run(&mut ac, &mut c, 1.0, cn).unwrap().len(), 120 * 7);
+        // A user's uniform_piece alone does not override the default one...
+        let mut l = lines.to_vec();
+        l.push(("build_info", "uniform_piece=discrete@course:6,speed:3"));
+        let (mut ac, mut c) = build(&l, false);
+        assert_eq!(run(&mut ac, &mut c, 1.0, cn).unwrap().len(), 120 * 7);
+        // ...but after a clear it is the layout.
+        l.insert(2, ("build_info", "clear"));
+        let (mut ac, mut c) = build(&l, false);
+        assert_eq!(run(&mut ac, &mut c, 1.0, cn).unwrap().len(), 60 * 7);
+    }
+
+    #[test]
     fn completes_beyond_range_or_filter() {
         let (mut ac, mut c) = build(
             &[

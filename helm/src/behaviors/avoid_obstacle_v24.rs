@@ -451,12 +451,14 @@ impl Behavior for AvoidObstacleV24 {
                 return None;
             }
         };
-        let create = if core.params.build_info.is_empty() {
-            "uniform_piece=discrete@course:3,speed:3 # uniform_grid=discrete@course:9,speed:9"
-                .to_string()
-        } else {
-            super::reflect::build_info(core, &[])
-        };
+        // The defaults unless the mission gave a layout (`build_info = clear` alone
+        // leaves none, which is the defaults again, as in the reference).
+        let mut create = super::reflect::build_info(core, &[]);
+        if create.is_empty() {
+            create =
+                "uniform_piece=discrete@course:3,speed:3 # uniform_grid=discrete@course:9,speed:9"
+                    .to_string();
+        }
         let mut f = match super::reflect::reflect(&aof, &create, |_| {}, false) {
             Ok((f, _)) => f,
             Err(e) => {

@@ -5,7 +5,9 @@
 //! put in *front* of the string so far, after the behaviour's own defaults, which were
 //! set first in its constructor. So the Reflector reads the user's lines first and the
 //! defaults last — a default `uniform_piece` therefore overrides a user's, as in the
-//! reference (kept: missions tuned against pHelmIvP rely on what it really built).
+//! reference (kept: missions tuned against pHelmIvP rely on what it really built). A
+//! `build_info = clear` empties everything before it, the defaults included, so
+//! `clear` followed by the mission's own lines replaces the layout.
 
 use super::BehaviorCore;
 use crate::build::{Aof, Reflector, ReflectorParams};
@@ -66,8 +68,15 @@ mod tests {
         core.set_generic("build_info", "clear").unwrap();
         assert_eq!(
             build_info(&core, &["A=1"]),
-            "a=1",
-            "the generic list was emptied"
+            "",
+            "clear empties the defaults as well as the earlier lines"
+        );
+        core.set_generic("build_info", "uniform_piece=discrete@course:6,speed:3")
+            .unwrap();
+        assert_eq!(
+            build_info(&core, &["uniform_piece=discrete@course:3,speed:3"]),
+            "uniform_piece=discrete@course:6,speed:3",
+            "after a clear the mission's layout is the only one"
         );
     }
 }

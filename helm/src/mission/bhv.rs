@@ -147,7 +147,8 @@ pub struct GenericParams {
     pub configflags: Vec<FlagSpec>,
     /// `comms_policy`.
     pub comms_policy: Option<CommsPolicy>,
-    /// `build_info` entries (and `precision` as `precision=<v>`).
+    /// `build_info` entries (and `precision` as `precision=<v>`); a `clear` empties the
+    /// list and stays as its first entry (see `behaviors::reflect::build_info`).
     pub build_info: Vec<String>,
     /// `us` (ownship; normally set by the helm).
     pub us: Option<String>,
@@ -338,8 +339,11 @@ impl GenericParams {
                 })
             }
             "build_info" => {
-                if v == "clear" {
+                if v.eq_ignore_ascii_case("clear") {
+                    // Kept as an entry: it also empties the behaviour's own defaults,
+                    // which are set before the mission's lines (reference semantics).
                     self.build_info.clear();
+                    self.build_info.push("clear".into());
                 } else if v.contains('=') {
                     self.build_info.push(v.to_string());
                 } else {
