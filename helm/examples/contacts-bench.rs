@@ -93,7 +93,12 @@ fn function_build(kind: &str, lines: &[(&str, &str)], n: usize, contact: bool) -
         bhv.on_every_state(&mut core, &ctx, RunState::Running);
         let f = bhv.on_run_state(&mut core, &ctx);
         times.push(t0.elapsed().as_secs_f64());
-        built += usize::from(f.is_some());
+        if let Some(f) = &f {
+            built += 1;
+            if k == 0 {
+                eprintln!("{kind}: {} pieces", f.len());
+            }
+        }
         core.posts.clear();
     }
     assert_eq!(built, n, "{kind}: every iteration builds a function");
