@@ -8,9 +8,12 @@ use std::time::Duration;
 
 use backseat_helm::mission::ProcessConfig;
 
+use super::contact_manager::ContactMgrApp;
 use super::db::DbApp;
 use super::helm::{HelmApp, HelmFactory, HelmSetup};
 use super::node_reporter::{NodeReporter, NodeReporterApp, NodeReporterConfig};
+use super::obstacle_field::ObstacleFieldApp;
+use super::obstacle_manager::ObstacleMgrApp;
 use super::pid::PidApp;
 use super::runner::VehicleRun;
 use super::sim_marine::SimApp;
@@ -34,6 +37,11 @@ pub struct AppSetup<'a> {
     /// Start the mission's vehicle simulator (uSimMarineV22 / uSimMarine). False where a
     /// platform provides the vehicle side.
     pub simulate_vehicle: bool,
+    /// An obstacle file for a simulated obstacle field on every vehicle (`backseat sim
+    /// --obstacles`), overriding a uFldObstacleSim block's `obstacle_file`.
+    pub obstacle_file: Option<std::path::PathBuf>,
+    /// The mission's directory, where a uFldObstacleSim `obstacle_file` is looked up.
+    pub mission_dir: Option<std::path::PathBuf>,
     /// Post the MOOSDB's own variables from an app (false where a MOOS server does).
     pub db_app: bool,
     /// pMarinePIDV22 parameters over the mission's block (`[controller]`).
@@ -62,6 +70,8 @@ impl<'a> AppSetup<'a> {
             node_overrides: &[],
             helm_tick: None,
             helm_domain: &[],
+            obstacle_file: None,
+            mission_dir: None,
         }
     }
 }
@@ -96,6 +106,21 @@ fn helm_block(block: &ProcessConfig, opts: &AppSetup<'_>) -> ProcessConfig {
     b
 }
 
+/// The directory of a mission file (where its uFldObstacleSim `obstacle_file` is
+/// looked up); `None` for the bundled mission.
+pub fn mission_dir(src: &crate::mission::MissionSource) -> Option<std::path::PathBuf> {
+    match src {
+        crate::mission::MissionSource::File(p) => p.parent().map(|d| {
+            if d.as_os_str().is_empty() {
+                std::path::PathBuf::from(".")
+            } else {
+                d.to_path_buf()
+            }
+        }),
+        crate::mission::MissionSource::Bundled => None,
+    }
+}
+
 const LAUNCH_GAP_DEFAULT_MS: u64 = 100;
 
 /// Add the apps of `l`'s Antler list that backseat implements to `v`; what it does not
@@ -123,6 +148,7 @@ pub fn add_apps(
     let start = opts.start_epoch;
     let mut skipped = Vec::new();
     let mut started = 0;
+    let mut field_started = false;
     for (i, app) in runs.iter().enumerate() {
         let offset = Duration::from_millis(gap.saturating_mul(i as u64));
         let empty = ProcessConfig {
@@ -266,6 +292,61 @@ pub fn add_apps(
                     Err(e) => notes.push(format!("{vname}: {e}; uTimerScript not started")),
                 }
             }
+            "pContactMgrV20" => {
+                let (_, warnings) = backseat_helm::contacts::ContactManager::new(vname, &p);
+                notes.extend(warnings.into_iter().map(|w| format!("{vname}: {app}: {w}")));
+                let ownship = vname.to_string();
+                let make = move || -> Result<Box<dyn App>, String> {
+                    let client = connect(&bus, &name)?;
+                    let (a, _) = ContactMgrApp::new(&name, client, period, &ownship, &p, geodesy);
+                    Ok(Box::new(a))
+                };
+                v.add_supervised(Box::new(make), false, offset)
+                    .map_err(err)?;
+            }
+            "pObstacleMgr" => {
+                let (_, warnings) = backseat_helm::contacts::ObstacleManager::new(&p);
+                notes.extend(warnings.into_iter().map(|w| format!("{vname}: {app}: {w}")));
+                let make = move || -> Result<Box<dyn App>, String> {
+                    let client = connect(&bus, &name)?;
+                    Ok(Box::new(ObstacleMgrApp::new(&name, client, period, &p).0))
+                };
+                v.add_supervised(Box::new(make), false, offset)
+                    .map_err(err)?;
+            }
+            "uFldObstacleSim" => {
+                let file = opts.obstacle_file.clone().or_else(|| {
+                    block.get("obstacle_file").map(|f| {
+                        let f = std::path::PathBuf::from(f.trim());
+                        match &opts.mission_dir {
+                            Some(d) if f.is_relative() => d.join(f),
+                            _ => f,
+                        }
+                    })
+                });
+                let Some(file) = file else {
+                    notes.push(format!("{vname}: {app}: no obstacle_file; not started"));
+                    continue;
+                };
+                let seed = opts.seed;
+                let first = connect(&bus, &name).map_err(err)?;
+                let (built, warnings) =
+                    ObstacleFieldApp::new(&name, first, period, &file, &p, seed).map_err(err)?;
+                notes.extend(warnings.into_iter().map(|w| format!("{vname}: {app}: {w}")));
+                let mut built = Some(built);
+                let make = move || -> Result<Box<dyn App>, String> {
+                    if let Some(a) = built.take() {
+                        return Ok(Box::new(a));
+                    }
+                    let c = connect(&bus, &name)?;
+                    Ok(Box::new(
+                        ObstacleFieldApp::new(&name, c, period, &file, &p, seed)?.0,
+                    ))
+                };
+                v.add_supervised(Box::new(make), false, offset)
+                    .map_err(err)?;
+                field_started = true;
+            }
             "MOOSDB" => {
                 if opts.db_app {
                     let a = DbApp::new(bus.clone(), Duration::from_secs(1));
@@ -282,6 +363,20 @@ pub fn add_apps(
             }
         }
         started += 1;
+    }
+    if let (Some(file), false) = (&opts.obstacle_file, field_started) {
+        // `--obstacles` without a uFldObstacleSim in the mission: the field still runs.
+        let name = "uFldObstacleSim";
+        let client = bus.connect(name, ClientOptions::default())?;
+        let (a, warnings) =
+            ObstacleFieldApp::new(name, client, app_period(Some(1.0)), file, &[], opts.seed)
+                .map_err(|e| app_err(&l.name, name, e))?;
+        notes.extend(
+            warnings
+                .into_iter()
+                .map(|w| format!("{}: {name}: {w}", l.name)),
+        );
+        v.add_app(Box::new(a), false, Duration::ZERO);
     }
     if !skipped.is_empty() {
         notes.push(format!("{}: not simulated: {}", l.name, skipped.join(", ")));

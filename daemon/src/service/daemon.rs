@@ -257,6 +257,8 @@ fn app_setup<'a>(
         node_overrides: nodes,
         helm_tick: config.helm.tick_hz,
         helm_domain: &config.helm.domain,
+        obstacle_file: None,
+        mission_dir: crate::apps::setup::mission_dir(&config.mission.source),
     }
 }
 

@@ -95,6 +95,9 @@ pub struct SimOptions {
     /// mission's `meta_vehicle.bhv`, expanded with each vehicle's macros, where its
     /// launch script would have written `targ_<vehicle>.bhv`).
     pub bhv_files: Vec<PathBuf>,
+    /// An obstacle file: a simulated obstacle field on every vehicle (uFldObstacleSim),
+    /// used instead of a uFldObstacleSim block's `obstacle_file`.
+    pub obstacles: Option<PathBuf>,
     /// The wall instant at which the simulated clock read `start_epoch` (pacing holds
     /// the run to it); `None`: the start of the run.
     pub wall_origin: Option<Instant>,
@@ -132,6 +135,7 @@ impl SimOptions {
             helm,
             start_epoch: 1_750_000_000.0,
             bhv_files: Vec::new(),
+            obstacles: None,
             wall_origin: None,
         }
     }
@@ -212,7 +216,9 @@ pub fn build(opts: &SimOptions) -> Result<(Runner, Summary), SimError> {
         macros: &opts.macros,
         bhv_files: &opts.bhv_files,
     };
-    let setup = AppSetup::mission_as_is(&opts.helm, opts.seed, opts.start_epoch);
+    let mut setup = AppSetup::mission_as_is(&opts.helm, opts.seed, opts.start_epoch);
+    setup.obstacle_file = opts.obstacles.clone();
+    setup.mission_dir = crate::apps::setup::mission_dir(&opts.mission);
     for spec in specs {
         let l = load_vehicle(&load, spec)?;
         if names.contains(&l.name) {

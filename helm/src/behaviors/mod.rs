@@ -11,12 +11,22 @@
 //! Behaviour posts are buffered in the core ([`BehaviorCore::posts`]) and flushed by the
 //! engine after all behaviours ran (§4.6, quirk §14.8).
 
+pub mod avoid_collision;
+pub mod avoid_obstacle_v21;
+pub mod avoid_obstacle_v24;
 pub mod constant_depth;
 pub mod constant_heading;
 pub mod constant_speed;
+pub mod contact_base;
+pub mod convoy;
+pub mod cut_range;
 pub mod loiter;
 pub mod loiter_engine;
+pub mod obstacle_model;
+pub mod reflect;
+pub mod shadow;
 pub mod station_keep;
+pub mod trail;
 pub mod waypoint;
 
 // Issue 15, part A: the non-contact behaviours and their shared helpers.
@@ -168,6 +178,11 @@ pub trait Behavior: std::fmt::Debug + Send {
     fn can_disable(&self) -> bool {
         false
     }
+    /// The obstacle this behaviour avoids, matched by `BHV_ABLE_FILTER =
+    /// obstacle_id=<id>,...` (obstacle behaviours, §8.8).
+    fn obstacle_id(&self) -> Option<&str> {
+        None
+    }
     /// Text for the `post_mortem=` field of the behaviour's death life event (§7.3).
     fn post_mortem(&self) -> String {
         String::new()
@@ -269,6 +284,10 @@ pub struct BehaviorCore {
     pub last_pieces: usize,
     /// Helm-start messages collected at configuration time.
     pub start_msgs: Vec<BhvPost>,
+    /// Built from a spec with `templating = spawn|clone` (MOOS-IvP
+    /// `isDynamicallySpawnable`): contact and obstacle templates then post their alert
+    /// requests at helm start.
+    pub spawnable: bool,
 }
 
 /// Lookup chain: behaviour-specific macros, then the generic ones.
@@ -326,6 +345,7 @@ impl BehaviorCore {
             last_tick: None,
             last_pieces: 0,
             start_msgs: Vec::new(),
+            spawnable: false,
         }
     }
 
@@ -608,6 +628,15 @@ pub const KNOWN_TYPES: &[&str] = &[
     "BHV_TestFailure",
     "BHV_Timer",
     "BHV_ZigZag",
+    // Contact and obstacle behaviours.
+    "BHV_AvoidCollision",
+    "BHV_CutRange",
+    "BHV_Trail",
+    "BHV_Shadow",
+    "BHV_Convoy",
+    "BHV_AvoidObstacle",
+    "BHV_AvoidObstacleV21",
+    "BHV_AvoidObstacleV24",
 ];
 
 /// A default-configured behaviour of registered type `kind` (case-sensitive, as the
@@ -638,6 +667,17 @@ pub fn new_behavior(kind: &str) -> Option<Box<dyn Behavior>> {
         "BHV_TestFailure" => Some(Box::new(test_failure::TestFailure::new())),
         "BHV_Timer" => Some(Box::new(timer::Timer::new())),
         "BHV_ZigZag" => Some(Box::new(zig_zag::ZigZag::new())),
+        // Contact and obstacle behaviours.
+        "BHV_AvoidCollision" => Some(Box::new(avoid_collision::AvoidCollision::new())),
+        "BHV_CutRange" => Some(Box::new(cut_range::CutRange::new())),
+        "BHV_Trail" => Some(Box::new(trail::Trail::new())),
+        "BHV_Shadow" => Some(Box::new(shadow::Shadow::new())),
+        "BHV_Convoy" => Some(Box::new(convoy::Convoy::new())),
+        "BHV_AvoidObstacle" => Some(Box::new(avoid_obstacle_v21::AvoidObstacleV21::new(
+            "BHV_AvoidObstacle",
+        ))),
+        "BHV_AvoidObstacleV21" => Some(Box::new(avoid_obstacle_v21::AvoidObstacleV21::default())),
+        "BHV_AvoidObstacleV24" => Some(Box::new(avoid_obstacle_v24::AvoidObstacleV24::new())),
         _ => None,
     }
 }
@@ -670,6 +710,18 @@ pub fn build_behavior<'a>(
     us: &str,
     lines: impl IntoIterator<Item = (&'a str, &'a str)>,
 ) -> Result<(Box<dyn Behavior>, BehaviorCore), BuildBhvError> {
+    build_behavior_spawnable(kind, helm_domain, us, lines, false)
+}
+
+/// [`build_behavior`] for a spec that may be spawnable (`templating = spawn|clone`):
+/// [`BehaviorCore::spawnable`] is set before `on_helm_start` runs.
+pub fn build_behavior_spawnable<'a>(
+    kind: &str,
+    helm_domain: &Domain,
+    us: &str,
+    lines: impl IntoIterator<Item = (&'a str, &'a str)>,
+    spawnable: bool,
+) -> Result<(Box<dyn Behavior>, BehaviorCore), BuildBhvError> {
     let mut bhv = new_behavior(kind).ok_or_else(|| BuildBhvError::UnknownType(kind.to_string()))?;
     let mut core = BehaviorCore::new(kind, helm_domain, bhv.sub_domain_vars());
     core.us = us.to_string();
@@ -695,6 +747,7 @@ pub fn build_behavior<'a>(
             why,
         });
     }
+    core.spawnable = spawnable;
     bhv.on_set_param_complete(&mut core);
     bhv.on_helm_start(&mut core);
     Ok((bhv, core))
