@@ -7,7 +7,8 @@
 //! * After every tick the runner drains each vehicle's logger client (a wildcard
 //!   subscriber, like pLogger): every write goes to the `.alog`, the
 //!   [`VehicleRecord`] and the stop/poke checks, in
-//!   arrival order. `NODE_REPORT_LOCAL` writes are relayed to the other vehicles' buses as
+//!   arrival order (a sink that drops records, as `run`'s log on a full disk does, has
+//!   its count posted as `BACKSEAT_LOG_DROPPED`). `NODE_REPORT_LOCAL` writes are relayed to the other vehicles' buses as
 //!   `NODE_REPORT` (what a shoreside with pShare/uFldNodeBroker does).
 //! * Pokes (as uPokeDB): the deploy pokes go out once every vehicle's helm has reported a
 //!   state and nav is flowing (and at least `deploy_after` has passed); further pokes at
@@ -141,6 +142,8 @@ pub struct VehicleRun {
     faults: Option<Client>,
     alog: Option<Box<dyn LogSink>>,
     fatal_log_errors: bool,
+    /// The sink's dropped-record count last posted as `BACKSEAT_LOG_DROPPED`.
+    log_dropped: u64,
     /// What happened.
     pub record: VehicleRecord,
     cond_vars: VarTable,
@@ -179,6 +182,7 @@ impl VehicleRun {
             faults: None,
             alog,
             fatal_log_errors: true,
+            log_dropped: 0,
             record: VehicleRecord::new(name),
             cond_vars: VarTable::default(),
             drove: false,
@@ -535,6 +539,18 @@ impl Runner {
                 v.mail.clear();
                 v.logger.try_recv_many(&mut v.mail, usize::MAX);
                 let mail = std::mem::take(&mut v.mail);
+                // Records the log disk could not take are counted on the bus, so an
+                // operator sees a full log disk in `backseat scope`.
+                let dropped = v.alog.as_ref().map_or(0, |a| a.dropped());
+                if dropped != v.log_dropped {
+                    v.log_dropped = dropped;
+                    let _ = v.bus.publish(Var::new(
+                        "BACKSEAT_LOG_DROPPED",
+                        Value::Double(dropped as f64),
+                        "pLogger",
+                        now,
+                    ));
+                }
                 for m in &mail {
                     let mt = m.time.saturating_since(self.start).as_secs_f64().max(0.0);
                     v.record.observe(mt, m);

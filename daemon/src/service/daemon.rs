@@ -406,6 +406,27 @@ pub async fn run(
         }
     }
 
+    // The log first: its wildcard client sees every post from here on, the drivers'
+    // and the adapter's first states included.
+    let alog: Option<Box<dyn LogSink>> = match &config.logging.dir {
+        Some(dir) => Some(Box::new(
+            RotatingAlog::new(RotationConfig {
+                dir: dir.clone(),
+                prefix: format!("{}_{}", mission_name(&config.mission.source), vname),
+                max_file_bytes: config.logging.max_file_bytes,
+                max_files: config.logging.max_files,
+                retry_secs: 10.0,
+            })
+            .map_err(|source| DaemonError::Io {
+                what: format!("log directory {}", dir.display()),
+                source,
+            })?,
+        )),
+        None => None,
+    };
+    let mut v = VehicleRun::new(&vname, bus.clone(), alog)?;
+    v.set_log_errors_fatal(false);
+
     // The adapter and the supervised drivers.
     let (readings_tx, readings_rx) = readings_channel(1024);
     let mut setpoints = Vec::new();
@@ -500,24 +521,6 @@ pub async fn run(
     };
 
     // The apps.
-    let alog: Option<Box<dyn LogSink>> = match &config.logging.dir {
-        Some(dir) => Some(Box::new(
-            RotatingAlog::new(RotationConfig {
-                dir: dir.clone(),
-                prefix: format!("{}_{}", mission_name(&config.mission.source), vname),
-                max_file_bytes: config.logging.max_file_bytes,
-                max_files: config.logging.max_files,
-                retry_secs: 10.0,
-            })
-            .map_err(|source| DaemonError::Io {
-                what: format!("log directory {}", dir.display()),
-                source,
-            })?,
-        )),
-        None => None,
-    };
-    let mut v = VehicleRun::new(&vname, bus.clone(), alog)?;
-    v.set_log_errors_fatal(false);
     let nodes = node_overrides(&config);
     let mut notes = Vec::new();
     let setup = app_setup(&config, &spec.helm, spec.seed, start_s, &nodes);
