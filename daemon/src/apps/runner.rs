@@ -19,7 +19,8 @@
 //!   and a tick that is late is not caught up in a burst (the next one is a period later).
 //! * Supervision: every tick runs under `catch_unwind`. An app that panics is reported
 //!   (`BACKSEAT_FAULT`, `BACKSEAT_TASKS`) and dropped, and rebuilt from its factory after a
-//!   backoff (1 s, doubling to 30 s of clock time); the other apps keep ticking. A helm
+//!   backoff (1 s, doubling to 30 s of clock time; back to 1 s once an incarnation has
+//!   run for a minute); the other apps keep ticking. A helm
 //!   that is down makes the platform's safety core leave COMMAND (no `IVPHELM_STATE`).
 //! * The helm heartbeat ([`Runner::on_helm_tick`]) is called after every helm tick: the
 //!   service sends systemd's `WATCHDOG=1` from it, so a stalled helm trips the watchdog.
@@ -206,6 +207,8 @@ impl VehicleRun {
             factory: None,
             is_helm,
             restarts: 0,
+            backoff_level: 0,
+            up_since: None,
             restart_at: None,
             panic_next: false,
         });
@@ -250,9 +253,17 @@ struct AppSlot {
     factory: Option<AppFactory>,
     is_helm: bool,
     restarts: u32,
+    /// Position in the backoff (1 = the first wait); back to 1 after a stable run.
+    backoff_level: u32,
+    /// When the running incarnation was rebuilt (`None`: the first one).
+    up_since: Option<Timestamp>,
     restart_at: Option<Timestamp>,
     panic_next: bool,
 }
+
+/// An app that ran this long (clock time) since its last rebuild is restarted after the
+/// first backoff step again, so a rare fault does not accumulate into long outages.
+const STABLE_RUN: Duration = Duration::from_secs(60);
 
 /// The clock a [`Runner`] ticks on.
 #[derive(Debug, Clone)]
@@ -841,6 +852,7 @@ fn tick_app(
                 Some(Ok(app)) => {
                     slot.app = Some(app);
                     slot.restart_at = None;
+                    slot.up_since = Some(now);
                     format!(
                         "task={},event=restarted,restarts={}",
                         slot.name, slot.restarts
@@ -848,7 +860,8 @@ fn tick_app(
                 }
                 Some(Err(e)) => {
                     slot.restarts += 1;
-                    slot.restart_at = Some(now + restart_delay(slot.restarts));
+                    slot.backoff_level += 1;
+                    slot.restart_at = Some(now + restart_delay(slot.backoff_level));
                     format!("task={},event=restart_failed,error={e}", slot.name)
                 }
                 None => {
@@ -890,10 +903,12 @@ fn tick_app(
             // Dropping the app closes its bus client, so a rebuilt one can take the name.
             slot.app = None;
             slot.restarts += 1;
-            slot.restart_at = slot
-                .factory
-                .is_some()
-                .then(|| now + restart_delay(slot.restarts));
+            let stable = slot
+                .up_since
+                .is_none_or(|t| now.saturating_since(t) >= STABLE_RUN);
+            slot.backoff_level = if stable { 1 } else { slot.backoff_level + 1 };
+            let level = slot.backoff_level;
+            slot.restart_at = slot.factory.is_some().then(|| now + restart_delay(level));
             let text = format!(
                 "task={},event=panic,restarts={},message={}",
                 slot.name,

@@ -84,7 +84,8 @@ async fn run(mut a: SuperviseArgs, inject: Arc<Notify>) {
     let mut backoff = Backoff::new(BackoffConfig {
         initial: Duration::from_millis(500),
         max: Duration::from_secs(30),
-        stable_after: Duration::from_secs(60),
+        // A driver that ran 10 s before failing was not crash-looping: restart it quickly.
+        stable_after: Duration::from_secs(10),
     });
     let label = format!("driver:{}", a.name);
     let mut restarts = 0u32;

@@ -369,6 +369,10 @@ impl Rig {
             .env("NOTIFY_SOCKET", &self.notify_path)
             .env("WATCHDOG_USEC", "1000000")
             .env_remove("WATCHDOG_PID")
+            // As under systemd: no backtraces. (With RUST_BACKTRACE=1 the first panic of
+            // a debuginfo build symbolises its backtrace and keeps ~130 MB of DWARF
+            // resident, which the soak's memory bound would see.)
+            .env_remove("RUST_BACKTRACE")
             .env("RUST_LOG", "info")
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
