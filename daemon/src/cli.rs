@@ -7,7 +7,9 @@
 //! `backseat sim` runs a mission in simulated time ([`crate::sim`], spec §13),
 //! `backseat nsplug IN OUT VAR=VAL...` expands a mission file (spec §5.8) and
 //! `backseat check FILE` parses a `.bhv`, `.moos` or `.toml` file and reports, and
-//! `backseat replay TRACE` replays a reference helm trace (the helm's replay harness).
+//! `backseat replay TRACE` replays a reference helm trace (the helm's replay harness), and
+//! `backseat view LOG.alog...` shows logs on the web map ([`crate::web`]; `--web ADDR` on
+//! `run` and `sim` shows the live map).
 
 use std::future::Future;
 use std::path::PathBuf;
@@ -61,6 +63,22 @@ pub enum Command {
     Check(CheckArgs),
     /// Replay a reference pHelmIvP trace through the helm and report match rates.
     Replay(ReplayArgs),
+    /// Show .alog files on the map in a browser, with a time slider (like alogview).
+    View(ViewArgs),
+}
+
+/// `backseat view`.
+#[derive(Debug, Args)]
+pub struct ViewArgs {
+    /// The logs (one per vehicle; they play together on MOOS time).
+    #[arg(required = true)]
+    pub logs: Vec<PathBuf>,
+    /// Serve the map on ADDR (HOST:PORT, or a port on 127.0.0.1; 0 = any free port).
+    #[arg(long = "web", value_name = "ADDR", default_value = "127.0.0.1:8080")]
+    pub web: String,
+    /// The mission's .moos file: its datum places LAT/LON-only reports.
+    #[arg(long)]
+    pub mission: Option<PathBuf>,
 }
 
 /// `backseat replay`.
@@ -135,6 +153,10 @@ pub struct SimArgs {
     /// writes from such clients make the log depend on them too.
     #[arg(long = "moos-port", value_name = "PORT")]
     pub moos_port: Option<u16>,
+    /// The live map (`--web ADDR`; a run with it is paced at warp 1 unless --warp or
+    /// --fast is given, and the map stays up after the run until Ctrl-C).
+    #[command(flatten)]
+    pub web: crate::web::WebArgs,
 }
 
 /// `backseat nsplug`.
@@ -176,6 +198,9 @@ pub struct RunArgs {
     /// MOOS options (override the file).
     #[command(flatten)]
     pub moos: MoosArgs,
+    /// The live map (over the file's `[web]`).
+    #[command(flatten)]
+    pub web: crate::web::WebArgs,
 }
 
 /// MOOS flags shared by `run` (and later `sim`).
@@ -290,6 +315,9 @@ pub enum CliError {
     /// The daemon.
     #[error(transparent)]
     Daemon(#[from] crate::service::daemon::DaemonError),
+    /// The web map.
+    #[error(transparent)]
+    Web(#[from] crate::web::WebError),
 }
 
 /// An error and its causes on one line, `outer: cause: root`, leaving out a cause whose
@@ -380,6 +408,9 @@ async fn run_sim(args: SimArgs, shutdown: impl Future<Output = ()>) -> Result<()
         return run_sim_platform(args, name, shutdown).await;
     }
     let mut opts = sim_options(&args)?;
+    if args.web.web.is_some() && args.warp.is_none() && !args.fast {
+        opts.pace = crate::sim::Pace::Warp(1.0);
+    }
     if args.moos_port.is_some() {
         // Real MOOS apps attach: run on their clock (issue 9).
         crate::sim::use_moos_time(&mut opts);
@@ -387,6 +418,7 @@ async fn run_sim(args: SimArgs, shutdown: impl Future<Output = ()>) -> Result<()
     let (mut runner, base) = crate::sim::build(&opts)?;
     let cancel = runner.cancel_flag();
     let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
+    let web = crate::web::start_for_sim(&args.web, &opts, &runner, stop_rx.clone()).await?;
     let mut servers = Vec::new();
     if let Some(port) = args.moos_port {
         for (i, v) in runner.vehicles.iter().enumerate() {
@@ -457,19 +489,36 @@ async fn run_sim(args: SimArgs, shutdown: impl Future<Output = ()>) -> Result<()
         r
     });
     tokio::pin!(task);
+    tokio::pin!(shutdown);
+    let mut stopped = false;
     let run = tokio::select! {
         r = &mut task => r,
-        _ = shutdown => {
+        _ = &mut shutdown => {
+            stopped = true;
             cancel.store(true, std::sync::atomic::Ordering::Relaxed);
             task.await
         }
     };
+    let run = run.map_err(|e| CliError::Usage(format!("simulation task failed: {e}")));
+    if let (Some(_), false) = (&web, stopped) {
+        // The map keeps showing the run's end.
+        if let Ok(Ok(r)) = &run {
+            print!("{}", r.summary);
+        }
+        eprintln!("backseat: the run has ended; the map stays up until Ctrl-C");
+        shutdown.await;
+    }
     let _ = stop_tx.send(true);
     for s in servers {
         let _ = s.await;
     }
-    let run = run.map_err(|e| CliError::Usage(format!("simulation task failed: {e}")))??;
-    print!("{}", run.summary);
+    if let Some(w) = web {
+        w.join(Duration::from_millis(500)).await;
+    }
+    let run = run??;
+    if !(args.web.web.is_some() && !stopped) {
+        print!("{}", run.summary);
+    }
     Ok(())
 }
 
@@ -607,6 +656,7 @@ async fn run_daemon(args: RunArgs, shutdown: impl Future<Output = ()>) -> Result
         None => ConfigFile::embedded(),
     };
     args.moos.apply_raw(&mut file.raw);
+    args.web.apply_raw(&mut file.raw);
     let config = file.validate()?;
     let clock = Clock::wall_warped(config.moos.time_warp);
     let spec = DaemonSpec {
@@ -669,6 +719,7 @@ async fn run_sim_platform(
         None => String::new(),
     };
     let mut config = raw.validate()?;
+    config.web = args.web.config()?;
     config.moos.mode = match args.moos_port {
         Some(p) => MoosMode::Serve(std::net::SocketAddr::from(([127, 0, 0, 1], p))),
         None => MoosMode::Off,
@@ -788,6 +839,14 @@ pub async fn execute(cli: Cli, shutdown: impl Future<Output = ()>) -> Result<(),
         Command::Sim(args) => run_sim(args, shutdown).await,
         Command::Nsplug(args) => run_nsplug(args),
         Command::Check(args) => run_check(args),
+        Command::View(args) => {
+            let web = crate::web::WebArgs {
+                web: Some(args.web),
+                view_only: true,
+            };
+            crate::web::run_view(&web, &args.logs, args.mission.as_deref(), shutdown).await?;
+            Ok(())
+        }
         Command::Replay(args) => {
             use backseat_helm::engine::replay::{replay_trace, replay_trace_auto};
             let report = match &args.mission {

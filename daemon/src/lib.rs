@@ -18,3 +18,4 @@ pub mod platform;
 pub mod service;
 pub mod sim;
 pub mod vehicle;
+pub mod web;

@@ -12,6 +12,7 @@
 //!   vehicle side, the safety thresholds, the drivers and their links.
 //! * [`moos`]: `[moos]`: the MOOS server or the bridge to a MOOSDB.
 //! * [`logging`]: `[logging]`, `[faults]`: logs, their rotation, test-only fault hooks.
+//! * [`web`]: `[web]`: the live map in the browser (off by default).
 //!
 //! With no file at all, [`RawConfig::default`] is the embedded default: the bundled
 //! mission on the simulated vehicle, MOOS served on 127.0.0.1:9000.
@@ -20,6 +21,7 @@ pub mod logging;
 pub mod moos;
 pub mod platform;
 pub mod vehicle;
+pub mod web;
 
 use std::path::{Path, PathBuf};
 
@@ -30,6 +32,7 @@ pub use logging::{FaultsConfig, LoggingConfig, RawFaults, RawLogging};
 pub use moos::{parse_host_port, MoosConfig, MoosMode, RawMoosConfig};
 pub use platform::{DriverSpec, PlatformConfig, PlatformKind, RawMixer, RawPlatform};
 pub use vehicle::{HelmOverrides, MissionConfig, RawHelm, RawMission, RawVehicle, VehicleConfig};
+pub use web::{RawWeb, WebConfig};
 
 /// Configuration errors, naming the key at fault.
 #[derive(Debug, Error)]
@@ -125,6 +128,9 @@ pub struct RawConfig {
     /// `[faults]`.
     #[serde(default)]
     pub faults: RawFaults,
+    /// `[web]`.
+    #[serde(default)]
+    pub web: RawWeb,
 }
 
 /// The validated configuration.
@@ -144,6 +150,8 @@ pub struct Config {
     pub logging: LoggingConfig,
     /// `[faults]`.
     pub faults: FaultsConfig,
+    /// `[web]`.
+    pub web: WebConfig,
 }
 
 /// A configuration file as read: its text (for locating errors) and where it is.
@@ -185,6 +193,7 @@ impl RawConfig {
             moos: self.moos.validate()?,
             logging: self.logging.validate(base)?,
             faults: self.faults.validate(),
+            web: self.web.validate(base)?,
         })
     }
 

@@ -64,6 +64,9 @@ pub enum DaemonError {
     /// The app loop's thread failed.
     #[error("the app loop failed: {0}")]
     Join(String),
+    /// The web map.
+    #[error(transparent)]
+    Web(#[from] crate::web::WebError),
 }
 
 /// The clock the daemon runs on.
@@ -331,6 +334,16 @@ pub async fn run(
         }
     };
 
+    // The web map, beside the MOOS server, on the same stop signal.
+    let web = match config.web.listen {
+        Some(_) => {
+            let setup = crate::web::mission_setup(&mission, config.web.clone());
+            let feed = crate::web::Feed::Live(vec![(vname.clone(), bus.clone())]);
+            Some(crate::web::start(setup, feed, stop_rx.clone()).await?)
+        }
+        None => None,
+    };
+
     // The platform.
     let mut world_tasks = Vec::new();
     let mut guards: Vec<Box<dyn std::any::Any + Send>> = Vec::new();
@@ -577,6 +590,9 @@ pub async fn run(
             .ok(),
     };
     let _ = tokio::time::timeout(Duration::from_millis(300), moos_task).await;
+    if let Some(w) = web {
+        w.join(Duration::from_millis(300)).await;
+    }
     drop(guards);
     let (outcome, logs, records) = match joined {
         Some(Ok((r, runner))) => {
