@@ -347,7 +347,7 @@ mod tests {
             r#"{"type":"button"}"#,
             r#"{"type":"button","index":-1}"#,
             r#"{"type":"launch"}"#,
-            r#"{"type":"play","extra":1}"#,
+            r#"{"type":"poke","var":"X","value":"1","extra":1}"#,
         ] {
             assert!(ClientMsg::parse(bad).is_err(), "{bad}");
         }

@@ -575,6 +575,7 @@
     h.actions.forEach((a, i) => acts.append(el("option", { value: String(i), title: a.posts.map(([k, v]) => `${k}=${v}`).join(", ") }, a.label)));
     $("allstop").title = "Posts " + h.allstop.map(([k, v]) => `${k}=${v}`).join(", ") + " to every vehicle: the helm parks and the thrusters stop";
     if (S.watch.length === 0) S.watch = h.scope.filter((v) => !v.startsWith("VIEW_") && !v.startsWith("MVIEWER_"));
+    if (S.watch.length === 0) S.watch = ["NAV_SPEED", "NAV_HEADING", "DESIRED_SPEED", "DESIRED_HEADING"];
     sendWatch();
     if (h.mode === "replay") {
       $("replay-bar").hidden = false;
