@@ -516,7 +516,7 @@ async fn run_sim(args: SimArgs, shutdown: impl Future<Output = ()>) -> Result<()
         w.join(Duration::from_millis(500)).await;
     }
     let run = run??;
-    if !(args.web.web.is_some() && !stopped) {
+    if args.web.web.is_none() || stopped {
         print!("{}", run.summary);
     }
     Ok(())

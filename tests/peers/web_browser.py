@@ -238,10 +238,14 @@ def bench(d, url, seconds, vehicles):
     WebDriverWait(d, seconds + 30, poll_frequency=0.5).until(lambda _: time.monotonic() - t0 >= seconds)
     st = d.execute_script("return window.bsmap.stats()")
     s = state(d)
-    st["frames_per_s"] = (s["frames"] - f0) / (time.monotonic() - t0)
+    dt = time.monotonic() - t0
+    st["frames_per_s"] = (s["frames"] - f0) / dt
+    st["node_updates_per_s"] = st["node_updates"] / dt
+    st["renders_per_s"] = st["renders"] / dt
     st["nodes"] = len(s["nodes"])
     st["shapes"] = len(s["shapes"])
     print(json.dumps({"step": "bench", **st}), flush=True)
+    return st
 
 
 def main():

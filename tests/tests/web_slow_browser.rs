@@ -69,7 +69,9 @@ async fn a_browser_that_stops_reading_never_slows_the_bus() {
     stalled.send(Message::text(watch_msg())).await.unwrap();
 
     // The page that reads: counts frames and reports the last COUNT it saw.
-    let (mut reader, _) = tokio_tungstenite::connect_async(url.as_str()).await.unwrap();
+    let (mut reader, _) = tokio_tungstenite::connect_async(url.as_str())
+        .await
+        .unwrap();
     reader.next().await.unwrap().unwrap();
     reader.send(Message::text(watch_msg())).await.unwrap();
     let (count_tx, mut count_rx) = watch::channel((0u64, -1.0f64));
@@ -121,7 +123,10 @@ async fn a_browser_that_stops_reading_never_slows_the_bus() {
         slowest = slowest.max(t.elapsed());
     }
     let took = started.elapsed();
-    println!("published {} writes in {took:?}; slowest publish {slowest:?}", 2 * N);
+    println!(
+        "published {} writes in {took:?}; slowest publish {slowest:?}",
+        2 * N
+    );
     // A publisher that waited for the stalled page would wait at least its send_timeout
     // (1 s) and fall behind its 2 ms pace; scheduling noise on a shared machine is far
     // below either bound.
@@ -153,7 +158,9 @@ async fn a_browser_that_stops_reading_never_slows_the_bus() {
     .await;
     assert!(ended.is_ok(), "the stalled page is still connected");
     let stats = &h.state.stats;
-    let dropped = stats.dropped_slow.load(std::sync::atomic::Ordering::Relaxed);
+    let dropped = stats
+        .dropped_slow
+        .load(std::sync::atomic::Ordering::Relaxed);
     assert_eq!(dropped, 1, "exactly the stalled page was dropped");
 
     // Every write reached the ordinary subscriber; no drop but the web feed's own.

@@ -188,10 +188,7 @@ mod tests {
             ))
         );
         assert_eq!(parse_listen("0"), Some("127.0.0.1:0".parse().unwrap()));
-        assert_eq!(
-            parse_listen("[::1]:80"),
-            Some("[::1]:80".parse().unwrap())
-        );
+        assert_eq!(parse_listen("[::1]:80"), Some("[::1]:80".parse().unwrap()));
     }
 
     #[test]

@@ -228,7 +228,10 @@ mod tests {
         let i = load_image(&img, &info, Some(&g)).unwrap();
         assert_eq!(i.mime, "image/png");
         let b = &i.placed;
-        assert!(b.west < 0.0 && b.east > 0.0 && b.south < 0.0 && b.north > 0.0, "{b:?}");
+        assert!(
+            b.west < 0.0 && b.east > 0.0 && b.south < 0.0 && b.north > 0.0,
+            "{b:?}"
+        );
         // About 440 m each way (0.0055° of longitude at 43.8° N, 0.004° of latitude).
         assert!((b.east - b.west - 440.0).abs() < 15.0, "{b:?}");
         assert!((b.north - b.south - 440.0).abs() < 15.0, "{b:?}");

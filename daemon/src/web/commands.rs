@@ -294,7 +294,9 @@ mod tests {
         let labels: Vec<&str> = s.buttons.iter().map(|b| b.label.as_str()).collect();
         assert_eq!(labels, ["DEPLOY", "RETURN", "SLOWER", "FASTER"]);
         let p = |v: &[(&str, &str)]| -> Vec<(String, String)> {
-            v.iter().map(|(a, b)| (a.to_string(), b.to_string())).collect()
+            v.iter()
+                .map(|(a, b)| (a.to_string(), b.to_string()))
+                .collect()
         };
         assert_eq!(
             s.buttons[0].posts,

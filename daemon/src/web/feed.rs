@@ -154,17 +154,32 @@ mod tests {
     #[tokio::test]
     async fn drains_buses_and_posts_commands() {
         let (clock, _m) = Clock::mock(Timestamp::from_secs_f64(100.0));
-        let a = Bus::new(clock.clone(), BusConfig { community: "abe".into() });
-        let b = Bus::new(clock, BusConfig { community: "ben".into() });
+        let a = Bus::new(
+            clock.clone(),
+            BusConfig {
+                community: "abe".into(),
+            },
+        );
+        let b = Bus::new(
+            clock,
+            BusConfig {
+                community: "ben".into(),
+            },
+        );
         let (stop_tx, stop) = watch::channel(false);
-        let (hub, tasks) =
-            LiveHub::start(vec![("abe".into(), a.clone()), ("ben".into(), b.clone())], None, stop)
-                .unwrap();
+        let (hub, tasks) = LiveHub::start(
+            vec![("abe".into(), a.clone()), ("ben".into(), b.clone())],
+            None,
+            stop,
+        )
+        .unwrap();
         let helm = a.connect("pHelmIvP", ClientOptions::default()).unwrap();
         let obs = b.connect("obs", ClientOptions::default()).unwrap();
         obs.subscribe("DEPLOY", Duration::ZERO);
-        helm.publish_string("VIEW_POINT", "x=1,y=2,label=p").unwrap();
-        helm.publish_string("NODE_REPORT_LOCAL", "NAME=abe,X=3,Y=4,HDG=0").unwrap();
+        helm.publish_string("VIEW_POINT", "x=1,y=2,label=p")
+            .unwrap();
+        helm.publish_string("NODE_REPORT_LOCAL", "NAME=abe,X=3,Y=4,HDG=0")
+            .unwrap();
         for _ in 0..100 {
             if hub.scene().nodes().count() == 1 && hub.scene().shapes().count() == 1 {
                 break;
@@ -174,7 +189,10 @@ mod tests {
         assert_eq!(hub.scene().nodes().next().map(|n| n.x), Some(3.0));
         assert!(hub.scene().frame(0, &Watch::default()).shape_count() == 1);
         let to = hub
-            .post(None, &[("DEPLOY".into(), "true".into()), ("SPD".into(), "2".into())])
+            .post(
+                None,
+                &[("DEPLOY".into(), "true".into()), ("SPD".into(), "2".into())],
+            )
             .unwrap();
         assert_eq!(to, ["abe", "ben"]);
         assert_eq!(b.get("DEPLOY").unwrap().value, Value::String("true".into()));
@@ -184,7 +202,8 @@ mod tests {
             hub.post(Some("cal"), &[("X".into(), "1".into())]),
             Err(CommandError::NoVehicle(_))
         ));
-        hub.post(Some("abe"), &[("ONLY".into(), "1".into())]).unwrap();
+        hub.post(Some("abe"), &[("ONLY".into(), "1".into())])
+            .unwrap();
         assert!(b.get("ONLY").is_none() && a.get("ONLY").is_some());
         assert_eq!(hub.bus_drops(), 0);
         stop_tx.send(true).unwrap();

@@ -89,7 +89,11 @@ impl WebArgs {
     pub fn config(&self) -> Result<WebConfig, ConfigError> {
         let listen = match &self.web {
             Some(w) => Some(parse_listen(w).ok_or_else(|| {
-                ConfigError::invalid("--web", w, "expected HOST:PORT (an IP or localhost) or a port")
+                ConfigError::invalid(
+                    "--web",
+                    w,
+                    "expected HOST:PORT (an IP or localhost) or a port",
+                )
             })?),
             None => None,
         };
@@ -160,12 +164,12 @@ pub async fn start(
     let mut tasks = Vec::new();
     let source = match feed {
         Feed::Live(buses) => {
-            let (hub, t) = feed::LiveHub::start(buses, setup.datum.clone(), stop.clone())?;
+            let (hub, t) = feed::LiveHub::start(buses, setup.datum, stop.clone())?;
             tasks.extend(t);
             Source::Live(hub)
         }
         Feed::Replay(files) => {
-            let datum = setup.datum.clone();
+            let datum = setup.datum;
             // Reading logs is blocking work.
             let r = tokio::task::spawn_blocking(move || replay::Replay::load(&files, datum))
                 .await

@@ -64,7 +64,11 @@ pub struct Replay {
     files: Vec<PathBuf>,
 }
 
-fn intern(table: &mut Vec<String>, index: &mut std::collections::HashMap<String, u32>, s: &str) -> u32 {
+fn intern(
+    table: &mut Vec<String>,
+    index: &mut std::collections::HashMap<String, u32>,
+    s: &str,
+) -> u32 {
     if let Some(&i) = index.get(s) {
         return i;
     }
@@ -244,7 +248,7 @@ pub struct Session {
 impl Session {
     /// A session at the start of the logs, paused.
     pub fn new(replay: Arc<Replay>) -> Session {
-        let datum = replay.datum.clone();
+        let datum = replay.datum;
         let head = replay.start;
         let mut s = Session {
             replay,
@@ -277,9 +281,13 @@ impl Session {
     /// Move the play head to `t` (clamped to the logs).
     pub fn seek(&mut self, t: f64) {
         let (start, end) = self.replay.range();
-        let t = if t.is_finite() { t.clamp(start, end) } else { start };
+        let t = if t.is_finite() {
+            t.clamp(start, end)
+        } else {
+            start
+        };
         if t < self.head {
-            self.scene = Scene::new(self.replay.datum.clone());
+            self.scene = Scene::new(self.replay.datum);
             self.cursor = 0;
             self.reset = true;
         }
@@ -344,7 +352,12 @@ mod tests {
             w.record(&Var::new(n, val, src, Timestamp::from_secs_f64(t)))
                 .unwrap()
         };
-        v("DB_TIME", Value::Double(t0), &format!("MOOSDB_{veh}"), t0 + 0.1);
+        v(
+            "DB_TIME",
+            Value::Double(t0),
+            &format!("MOOSDB_{veh}"),
+            t0 + 0.1,
+        );
         for i in 0..100 {
             let t = t0 + 1.0 + f64::from(i);
             let x = x0 + f64::from(i);
@@ -354,7 +367,12 @@ mod tests {
                 "pNodeReporter",
                 t,
             );
-            v("NAV_SPEED", Value::Double(f64::from(i) / 10.0), "uSimMarine", t);
+            v(
+                "NAV_SPEED",
+                Value::Double(f64::from(i) / 10.0),
+                "uSimMarine",
+                t,
+            );
         }
         v(
             "VIEW_POINT",
@@ -390,7 +408,11 @@ mod tests {
         assert!(xs.contains(&("ben".into(), 529.0)), "{xs:?}");
         assert_eq!(s.scene().shapes().count(), 0);
         s.seek(1060.0);
-        assert_eq!(s.scene().shapes().count(), 1, "abe's point is drawn at 1060");
+        assert_eq!(
+            s.scene().shapes().count(),
+            1,
+            "abe's point is drawn at 1060"
+        );
         assert!(!s.reset || s.scene().seq() > 0);
         let _ = s.scene().frame(0, &w);
         s.reset = false;
@@ -411,7 +433,10 @@ mod tests {
         assert_eq!((veh.as_str(), pts.len()), ("ben", 100));
         assert_eq!(pts[10], [1021.0, 1.0]);
         let (_, thin) = r.series("NAV_SPEED", None, 10);
-        assert!(thin.len() <= 11 && thin.last() == Some(&[1100.0, 9.9]), "{thin:?}");
+        assert!(
+            thin.len() <= 11 && thin.last() == Some(&[1100.0, 9.9]),
+            "{thin:?}"
+        );
         assert!(r.series("NOPE", None, 10).1.is_empty());
         std::fs::remove_dir_all(&d).unwrap();
     }
@@ -422,7 +447,9 @@ mod tests {
         std::fs::create_dir_all(&d).unwrap();
         let p = d.join("x.alog");
         std::fs::write(&p, "not a log\n").unwrap();
-        let e = Replay::load(&[p.clone()], None).unwrap_err().to_string();
+        let e = Replay::load(std::slice::from_ref(&p), None)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("x.alog") && e.contains("LOGSTART"), "{e}");
         assert!(Replay::load(&[], None).is_err());
         assert!(check_files(&[d.join("missing.alog")]).is_err());

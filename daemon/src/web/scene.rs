@@ -307,7 +307,10 @@ impl Scene {
             }
             self.unlabelled_count += 1;
             let key = format!("{veh}|{}|#{}", s.kind.as_str(), self.unlabelled_count);
-            let q = self.unlabelled.entry((veh.to_string(), s.kind)).or_default();
+            let q = self
+                .unlabelled
+                .entry((veh.to_string(), s.kind))
+                .or_default();
             q.push_back(key.clone());
             if q.len() > MAX_UNLABELLED {
                 if let Some(old) = q.pop_front() {
@@ -479,7 +482,13 @@ mod tests {
         assert_eq!(f["shapes"][0]["key"], "a|point|p");
         assert_eq!(f["shapes"][0]["x"], 3.0);
         let seq = sc.seq();
-        sc.apply("a", "VIEW_POINT", s("x=0,y=0,active=false,label=p"), "h", 12.0);
+        sc.apply(
+            "a",
+            "VIEW_POINT",
+            s("x=0,y=0,active=false,label=p"),
+            "h",
+            12.0,
+        );
         sc.apply(
             "a",
             "VIEW_CIRCLE",

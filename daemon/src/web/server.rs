@@ -197,7 +197,11 @@ async fn api_stats(State(st): State<Arc<AppState>>) -> Response {
         "bus_drops": bus_drops,
         "rejected_posts": rejected,
     });
-    ([(header::CONTENT_TYPE, "application/json")], body.to_string()).into_response()
+    (
+        [(header::CONTENT_TYPE, "application/json")],
+        body.to_string(),
+    )
+        .into_response()
 }
 
 async fn ws(State(st): State<Arc<AppState>>, up: WebSocketUpgrade) -> Response {
@@ -215,7 +219,10 @@ async fn send(socket: &mut WebSocket, st: &AppState, text: String) -> bool {
         Ok(Err(_)) => false,
         Err(_) => {
             st.stats.dropped_slow.fetch_add(1, Ordering::Relaxed);
-            tracing::info!("web map: a browser took no frame for {:?}; dropped", st.send_timeout);
+            tracing::info!(
+                "web map: a browser took no frame for {:?}; dropped",
+                st.send_timeout
+            );
             false
         }
     }
@@ -257,7 +264,11 @@ fn handle(st: &AppState, text: &str, watch: &mut Watch, replay: Option<&mut Sess
                     .collect::<Vec<_>>()
                     .join(", ");
                 tracing::info!(command = %what, posts = %text, to = %vehicles.join(","), "web map command");
-                Reply::Text(ack(true, &what, &format!("{text} → {}", vehicles.join(", "))))
+                Reply::Text(ack(
+                    true,
+                    &what,
+                    &format!("{text} → {}", vehicles.join(", ")),
+                ))
             }
             Err(e) => {
                 st.stats.refused.fetch_add(1, Ordering::Relaxed);
@@ -271,7 +282,11 @@ fn handle(st: &AppState, text: &str, watch: &mut Watch, replay: Option<&mut Sess
             None => Reply::Text(ack(
                 false,
                 "button",
-                &CommandError::NoSuch { what: "button", index }.to_string(),
+                &CommandError::NoSuch {
+                    what: "button",
+                    index,
+                }
+                .to_string(),
             )),
         },
         ClientMsg::Action { index, target } => match st.commands.actions.get(index) {
@@ -279,7 +294,11 @@ fn handle(st: &AppState, text: &str, watch: &mut Watch, replay: Option<&mut Sess
             None => Reply::Text(ack(
                 false,
                 "action",
-                &CommandError::NoSuch { what: "action", index }.to_string(),
+                &CommandError::NoSuch {
+                    what: "action",
+                    index,
+                }
+                .to_string(),
             )),
         },
         ClientMsg::Allstop { target } => {
@@ -316,11 +335,7 @@ fn handle(st: &AppState, text: &str, watch: &mut Watch, replay: Option<&mut Sess
                     s.playing = true;
                 }
                 ClientMsg::Pause => s.playing = false,
-                ClientMsg::Speed { x } => {
-                    if x.is_finite() && x > 0.0 {
-                        s.speed = x.min(1000.0);
-                    }
-                }
+                ClientMsg::Speed { x } if x.is_finite() && x > 0.0 => s.speed = x.min(1000.0),
                 ClientMsg::Seek { time } => s.seek(time),
                 _ => {}
             }

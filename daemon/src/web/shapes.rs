@@ -17,7 +17,9 @@
 //! by nobody: the reference makes it an inactive polygon with its label, so it erases.
 
 use backseat_helm::geometry::format::{parse_circle, parse_point, parse_polygon, parse_seglist};
-use backseat_helm::geometry::{key_value, parse_num, split_top, GeomError, NodeReport, ObjectParams};
+use backseat_helm::geometry::{
+    key_value, parse_num, split_top, GeomError, NodeReport, ObjectParams,
+};
 use serde::Serialize;
 
 /// Errors of the drawing parsers.
@@ -457,10 +459,7 @@ pub struct Node {
 
 /// A node report that can be drawn: it must have NAME and X/Y (or LAT/LON and a datum
 /// to place them with).
-pub fn parse_node(
-    text: &str,
-    datum: Option<&crate::geodesy::Geodesy>,
-) -> Result<Node, ShapeError> {
+pub fn parse_node(text: &str, datum: Option<&crate::geodesy::Geodesy>) -> Result<Node, ShapeError> {
     let r = NodeReport::parse(text).map_err(|source| ShapeError::Geom {
         var: "NODE_REPORT",
         source,
@@ -529,7 +528,11 @@ mod tests {
         assert_eq!(j["pts"][4][0], 150.0);
         let p = parse(Kind::Point, "x=0,y=0,active=false,label=wpt").unwrap();
         assert!(!p.active);
-        let c = parse(Kind::Circle, "x=5,y=6,radius=10,label=c,duration=3,time=100").unwrap();
+        let c = parse(
+            Kind::Circle,
+            "x=5,y=6,radius=10,label=c,duration=3,time=100",
+        )
+        .unwrap();
         assert_eq!(c.expires_at(50.0), Some(103.0));
         assert_eq!(
             c.geom,
@@ -539,7 +542,11 @@ mod tests {
                 r: 10.0
             }
         );
-        let p = parse(Kind::Polygon, "pts={0,0:10,0:10,10:0,10},label=box,duration=5").unwrap();
+        let p = parse(
+            Kind::Polygon,
+            "pts={0,0:10,0:10,10:0,10},label=box,duration=5",
+        )
+        .unwrap();
         assert_eq!(p.expires_at(7.0), Some(12.0));
         // Not convex: erases the label, as the reference's null polygon does.
         let n = parse(Kind::Polygon, "pts={0,0:10,0:5,1:10,10:0,10},label=bad").unwrap();

@@ -36,6 +36,7 @@
     drawTimes: [],
     handleTimes: [],
     renders: 0,
+    nodeUpdates: 0,
   };
   const MAX_TRAIL = 20000;
   const MAX_HISTORY = 5000;
@@ -600,6 +601,7 @@
     S.seq = f.seq;
     S.frames++;
     for (const n of f.nodes) S.nodes.set(n.name, n);
+    S.nodeUpdates += f.nodes.length;
     for (const [name, pts] of Object.entries(f.trails)) {
       let t = S.trails.get(name);
       if (!t) { t = []; S.trails.set(name, t); }
@@ -769,6 +771,7 @@
       return {
         renders: S.renders,
         frames: S.frames,
+        node_updates: S.nodeUpdates,
         draw_ms_p50: pct(S.drawTimes, 0.5),
         draw_ms_p95: pct(S.drawTimes, 0.95),
         draw_ms_max: S.drawTimes.length ? Math.max(...S.drawTimes) : 0,
@@ -777,7 +780,7 @@
         samples: S.drawTimes.length,
       };
     },
-    resetStats() { S.drawTimes = []; S.handleTimes = []; S.renders = 0; },
+    resetStats() { S.drawTimes = []; S.handleTimes = []; S.renders = 0; S.nodeUpdates = 0; },
     world(x, y) { const z = size(); return toScreen(x, y, z); },
     redraw() { S.dirty = true; },
   };
