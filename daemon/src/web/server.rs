@@ -470,3 +470,86 @@ pub async fn serve(listener: tokio::net::TcpListener, state: Arc<AppState>) -> s
     })
     .await
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bus::{Bus, BusConfig};
+    use crate::clock::{Clock, Timestamp};
+    use crate::web::commands::Command;
+
+    fn state(view_only: bool) -> (Arc<AppState>, Bus, watch::Sender<bool>) {
+        let (clock, _m) = Clock::mock(Timestamp::from_secs_f64(10.0));
+        let bus = Bus::new(clock, BusConfig::default());
+        let (tx, stop) = watch::channel(false);
+        let (hub, _tasks) =
+            LiveHub::start(vec![("abe".into(), bus.clone())], None, stop.clone()).unwrap();
+        let st = Arc::new(AppState {
+            source: Source::Live(hub),
+            commands: CommandSet {
+                buttons: vec![Command {
+                    label: "DEPLOY".into(),
+                    posts: vec![("DEPLOY".into(), "true".into())],
+                }],
+                actions: Vec::new(),
+                scope: vec!["NAV_X".into()],
+            },
+            view_only,
+            frame_hz: 10.0,
+            send_timeout: Duration::from_secs(1),
+            image: None,
+            title: "t".into(),
+            stats: Stats::default(),
+            stop,
+        });
+        (st, bus, tx)
+    }
+
+    fn reply(st: &AppState, msg: &str) -> serde_json::Value {
+        let mut w = Watch::default();
+        match handle(st, msg, &mut w, None) {
+            Reply::Text(t) => serde_json::from_str(&t).unwrap(),
+            Reply::None => serde_json::Value::Null,
+        }
+    }
+
+    #[tokio::test]
+    async fn commands_post_and_view_only_refuses() {
+        let (st, bus, _tx) = state(false);
+        let h: serde_json::Value = serde_json::from_str(&hello(&st)).unwrap();
+        assert_eq!(h["buttons"][0]["label"], "DEPLOY");
+        assert_eq!(h["allstop"][0][0], "MOOS_MANUAL_OVERRIDE");
+        assert_eq!(h["view_only"], false);
+        let r = reply(&st, r#"{"type":"button","index":0}"#);
+        assert_eq!(r["ok"], true, "{r}");
+        assert_eq!(bus.get("DEPLOY").unwrap().value.to_string(), "true");
+        let r = reply(&st, r#"{"type":"allstop"}"#);
+        assert_eq!(r["ok"], true, "{r}");
+        assert_eq!(
+            bus.get("MOOS_MANUAL_OVERRIDE").unwrap().value.to_string(),
+            "true"
+        );
+        assert_eq!(reply(&st, r#"{"type":"button","index":7}"#)["ok"], false);
+        assert_eq!(
+            reply(&st, r#"{"type":"poke","var":"A B","value":"1"}"#)["ok"],
+            false
+        );
+        assert_eq!(reply(&st, r#"{"type":"seek","time":1}"#)["ok"], false);
+        assert_eq!(reply(&st, "nonsense")["ok"], false);
+        assert_eq!(st.stats.commands.load(Ordering::Relaxed), 2);
+
+        let (ro, bus, _tx) = state(true);
+        for m in [
+            r#"{"type":"button","index":0}"#,
+            r#"{"type":"allstop"}"#,
+            r#"{"type":"poke","var":"X","value":"1"}"#,
+        ] {
+            let r = reply(&ro, m);
+            assert_eq!(r["ok"], false, "{m}: {r}");
+            assert!(r["msg"].as_str().unwrap().contains("view-only"), "{r}");
+        }
+        assert!(bus.get("DEPLOY").is_none() && bus.get("X").is_none());
+        let h: serde_json::Value = serde_json::from_str(&hello(&ro)).unwrap();
+        assert_eq!(h["view_only"], true);
+    }
+}
