@@ -5,6 +5,8 @@ chromium-driver and Selenium's WebDriver client), for tests/tests/web_browser.rs
     web_browser.py live  URL --shots DIR   # backseat sim --web: deploy, watch, all-stop
     web_browser.py view  URL --shots DIR   # backseat view: move the slider, play, plot
     web_browser.py bench URL --seconds N   # frame times of a live map (BENCHMARKS.md)
+    web_browser.py picture URL --out FILE  # the README's picture (docs/web-map.png) of a
+                                           # deployed s1_alpha sim, once it is mid-survey
 
 Every step waits for a condition on the page (window.bsmap.state(), what the page holds
 and draws) with a time limit; nothing sleeps for readiness. The page is used as an operator
@@ -248,11 +250,23 @@ def bench(d, url, seconds, vehicles):
     return st
 
 
+def picture(d, url, out, vehicle):
+    d.set_window_size(1200, 820)  # a viewport of about 1200 x 680
+    d.get(url)
+    wait(d, "the vehicle and the survey", lambda s: s["connected"] and node(s, vehicle) and survey_drawn(s))
+    # Mid-survey, on the leg to the east point (180, -100): the trail shows two turns.
+    n = wait(d, "the vehicle on the survey's third leg",
+             lambda s: node(s, vehicle)["x"] > 165 and node(s, vehicle)["y"] > -135 and node(s, vehicle), timeout=180)
+    d.save_screenshot(out)
+    step("picture", path=out, x=n["x"], y=n["y"])
+
+
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("scenario", choices=["live", "view", "bench"])
+    ap.add_argument("scenario", choices=["live", "view", "bench", "picture"])
     ap.add_argument("url")
     ap.add_argument("--shots", default=tempfile.gettempdir())
+    ap.add_argument("--out", default="web-map.png")
     ap.add_argument("--vehicle", default="alpha")
     ap.add_argument("--vehicles", type=int, default=10)
     ap.add_argument("--seconds", type=float, default=20)
@@ -266,6 +280,8 @@ def main():
             live(d, a.url, a.shots, a.vehicle)
         elif a.scenario == "view":
             view(d, a.url, a.shots, a.vehicle)
+        elif a.scenario == "picture":
+            picture(d, a.url, a.out, a.vehicle)
         else:
             bench(d, a.url, a.seconds, a.vehicles)
         print("ok", flush=True)
