@@ -5,6 +5,8 @@
 //!   parked: the page loads, the DEPLOY button (from the mission's pMarineViewer block)
 //!   deploys the helm, the vehicle marker moves, the survey polygon is drawn, the
 //!   all-stop stops it; the measuring tool measures.
+//! * `backseat run --web 127.0.0.1:0` (the daemon, sim platform, MOOS warp 10) with the
+//!   s1_alpha mission in its config: the same, on the daemon's own bus.
 //! * `backseat view` over the s1_alpha log of a finished run: the slider is dragged,
 //!   the log plays, NAV_SPEED is plotted.
 //!
@@ -179,6 +181,44 @@ fn live_map_deploys_and_all_stops_in_chromium() {
     browse(&py, "live", &server.url, &artifacts(), &driver);
     drop(server);
     let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn daemon_map_deploys_and_all_stops_in_chromium() {
+    let Some(shared) = shared_dir("the daemon's web map in a browser") else {
+        return;
+    };
+    let Some(driver) = chromium() else {
+        return;
+    };
+    let Some(py) = peer_python("the daemon's web map in a browser") else {
+        return;
+    };
+    let _one = BROWSER.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = std::env::temp_dir().join(format!("backseat-web-run-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = dir.join("vehicle.toml");
+    let mission = shared.join("fixtures/missions/s1_alpha/alpha.moos");
+    // The helm starts parked (a daemon is never deployed by itself); MOOS on any free
+    // port; the map from the flag, not the config.
+    std::fs::write(
+        &cfg,
+        format!(
+            "[mission]\nmoos = {:?}\n[platform]\ntype = \"sim\"\n\
+             nav_stale_after = 5.0\ncommand_stale_after = 5.0\n\
+             [moos]\nport = 0\ntime_warp = 10\n[logging]\ndir = {:?}\n",
+            mission.to_str().unwrap(),
+            dir.join("logs").to_str().unwrap(),
+        ),
+    )
+    .unwrap();
+    let server = Server::start(&["run", "-c", cfg.to_str().unwrap(), "--web", "127.0.0.1:0"]);
+    let shots = artifacts().join("run");
+    std::fs::create_dir_all(&shots).unwrap();
+    browse(&py, "live", &server.url, &shots, &driver);
+    drop(server);
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

@@ -339,7 +339,10 @@ pub async fn run(
         Some(_) => {
             let setup = crate::web::mission_setup(&mission, config.web.clone());
             let feed = crate::web::Feed::Live(vec![(vname.clone(), bus.clone())]);
-            Some(crate::web::start(setup, feed, stop_rx.clone()).await?)
+            let h = crate::web::start(setup, feed, stop_rx.clone()).await?;
+            // As `sim --web` and `view` say it (the address of port 0 is known only now).
+            eprintln!("backseat: web map on http://{}/", h.addr);
+            Some(h)
         }
         None => None,
     };

@@ -407,13 +407,27 @@
     if (text !== undefined) e.textContent = text;
     return e;
   }
+  // One entry per vehicle, kept (only its contents are rebuilt): a click whose press and
+  // release straddle a redraw still lands on the same element (style.css makes the
+  // entry itself the target of every click inside it).
+  const vehDivs = new Map();
+  function vehDiv(name) {
+    let d = vehDivs.get(name);
+    if (!d) {
+      d = el("div", { class: "veh", id: "veh-" + name, "data-name": name });
+      d.addEventListener("click", () => { S.follow = S.follow === name ? null : name; S.dirty = true; renderVehicles(); });
+      vehDivs.set(name, d);
+    }
+    return d;
+  }
   function renderVehicles() {
     const box = $("vehicles");
-    box.replaceChildren();
     const names = [...S.nodes.keys()].sort();
-    for (const name of names) {
+    for (const [name, d] of vehDivs) if (!S.nodes.has(name)) { d.remove(); vehDivs.delete(name); }
+    names.forEach((name, i) => {
       const n = S.nodes.get(name);
-      const d = el("div", { class: "veh" + (S.follow === name ? " followed" : ""), id: "veh-" + name, "data-name": name });
+      const d = vehDiv(name);
+      d.className = "veh" + (S.follow === name ? " followed" : "");
       const sw = el("span", { class: "swatch" });
       sw.style.background = css(n.color, "#ffd24a");
       const top = el("div");
@@ -433,11 +447,10 @@
       if (stop) lines.push(`allstop ${stop}`);
       const bs = v("BACKSEAT_STATE");
       if (bs) lines.push(`backseat ${bs}`);
-      d.append(top, kv);
-      for (const l of lines) d.append(el("div", { class: "kv" }, l));
-      d.addEventListener("click", () => { S.follow = S.follow === name ? null : name; S.dirty = true; renderVehicles(); });
-      box.append(d);
-    }
+      d.replaceChildren(top, kv, ...lines.map((l) => el("div", { class: "kv" }, l)));
+      // Moved only when out of order (a move would cancel a click in progress).
+      if (box.children[i] !== d) box.insertBefore(d, box.children[i] || null);
+    });
     // Keep the target and plot selectors in step with the vehicles.
     const vehicles = new Set([...(S.hello ? S.hello.vehicles : []), ...[...S.nodes.values()].map((n) => n.veh || n.name)]);
     for (const sel of [$("target"), $("plot-veh")]) {
