@@ -1,5 +1,5 @@
 //! The app scheduler over simulated time (spec §4.12): every app ticks at its own
-//! `AppTick` on one shared mock [`Clock`](crate::clock::Clock), in a fixed order, so a run is deterministic.
+//! `AppTick` on one shared mock [`Clock`], in a fixed order, so a run is deterministic.
 //!
 //! * Events are `(time_ns, vehicle, app)` in a min-heap; ties go to the lower vehicle and
 //!   app index (registration order). App `k`'s `n`-th tick is at `start + n·period`
