@@ -8,6 +8,7 @@
 //! simulated device speaking the real bytes, beside it in its family's module.
 //!
 //! * [`driver`]: the driver interface and its channels.
+//! * [`mavlink`]: ArduPilot Rover boats over MAVLink, with their twin.
 //! * [`link`]: link strings (`serial:/dev/ttyUSB0:4800`, `tcp:HOST:PORT`, ...) and opening them.
 //! * [`backoff`]: the reconnect-with-backoff loop every driver uses.
 //! * [`pty`]: pseudo-terminals for twins and tests.
@@ -19,6 +20,7 @@
 pub mod backoff;
 pub mod driver;
 pub mod link;
+pub mod mavlink;
 pub mod pty;
 pub mod testio;
 pub mod twin;
