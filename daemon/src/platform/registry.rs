@@ -13,7 +13,15 @@ use crate::config::{ConfigError, DriverSpec};
 pub type Build = fn(&DriverSpec) -> Result<Arc<dyn Driver>, ConfigError>;
 
 /// Every known kind, in the order `backseat check` lists them.
-pub const KINDS: &[(&str, Build)] = &[];
+pub const KINDS: &[(&str, Build)] = &[("mavlink", build_mavlink)];
+
+/// `kind = "mavlink"`: an ArduPilot Rover over MAVLink (platforms spec §4).
+fn build_mavlink(spec: &DriverSpec) -> Result<Arc<dyn Driver>, ConfigError> {
+    let cfg: backseat_drivers::mavlink::MavlinkConfig = parse(spec)?;
+    let d = backseat_drivers::mavlink::MavlinkDriver::new(&cfg)
+        .map_err(|e| ConfigError::invalid(&spec.key(e.key), &spec.name, e.reason))?;
+    Ok(Arc::new(d))
+}
 
 /// The known kinds' names.
 pub fn kind_names() -> Vec<&'static str> {

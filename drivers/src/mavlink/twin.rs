@@ -217,6 +217,24 @@ impl RoverTwin {
         world: Arc<dyn SimVehicle>,
     ) -> std::io::Result<(RoverTwin, TwinHandle)> {
         let socket = UdpSocket::bind("127.0.0.1:0").await?;
+        Self::on_socket(socket, cfg, world)
+    }
+
+    /// A twin on a bound std socket (from synchronous set-up code inside a runtime).
+    pub fn from_std(
+        socket: std::net::UdpSocket,
+        cfg: TwinConfig,
+        world: Arc<dyn SimVehicle>,
+    ) -> std::io::Result<(RoverTwin, TwinHandle)> {
+        socket.set_nonblocking(true)?;
+        Self::on_socket(UdpSocket::from_std(socket)?, cfg, world)
+    }
+
+    fn on_socket(
+        socket: UdpSocket,
+        cfg: TwinConfig,
+        world: Arc<dyn SimVehicle>,
+    ) -> std::io::Result<(RoverTwin, TwinHandle)> {
         let addr = socket.local_addr()?;
         let shared = Arc::new(Mutex::new(Shared {
             status: TwinStatus::default(),
