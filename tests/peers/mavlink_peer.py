@@ -16,9 +16,12 @@ Modes:
       --origin LAT,LON   the local grid's origin (default 43.825300,-70.330400)
       --start X,Y        start position in that grid, metres east/north (default 0,0)
       --pilot T:MODE     at vehicle time T (s) the pilot switches to MODE
+      --silent T:D       from vehicle time T, D seconds of radio silence both ways (nothing
+                         sent, everything received dropped), then back as before
       --v1               speak MAVLink 1 only
-    events: `MODE m ARMED a`, `CMD id result`, `TARGET heading speed`, `TIMEOUT`,
-            `POS lat_e7 lon_e7 x y` (for every GLOBAL_POSITION_INT sent),
+    events: `MODE m ARMED a`, `CMD id result`, `TARGET heading speed t`,
+            `TIMEOUT t t_last_target` (the guided timeout fired), `SILENT t`, `RESUMED t`,
+            `POS lat_e7 lon_e7 x y speed` (for every GLOBAL_POSITION_INT sent),
             `VERSION v` (the version of the frames received, when it changes), `IGNORED n`.
   monitor PORT SECONDS   a ground station on udpout:127.0.0.1:PORT that asks a vehicle for
                          its streams, sets GUIDED, arms, sends velocity targets, and
@@ -129,6 +132,11 @@ class Rover:
         if "--pilot" in args:
             t, m = args["--pilot"].split(":")
             self.pilot.append((float(t), int(m)))
+        self.silent = None
+        if "--silent" in args:
+            t, d = args["--silent"].split(":")
+            self.silent = (float(t), float(t) + float(d))
+        self.was_silent = False
         self.heading = 0.0
         self.speed = 0.0
         self.yaw_rate = 0.0
@@ -198,7 +206,7 @@ class Rover:
                 speed = math.hypot(m.vx, m.vy)
                 self.want = (heading, speed)
                 self.last_target = self.now()
-                say("TARGET", "%.3f" % heading, "%.3f" % speed)
+                say("TARGET", "%.3f" % heading, "%.3f" % speed, "%.3f" % self.last_target)
             else:
                 self.ignored += 1
                 say("IGNORED", self.ignored)
@@ -244,7 +252,7 @@ class Rover:
             lat_e7, lon_e7 = int(round(lat * 1e7)), int(round(lon * 1e7))
             mav.global_position_int_send(boot, lat_e7, lon_e7, 0, 0, int(round(vn * 100)),
                                          int(round(ve * 100)), 0, int(round(self.heading * 100)) % 36000)
-            say("POS", lat_e7, lon_e7, "%.4f" % self.x, "%.4f" % self.y)
+            say("POS", lat_e7, lon_e7, "%.4f" % self.x, "%.4f" % self.y, "%.3f" % self.speed)
         elif msgid == 30:
             yaw = math.radians((self.heading + 180.0) % 360.0 - 180.0)
             mav.attitude_send(boot, 0.0, 0.0, yaw, 0.0, 0.0, math.radians(self.yaw_rate))
@@ -263,14 +271,24 @@ class Rover:
         elif msgid == 193:
             mav.ekf_status_report_send(0x037F, 0.1, 0.05, 0.1, 0.02, 0.0)
 
+    def quiet(self, now):
+        """Whether the radio is out now (reported when it goes and comes back)."""
+        q = self.silent is not None and self.silent[0] <= now < self.silent[1]
+        if q != self.was_silent:
+            self.was_silent = q
+            say("SILENT" if q else "RESUMED", "%.3f" % now)
+        return q
+
     def tick(self, now):
         while self.pilot and now >= self.pilot[0][0]:
             _, m = self.pilot.pop(0)
             self.set_mode(m)
         if self.last_target is not None and now - self.last_target >= self.guid_timeout:
+            say("TIMEOUT", "%.3f" % now, "%.3f" % self.last_target)
             self.last_target = None
             self.want = None
-            say("TIMEOUT")
+        if self.quiet(now):
+            return
         if now >= self.next_hb:
             self.next_hb = now + 1.0
             base = mavutil.mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
@@ -292,6 +310,8 @@ class Rover:
             self.tick(now)
             nexts = [self.next_hb] + list(self.next_due.values())
             wait = max(0.0, min(min(nexts) - now, 0.2 * self.warp) / self.warp)
+            if self.was_silent:
+                wait = 0.05
             r, _, _ = select.select([self.conn.port, sys.stdin], [], [], min(wait, 0.05))
             if sys.stdin in r and not sys.stdin.readline():
                 return
@@ -300,7 +320,7 @@ class Rover:
                     m = self.conn.recv_msg()
                     if m is None:
                         break
-                    if m.get_type() != "BAD_DATA":
+                    if m.get_type() != "BAD_DATA" and not self.quiet(self.now()):
                         self.on_message(m)
 
 

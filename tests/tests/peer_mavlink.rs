@@ -10,8 +10,14 @@
 //!   `MISSION=complete`; every NAV_X/NAV_Y the adapter made from the rover's
 //!   GLOBAL_POSITION_INT is within 0.1 m of the rover's own position in the local grid
 //!   (UTM, computed in Python independently of our geodesy);
-//! * a MAVLink 1 rover (pymavlink without MAVLINK20), a refused arm and a pilot's mode
-//!   change, each against the driver alone;
+//! * fault tests, mid-mission through the daemon: a pilot switching to HOLD drops the
+//!   back seat to LISTEN at once with the reason posted and no target follows; a radio
+//!   outage (heartbeat loss) leaves COMMAND, posts `MAVLINK_LINK=lost`, and after it the
+//!   streams are asked again, COMMAND comes back and the mission completes;
+//! * fault tests against the driver alone: heartbeat loss and recovery, Rover's guided
+//!   timeout when we stop sending (the back seat dies mid-course: the rover holds still
+//!   3 s after the last target), a MAVLink 1 rover (pymavlink without MAVLINK20), a
+//!   refused arm (COMMAND_ACK DENIED) and a pilot's mode change;
 //! * our twin checked by pymavlink's decoder (every message it sends decodes with a good
 //!   CRC, with the fields Rover would give).
 //!
@@ -107,6 +113,20 @@ impl Peer {
             .expect("PORT n")
     }
 
+    /// Every line printed in the next `secs` (wall) seconds.
+    fn lines_for(&mut self, secs: f64) -> Vec<String> {
+        let deadline = Instant::now() + Duration::from_secs_f64(secs);
+        let mut out = Vec::new();
+        while let Ok(l) = self
+            .lines
+            .recv_timeout(deadline.saturating_duration_since(Instant::now()))
+        {
+            self.all.push(l.clone());
+            out.push(l);
+        }
+        out
+    }
+
     /// Everything printed so far (and whatever is queued).
     fn drain(&mut self) -> &[String] {
         while let Ok(l) = self.lines.try_recv() {
@@ -128,9 +148,14 @@ struct Alone {
 }
 
 fn alone(port: u16) -> Alone {
+    alone_with(port, |_| {})
+}
+
+fn alone_with(port: u16, tweak: impl FnOnce(&mut MavlinkConfig)) -> Alone {
     let mut cfg = MavlinkConfig::for_connection(format!("udpout:127.0.0.1:{port}"));
     cfg.rate_hz = 10.0;
     cfg.command_timeout = 0.5;
+    tweak(&mut cfg);
     let d = MavlinkDriver::new(&cfg).unwrap();
     let (tx, readings) = readings_channel(4096);
     let (sp, sp_rx) = setpoint_channel();
@@ -356,6 +381,136 @@ async fn a_pilot_mode_change_stops_the_targets() {
     d.finish().await;
 }
 
+/// The numbers after the first word of a peer line.
+fn fields(line: &str) -> Vec<f64> {
+    line.split_whitespace()
+        .skip(1)
+        .map(|x| x.parse().unwrap_or_else(|_| panic!("a number in {line}")))
+        .collect()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn heartbeat_loss_and_recovery() {
+    let Some(py) = peer_python("mavlink heartbeat-loss peer") else {
+        return;
+    };
+    // Six seconds of radio silence both ways from the rover's t = 4 s.
+    let mut peer = Peer::start(
+        &py,
+        &["rover", "--mode", "15", "--armed", "--silent", "4:6"],
+    );
+    let mut d = alone_with(peer.port(), |c| c.timeout = 2.0);
+    d.course(90.0, 1.0);
+    d.until(
+        10.0,
+        "accepting",
+        |r| matches!(r, Reading::FrontSeat(f) if f.state == FrontSeatState::AcceptingCommands),
+    )
+    .await;
+    peer.until(5.0, "TARGET");
+    let silent = fields(&peer.until(8.0, "SILENT"))[0];
+    d.until(4.0, "MAVLINK_LINK=lost", |r| {
+        var_is(r, "MAVLINK_LINK", "lost")
+    })
+    .await;
+    d.until(
+        1.0,
+        "the front seat gone",
+        |r| matches!(r, Reading::FrontSeat(f) if f.state == FrontSeatState::NotConnected && f.detail.contains("heartbeat lost")),
+    )
+    .await;
+    // The rover, hearing no target, held itself still after its GUID_TIMEOUT.
+    let timeout = fields(&peer.until(5.0, "TIMEOUT"));
+    assert!(timeout[0] - silent < 3.5, "{timeout:?} silent at {silent}");
+    let resumed = fields(&peer.until(6.0, "RESUMED"))[0];
+    assert!(resumed - silent >= 5.9, "{silent} → {resumed}");
+    d.until(4.0, "MAVLINK_LINK=up", |r| var_is(r, "MAVLINK_LINK", "up"))
+        .await;
+    d.until(
+        3.0,
+        "accepting again",
+        |r| matches!(r, Reading::FrontSeat(f) if f.state == FrontSeatState::AcceptingCommands),
+    )
+    .await;
+    d.until(3.0, "the streams asked again", |r| {
+        var_is(r, "MAVLINK_STREAMS", "accepted 7")
+    })
+    .await;
+    let t = fields(&peer.until(3.0, "TARGET"));
+    assert!(t[2] >= resumed, "a target after the outage: {t:?}");
+    let all = peer.drain().to_vec();
+    let i = all.iter().position(|l| l.starts_with("RESUMED")).unwrap();
+    let asked = all[i..].iter().filter(|l| *l == "CMD 511 0").count();
+    assert!(asked >= 7, "streams re-requested after the outage: {asked}");
+    // Nothing from the vehicle while it was silent means no fix in that time either:
+    // the readings between `lost` and `up` hold no position.
+    let lost = d
+        .seen
+        .iter()
+        .position(|r| var_is(r, "MAVLINK_LINK", "lost"))
+        .unwrap();
+    let up = lost
+        + d.seen[lost..]
+            .iter()
+            .position(|r| var_is(r, "MAVLINK_LINK", "up"))
+            .unwrap();
+    assert!(
+        !d.seen[lost..up]
+            .iter()
+            .any(|r| matches!(r, Reading::Fix(_))),
+        "a fix while the vehicle was silent"
+    );
+    d.finish().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_guided_timeout_stops_the_rover_when_we_stop_sending() {
+    let Some(py) = peer_python("mavlink guided-timeout peer") else {
+        return;
+    };
+    let mut peer = Peer::start(&py, &["rover", "--mode", "15", "--armed"]);
+    let d = alone(peer.port());
+    d.course(0.0, 1.5);
+    for _ in 0..15 {
+        peer.until(5.0, "TARGET");
+    }
+    // Up to speed before we go.
+    let mut fast = false;
+    for _ in 0..50 {
+        let p = fields(&peer.until(2.0, "POS "));
+        if p[4] > 1.2 {
+            fast = true;
+            break;
+        }
+    }
+    assert!(fast, "the rover never reached speed");
+    // The back seat dies: no stop, no HOLD, nothing more on the wire.
+    d.task.abort();
+    let _ = d.stop.send(true);
+    let t = fields(&peer.until(6.0, "TIMEOUT"));
+    let gap = t[0] - t[1];
+    assert!(
+        (3.0..3.5).contains(&gap),
+        "GUID_TIMEOUT after {gap} s: {t:?}"
+    );
+    // Three seconds later the rover has all but stopped, and no target came after.
+    let after = peer.lines_for(3.2);
+    assert!(
+        !after.iter().any(|l| l.starts_with("TARGET")),
+        "a target after the timeout: {after:?}"
+    );
+    let v = after
+        .iter()
+        .rev()
+        .find(|l| l.starts_with("POS "))
+        .map(|l| fields(l)[4])
+        .expect("positions after the timeout");
+    assert!(
+        v < 0.1,
+        "still moving at {v} m/s three seconds after the timeout"
+    );
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn our_twin_decodes_in_pymavlink() {
     let Some(py) = peer_python("mavlink twin check") else {
@@ -443,26 +598,50 @@ fn datum(moos: &str) -> (f64, f64) {
     (get("LatOrigin"), get("LongOrigin"))
 }
 
-#[test]
-fn the_pymavlink_rover_is_taken_over_and_drives_s1_alpha() {
-    let Some(py) = peer_python("mavlink s1_alpha peer") else {
-        return;
-    };
-    let Some(shared) = shared_dir("mavlink s1_alpha") else {
-        return;
-    };
+/// One daemon run of s1_alpha against the pymavlink rover (takeover on deploy).
+struct Mission {
+    recs: Vec<backseat::alog::AlogRecord>,
+    lines: Vec<String>,
+    stop_reason: String,
+}
+
+impl Mission {
+    fn has(&self, var: &str, val: &str) -> bool {
+        self.recs
+            .iter()
+            .any(|r| r.var == var && r.value.contains(val))
+    }
+
+    /// The index of the first record of `var` containing `val` at or after `from`.
+    fn find(&self, from: usize, var: &str, val: &str) -> Option<usize> {
+        self.recs[from..]
+            .iter()
+            .position(|r| r.var == var && r.value.contains(val))
+            .map(|i| i + from)
+    }
+}
+
+/// Run s1_alpha in the daemon (in-process, simulated time at warp 10) against a rover
+/// started with `extra` arguments, for at most `duration_s` simulated seconds; `None`
+/// (skipped with a message) without the venv or the fixtures.
+fn peer_mission(what: &str, extra: &[&str], duration_s: u64) -> Option<Mission> {
+    let py = peer_python(what)?;
+    let shared = shared_dir(what)?;
     let moos = shared.join("fixtures/missions/s1_alpha/alpha.moos");
     let (lat0, lon0) = datum(&std::fs::read_to_string(&moos).unwrap());
     let warp = 10.0;
     let origin = format!("{lat0},{lon0}");
-    let mut peer = Peer::start(
-        &py,
-        &[
-            "rover", "--warp", "10", "--mode", "0", "--origin", &origin, "--start", "0,-20",
-        ],
-    );
+    let mut args = vec![
+        "rover", "--warp", "10", "--mode", "0", "--origin", &origin, "--start", "0,-20",
+    ];
+    args.extend_from_slice(extra);
+    let mut peer = Peer::start(&py, &args);
     let port = peer.port();
-    let dir = std::env::temp_dir().join(format!("backseat-mavpeer-{}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!(
+        "backseat-mavpeer-{}-{}",
+        std::process::id(),
+        what.replace(' ', "-")
+    ));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let toml = format!(
@@ -494,7 +673,7 @@ fn the_pymavlink_rover_is_taken_over_and_drives_s1_alpha() {
         seed: 1,
         stop: backseat::sim::StopRule {
             until: None,
-            duration: Some(Duration::from_secs(700)),
+            duration: Some(Duration::from_secs(duration_s)),
             on_mission_end: true,
             linger: Duration::from_secs(2),
         },
@@ -513,8 +692,6 @@ fn the_pymavlink_rover_is_taken_over_and_drives_s1_alpha() {
         .block_on(backseat::service::daemon::run(spec, std::future::pending()))
         .expect("the daemon runs");
     let outcome = report.outcome.expect("the app loop ended");
-    assert_eq!(outcome.stop_reason, "mission ended", "{outcome:?}");
-
     let alog = report
         .logs
         .iter()
@@ -522,13 +699,27 @@ fn the_pymavlink_rover_is_taken_over_and_drives_s1_alpha() {
         .expect("an alog");
     let text = std::fs::read_to_string(alog).unwrap();
     let recs: Vec<_> = text.lines().filter_map(parse_record).collect();
-    let has = |var: &str, val: &str| recs.iter().any(|r| r.var == var && r.value.contains(val));
-    assert!(has("MISSION", "complete"));
-    assert!(has("MAVLINK_COMMAND", "set mode GUIDED accepted"));
-    assert!(has("MAVLINK_COMMAND", "arm accepted"));
-    assert!(has("BACKSEAT_STATE", "COMMAND"));
-    assert!(has("MAVLINK_STREAMS", "accepted 7"));
     let lines = peer.drain().to_vec();
+    let _ = std::fs::remove_dir_all(&dir);
+    Some(Mission {
+        recs,
+        lines,
+        stop_reason: outcome.stop_reason,
+    })
+}
+
+#[test]
+fn the_pymavlink_rover_is_taken_over_and_drives_s1_alpha() {
+    let Some(m) = peer_mission("mavlink s1_alpha peer", &[], 700) else {
+        return;
+    };
+    assert_eq!(m.stop_reason, "mission ended");
+    let (recs, lines) = (&m.recs, &m.lines);
+    assert!(m.has("MISSION", "complete"));
+    assert!(m.has("MAVLINK_COMMAND", "set mode GUIDED accepted"));
+    assert!(m.has("MAVLINK_COMMAND", "arm accepted"));
+    assert!(m.has("BACKSEAT_STATE", "COMMAND"));
+    assert!(m.has("MAVLINK_STREAMS", "accepted 7"));
     assert!(
         lines.iter().any(|l| l == "MODE 15 ARMED 1"),
         "never GUIDED and armed"
@@ -579,5 +770,95 @@ fn the_pymavlink_rover_is_taken_over_and_drives_s1_alpha() {
         "a NAV_X/NAV_Y is {worst:.3} m from every rover position"
     );
     println!("s1_alpha via pymavlink: {targets} targets, {matched} positions, worst {worst:.4} m");
-    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_pilot_switching_to_hold_mid_mission_drops_the_backseat_to_listen() {
+    // At the rover's t = 80 s (mid-way along the first leg) the pilot flips to HOLD (4).
+    let Some(m) = peer_mission("mavlink pilot mid-mission", &["--pilot", "80:4"], 140) else {
+        return;
+    };
+    assert_ne!(m.stop_reason, "mission ended");
+    assert!(!m.has("MISSION", "complete"));
+    let c = m.find(0, "BACKSEAT_STATE", "COMMAND").expect("COMMAND");
+    let hold = m.find(c, "MAVLINK_MODE", "HOLD").expect("the pilot's HOLD");
+    let listen = m.find(c, "BACKSEAT_STATE", "LISTEN").expect("LISTEN");
+    let dt = m.recs[listen].time - m.recs[hold].time;
+    assert!(
+        (0.0..0.5).contains(&dt),
+        "LISTEN {dt} s after the HOLD heartbeat"
+    );
+    assert!(
+        m.find(c, "FRONTSEAT_STATE", "IDLE,pilot switched to HOLD")
+            .is_some(),
+        "the why is posted"
+    );
+    assert!(m.find(listen, "BACKSEAT_SETPOINT", "stop").is_some());
+    assert!(
+        m.find(listen, "BACKSEAT_STATE", "COMMAND").is_none(),
+        "the back seat took control back from the pilot"
+    );
+    // The rover heard at most one target (in flight) once in HOLD.
+    let i = m
+        .lines
+        .iter()
+        .position(|l| l == "MODE 4 ARMED 1")
+        .expect("the peer's HOLD");
+    let after: Vec<&String> = m.lines[i..]
+        .iter()
+        .filter(|l| l.starts_with("TARGET") || l.starts_with("IGNORED"))
+        .collect();
+    assert!(after.len() <= 1, "targets after HOLD: {after:?}");
+}
+
+#[test]
+fn heartbeat_loss_mid_mission_and_recovery() {
+    // From the rover's t = 80 s, 60 vehicle seconds (6 s wall at warp 10, twice the
+    // driver's 3 s heartbeat timeout) of radio silence both ways.
+    let Some(m) = peer_mission("mavlink outage mid-mission", &["--silent", "80:60"], 900) else {
+        return;
+    };
+    let c = m.find(0, "BACKSEAT_STATE", "COMMAND").expect("COMMAND");
+    let lost = m
+        .find(c, "MAVLINK_LINK", "lost")
+        .expect("MAVLINK_LINK=lost");
+    // Navigation went stale first (5 s) and the back seat left COMMAND for it.
+    let left = (c..m.recs.len())
+        .find(|&i| m.recs[i].var == "BACKSEAT_STATE" && m.recs[i].value != "COMMAND")
+        .expect("left COMMAND");
+    assert!(left < lost, "left COMMAND only after the heartbeat loss");
+    assert!(
+        m.find(c, "AUTOPILOT_STALE", "").is_some(),
+        "nav stale posted"
+    );
+    assert!(m.find(lost, "FRONTSEAT_STATE", "NOT_CONNECTED").is_some());
+    let up = m.find(lost, "MAVLINK_LINK", "up").expect("MAVLINK_LINK=up");
+    let back = m
+        .find(up, "BACKSEAT_STATE", "COMMAND")
+        .expect("COMMAND again");
+    assert!(m.find(up, "MAVLINK_STREAMS", "accepted 7").is_some());
+    // Only stops were commanded while out of COMMAND.
+    for r in &m.recs[left..back] {
+        if r.var == "BACKSEAT_SETPOINT" {
+            assert_eq!(r.value, "stop", "{r:?}");
+        }
+    }
+    // The rover stopped itself (GUID_TIMEOUT) during the outage and followed again after.
+    let s = m
+        .lines
+        .iter()
+        .position(|l| l.starts_with("SILENT"))
+        .unwrap();
+    let e = m
+        .lines
+        .iter()
+        .position(|l| l.starts_with("RESUMED"))
+        .unwrap();
+    assert!(
+        m.lines[s..e].iter().any(|l| l.starts_with("TIMEOUT")),
+        "no guided timeout during the outage"
+    );
+    assert!(m.lines[e..].iter().any(|l| l.starts_with("TARGET")));
+    assert!(m.has("MISSION", "complete"), "the mission did not resume");
+    assert_eq!(m.stop_reason, "mission ended");
 }

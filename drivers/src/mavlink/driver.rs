@@ -22,11 +22,12 @@
 //!   readings through [`NavMapper`] (STATUSTEXT as `MAVLINK_STATUSTEXT`).
 //! * **Targets.** While the vehicle accepts and the setpoint is a course:
 //!   velocity-only SET_POSITION_TARGET_LOCAL_NED every `1/rate_hz`, and at once when the
-//!   course changes (at most 10 Hz in all). A target that is NaN, infinite, negative or
-//!   faster than `max_speed` is never sent (`MAVLINK_TARGET_REJECTED`, and a stop
-//!   instead). A stop after a course sends zero-velocity targets for a second, then
-//!   (with `hold_on_stop`) MAV_CMD_DO_SET_MODE HOLD; after that nothing is sent and
-//!   Rover's own GUID_TIMEOUT (3 s) holds the vehicle still.
+//!   course changes (changes at most 10 Hz, on top of the refresh). A target that is
+//!   NaN, infinite, negative or faster than `max_speed` is never sent
+//!   (`MAVLINK_TARGET_REJECTED`, and a stop instead). A stop after a course sends
+//!   zero-velocity targets for a second, then (with `hold_on_stop`)
+//!   MAV_CMD_DO_SET_MODE HOLD; after that nothing is sent and Rover's own GUID_TIMEOUT
+//!   (3 s) holds the vehicle still.
 //! * **Requests.** `Deploy` (sent by the daemon with `[platform] takeover_on_deploy`):
 //!   DO_SET_MODE GUIDED then COMPONENT_ARM_DISARM, each a COMMAND_LONG waiting for its
 //!   COMMAND_ACK, resent `command_retries` times; a refusal or silence is posted
@@ -187,8 +188,11 @@ async fn until(t: Option<Instant>) {
     }
 }
 
-/// Never more targets than this per second, whatever the course changes do.
-const MIN_TARGET_GAP: Duration = Duration::from_millis(100);
+/// A course change goes out at once unless the previous change went out less than this
+/// long ago (then it waits for the periodic target): at most 10 change-driven targets a
+/// second on top of the `rate_hz` refresh, however fast the setpoint changes. The
+/// periodic targets do not count, so a change right after one is not delayed.
+const MIN_CHANGE_GAP: Duration = Duration::from_millis(100);
 /// Zero-velocity targets are sent for this long after a stop.
 const STOP_FOR: Duration = Duration::from_secs(1);
 
@@ -252,7 +256,7 @@ struct Run<'a> {
     last_fs: Option<FrontSeatStatus>,
     course_active: bool,
     stop_left: u32,
-    last_target_at: Option<Instant>,
+    last_change_at: Option<Instant>,
     rejected: Option<String>,
     queue: VecDeque<Cmd>,
     pending: Option<Pending>,
@@ -271,7 +275,7 @@ impl<'a> Run<'a> {
             last_fs: None,
             course_active: false,
             stop_left: 0,
-            last_target_at: None,
+            last_change_at: None,
             rejected: None,
             queue: VecDeque::new(),
             pending: None,
@@ -330,9 +334,10 @@ impl<'a> Run<'a> {
                     return Err(SessionEnd::Shutdown);
                 }
                 let due = self
-                    .last_target_at
-                    .is_none_or(|t| t.elapsed() >= MIN_TARGET_GAP);
+                    .last_change_at
+                    .is_none_or(|t| t.elapsed() >= MIN_CHANGE_GAP);
                 if due {
+                    self.last_change_at = Some(Instant::now());
                     self.target(io, health).await?;
                     targets.reset();
                 }
@@ -764,7 +769,6 @@ impl<'a> Run<'a> {
                         self.course_active = true;
                         self.stop_left = 0;
                         self.rejected = None;
-                        self.last_target_at = Some(Instant::now());
                         return Ok(());
                     }
                     Err(e) => {
@@ -784,7 +788,6 @@ impl<'a> Run<'a> {
             self.stop_left -= 1;
             self.send(&glue::stop_target(to, self.boot_ms()), health)
                 .await?;
-            self.last_target_at = Some(Instant::now());
             if self.stop_left == 0 && self.s.hold_on_stop {
                 self.hold(health).await?;
             }
