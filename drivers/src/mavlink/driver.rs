@@ -189,7 +189,7 @@ async fn until(t: Option<Instant>) {
 }
 
 /// A course change goes out at once unless the previous change went out less than this
-/// long ago (then it waits for the periodic target): at most 10 change-driven targets a
+/// long ago (then it goes out when the gap ends): at most 10 change-driven targets a
 /// second on top of the `rate_hz` refresh, however fast the setpoint changes. The
 /// periodic targets do not count, so a change right after one is not delayed.
 const MIN_CHANGE_GAP: Duration = Duration::from_millis(100);
@@ -257,6 +257,7 @@ struct Run<'a> {
     course_active: bool,
     stop_left: u32,
     last_change_at: Option<Instant>,
+    deferred_at: Option<Instant>,
     rejected: Option<String>,
     queue: VecDeque<Cmd>,
     pending: Option<Pending>,
@@ -276,6 +277,7 @@ impl<'a> Run<'a> {
             course_active: false,
             stop_left: 0,
             last_change_at: None,
+            deferred_at: None,
             rejected: None,
             queue: VecDeque::new(),
             pending: None,
@@ -317,6 +319,7 @@ impl<'a> Run<'a> {
         let lost_at = self.vehicle.lost_at();
         let cmd_at = self.pending.as_ref().map(|p| p.deadline);
         let streams_at = self.streams.as_ref().map(|s| s.deadline);
+        let deferred_at = self.deferred_at;
         tokio::select! {
             biased;
             _ = shutdown_signalled(&mut io.shutdown) => {
@@ -333,16 +336,16 @@ impl<'a> Run<'a> {
                     self.safe_stop(health).await;
                     return Err(SessionEnd::Shutdown);
                 }
-                let due = self
-                    .last_change_at
-                    .is_none_or(|t| t.elapsed() >= MIN_CHANGE_GAP);
-                if due {
-                    self.last_change_at = Some(Instant::now());
-                    self.target(io, health).await?;
-                    targets.reset();
+                match self.last_change_at.map(|t| t + MIN_CHANGE_GAP) {
+                    Some(next) if next > Instant::now() => {
+                        // Too soon after the last change: send it when the gap ends.
+                        self.deferred_at = Some(next);
+                        Ok(())
+                    }
+                    _ => self.change_target(io, health, targets).await,
                 }
-                Ok(())
             }
+            _ = until(deferred_at) => self.change_target(io, health, targets).await,
             Some(rq) = io.requests.recv() => self.on_request(rq, io, health).await,
             _ = beat.tick() => {
                 self.send(&glue::our_heartbeat(), health).await?;
@@ -365,6 +368,19 @@ impl<'a> Run<'a> {
             _ = until(cmd_at) => self.command_timed_out(io, health).await,
             _ = until(streams_at) => self.streams_timed_out(io, health).await,
         }
+    }
+
+    /// A target for a changed setpoint, now; the periodic ones restart from it.
+    async fn change_target(
+        &mut self,
+        io: &DriverIo,
+        health: &mut LinkHealth,
+        targets: &mut tokio::time::Interval,
+    ) -> Step {
+        self.deferred_at = None;
+        self.last_change_at = Some(Instant::now());
+        targets.reset();
+        self.target(io, health).await
     }
 
     async fn post(&self, io: &DriverIo, r: Reading) -> Step {
