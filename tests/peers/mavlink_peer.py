@@ -21,6 +21,7 @@ Modes:
       --v1               speak MAVLink 1 only
     events: `MODE m ARMED a`, `CMD id result`, `TARGET heading speed t`,
             `TIMEOUT t t_last_target` (the guided timeout fired), `SILENT t`, `RESUMED t`,
+            `HB m a` (the first heartbeat telling a new mode or armed state),
             `POS lat_e7 lon_e7 x y speed` (for every GLOBAL_POSITION_INT sent),
             `VERSION v` (the version of the frames received, when it changes), `IGNORED n`.
   monitor PORT SECONDS   a ground station on udpout:127.0.0.1:PORT that asks a vehicle for
@@ -137,6 +138,7 @@ class Rover:
             t, d = args["--silent"].split(":")
             self.silent = (float(t), float(t) + float(d))
         self.was_silent = False
+        self.hb_told = None
         self.heading = 0.0
         self.speed = 0.0
         self.yaw_rate = 0.0
@@ -297,6 +299,9 @@ class Rover:
             self.conn.mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_SURFACE_BOAT,
                                          mavutil.mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
                                          base, self.mode, mavutil.mavlink.MAV_STATE_ACTIVE)
+            if self.hb_told != (self.mode, self.armed):
+                self.hb_told = (self.mode, self.armed)
+                say("HB", self.mode, int(self.armed))
         for msgid, iv in list(self.intervals.items()):
             due = self.next_due.get(msgid, now)
             if now >= due:

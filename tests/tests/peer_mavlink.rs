@@ -366,12 +366,13 @@ async fn a_pilot_mode_change_stops_the_targets() {
         matches!(r, Reading::FrontSeat(f) if f.state == FrontSeatState::Idle && f.detail == "pilot switched to HOLD")
     })
     .await;
-    // After the peer reported HOLD, nothing more reaches it (neither followed nor
-    // ignored targets).
-    peer.until(2.0, "MODE 4");
+    // Once the rover's heartbeat told HOLD, nothing more reaches it (neither followed
+    // nor ignored targets). Before that heartbeat (Rover sends one a second) the driver
+    // cannot know, and the rover ignores what comes.
+    peer.until(2.0, "HB 4");
     tokio::time::sleep(Duration::from_millis(800)).await;
     let all = peer.drain().to_vec();
-    let i = all.iter().position(|l| l.starts_with("MODE 4")).unwrap();
+    let i = all.iter().position(|l| l.starts_with("HB 4")).unwrap();
     let after: Vec<&String> = all[i..]
         .iter()
         .filter(|l| l.starts_with("TARGET") || l.starts_with("IGNORED"))
@@ -798,12 +799,12 @@ fn a_pilot_switching_to_hold_mid_mission_drops_the_backseat_to_listen() {
         m.find(listen, "BACKSEAT_STATE", "COMMAND").is_none(),
         "the back seat took control back from the pilot"
     );
-    // The rover heard at most one target (in flight) once in HOLD.
+    // The rover heard at most one target (in flight) once its heartbeat told HOLD.
     let i = m
         .lines
         .iter()
-        .position(|l| l == "MODE 4 ARMED 1")
-        .expect("the peer's HOLD");
+        .position(|l| l == "HB 4 1")
+        .expect("the peer's HOLD heartbeat");
     let after: Vec<&String> = m.lines[i..]
         .iter()
         .filter(|l| l.starts_with("TARGET") || l.starts_with("IGNORED"))
