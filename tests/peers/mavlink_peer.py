@@ -19,6 +19,7 @@ Modes:
       --silent T:D       from vehicle time T, D seconds of radio silence both ways (nothing
                          sent, everything received dropped), then back as before
       --v1               speak MAVLink 1 only
+      --port N           bind udpin:127.0.0.1:N instead of a free port (a restarted rover)
     events: `MODE m ARMED a`, `CMD id result`, `TARGET heading speed t`,
             `TIMEOUT t t_last_target` (the guided timeout fired), `SILENT t`, `RESUMED t`,
             `HB m a` (the first heartbeat telling a new mode or armed state),
@@ -152,7 +153,7 @@ class Rover:
         self.version_seen = None
         self.ignored = 0
         self.conn = mavutil.mavlink_connection(
-            "udpin:127.0.0.1:0", source_system=1, source_component=1, dialect="ardupilotmega")
+            "udpin:127.0.0.1:%d" % int(args.get("--port", "0")), source_system=1, source_component=1, dialect="ardupilotmega")
         if "--v1" in args:
             # A MAVLink 1 vehicle: pymavlink would switch to MAVLink 2 on the first v2
             # frame it hears (mavutil's auto_mavlink_version); an old one does not.

@@ -14,7 +14,8 @@
 //!   back seat to LISTEN at once with the reason posted and no target follows; a radio
 //!   outage (heartbeat loss) leaves COMMAND, posts `MAVLINK_LINK=lost`, and after it the
 //!   streams are asked again, COMMAND comes back and the mission completes;
-//! * fault tests against the driver alone: heartbeat loss and recovery, Rover's guided
+//! * fault tests against the driver alone: heartbeat loss and recovery, a UDP rover
+//!   restarted on the same port (found again, streams asked again), Rover's guided
 //!   timeout when we stop sending (the back seat dies mid-course: the rover holds still
 //!   3 s after the last target), a MAVLink 1 rover (pymavlink without MAVLINK20), a
 //!   refused arm (COMMAND_ACK DENIED) and a pilot's mode change;
@@ -461,6 +462,53 @@ async fn heartbeat_loss_and_recovery() {
             .any(|r| matches!(r, Reading::Fix(_))),
         "a fix while the vehicle was silent"
     );
+    d.finish().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_restarted_udp_rover_is_found_again() {
+    let Some(py) = peer_python("mavlink restarted peer") else {
+        return;
+    };
+    let mut peer = Peer::start(&py, &["rover", "--mode", "15", "--armed"]);
+    let port = peer.port();
+    let mut d = alone_with(port, |c| c.timeout = 1.5);
+    d.course(45.0, 1.0);
+    d.until(
+        10.0,
+        "accepting",
+        |r| matches!(r, Reading::FrontSeat(f) if f.state == FrontSeatState::AcceptingCommands),
+    )
+    .await;
+    peer.until(5.0, "TARGET");
+    // The rover's process dies; a new one comes up on the same port, knowing nothing
+    // of us (no streams asked, no peer address).
+    drop(peer);
+    d.until(5.0, "MAVLINK_LINK=lost", |r| {
+        var_is(r, "MAVLINK_LINK", "lost")
+    })
+    .await;
+    let port_s = port.to_string();
+    let mut peer = Peer::start(
+        &py,
+        &["rover", "--mode", "15", "--armed", "--port", &port_s],
+    );
+    assert_eq!(peer.port(), port);
+    d.until(10.0, "MAVLINK_LINK=up", |r| var_is(r, "MAVLINK_LINK", "up"))
+        .await;
+    d.until(
+        5.0,
+        "accepting again",
+        |r| matches!(r, Reading::FrontSeat(f) if f.state == FrontSeatState::AcceptingCommands),
+    )
+    .await;
+    peer.until(5.0, "CMD 511 0");
+    let t = fields(&peer.until(5.0, "TARGET"));
+    assert!((t[0] - 45.0).abs() < 0.01, "{t:?}");
+    d.until(5.0, "a fix from the new rover", |r| {
+        matches!(r, Reading::Fix(_))
+    })
+    .await;
     d.finish().await;
 }
 
