@@ -846,6 +846,8 @@ mod tests {
         readings: mpsc::Receiver<crate::driver::Tagged>,
         seen: Vec<Reading>,
         desired: Arc<std::sync::Mutex<Setpoint>>,
+        /// Issues at once (the 10 Hz re-issue goes on from `desired`).
+        now_tx: Arc<crate::driver::SetpointTx>,
         requests: mpsc::Sender<Request>,
         stop: watch::Sender<bool>,
         driver: tokio::task::JoinHandle<Result<(), DriverError>>,
@@ -868,6 +870,8 @@ mod tests {
         let d = MavlinkDriver::new(&cfg).unwrap();
         let (tx, readings) = readings_channel(4096);
         let (setpoint, sp_rx) = setpoint_channel();
+        let setpoint = Arc::new(setpoint);
+        let now_tx = setpoint.clone();
         let (requests, rq_rx) = mpsc::channel(8);
         let io = DriverIo {
             name: "ap".into(),
@@ -899,6 +903,7 @@ mod tests {
             readings,
             seen: Vec::new(),
             desired,
+            now_tx,
             requests,
             stop,
             driver,
@@ -1171,6 +1176,44 @@ mod tests {
             matches!(x, Reading::FrontSeat(f) if f.state == FrontSeatState::Idle && f.detail.contains("disarmed"))
         })
         .await;
+        r.finish().await;
+    }
+
+    #[tokio::test]
+    async fn a_change_inside_the_gap_goes_out_when_the_gap_ends() {
+        // At 2 Hz the periodic target is 500 ms away; a change 100 ms after the last one
+        // must not wait for it.
+        let mut r = rig(guided_armed(), |c| c.rate_hz = 2.0).await;
+        r.frontseat(FrontSeatState::AcceptingCommands, "").await;
+        r.course(10.0, 1.0);
+        r.twin_until(3.0, "the first target", |s| {
+            s.last_target.is_some_and(|(h, _)| (h - 10.0).abs() < 1e-3)
+        })
+        .await;
+        tokio::time::sleep(Duration::from_millis(150)).await;
+        let course = |h| {
+            Setpoint::Course(CourseCommand {
+                heading_deg: h,
+                speed_mps: 1.0,
+                depth_m: None,
+            })
+        };
+        // Two changes 30 ms apart: the first goes out now, the second inside the gap.
+        r.set(course(20.0));
+        r.now_tx.issue(course(20.0));
+        tokio::time::sleep(Duration::from_millis(30)).await;
+        r.set(course(30.0));
+        r.now_tx.issue(course(30.0));
+        let t0 = Instant::now();
+        r.twin_until(1.0, "the second change", |s| {
+            s.last_target.is_some_and(|(h, _)| (h - 30.0).abs() < 1e-3)
+        })
+        .await;
+        let took = t0.elapsed();
+        assert!(
+            took < Duration::from_millis(300),
+            "the change waited {took:?} (the periodic target is 500 ms away)"
+        );
         r.finish().await;
     }
 
