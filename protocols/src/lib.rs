@@ -10,6 +10,7 @@
 
 pub mod can;
 pub mod dronecan;
+pub mod mavlink;
 pub mod moos;
 pub mod msg;
 pub mod nmea0183;

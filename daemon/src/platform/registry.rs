@@ -13,7 +13,11 @@ use crate::config::{ConfigError, DriverSpec};
 pub type Build = fn(&DriverSpec) -> Result<Arc<dyn Driver>, ConfigError>;
 
 /// Every known kind, in the order `backseat check` lists them.
-pub const KINDS: &[(&str, Build)] = &[("dronecan", build_dronecan), ("vesc", build_vesc)];
+pub const KINDS: &[(&str, Build)] = &[
+    ("dronecan", build_dronecan),
+    ("vesc", build_vesc),
+    ("mavlink", build_mavlink),
+];
 
 fn esc_config_error(
     spec: &DriverSpec,
@@ -34,6 +38,14 @@ fn build_vesc(spec: &DriverSpec) -> Result<Arc<dyn Driver>, ConfigError> {
     let raw: RawVescConfig = parse(spec)?;
     let cfg = raw.validate().map_err(|e| esc_config_error(spec, e))?;
     Ok(Arc::new(Vesc::new(cfg)))
+}
+
+/// `kind = "mavlink"`: an ArduPilot Rover over MAVLink (platforms spec §4).
+fn build_mavlink(spec: &DriverSpec) -> Result<Arc<dyn Driver>, ConfigError> {
+    let cfg: backseat_drivers::mavlink::MavlinkConfig = parse(spec)?;
+    let d = backseat_drivers::mavlink::MavlinkDriver::new(&cfg)
+        .map_err(|e| ConfigError::invalid(&spec.key(e.key), &spec.name, e.reason))?;
+    Ok(Arc::new(d))
 }
 
 /// The known kinds' names.
