@@ -10,6 +10,7 @@
 //! * [`driver`]: the driver interface and its channels.
 //! * [`link`]: link strings (`serial:/dev/ttyUSB0:4800`, `tcp:HOST:PORT`, ...) and opening them.
 //! * [`backoff`]: the reconnect-with-backoff loop every driver uses.
+//! * [`gps`]: NMEA 0183 GPS/compass and gpsd drivers, and the NMEA twin.
 //! * [`pty`]: pseudo-terminals for twins and tests.
 //! * [`testio`]: readers that return partial reads, for tests.
 //! * [`twin`]: the simulated vehicle as twins see it.
@@ -18,6 +19,7 @@
 
 pub mod backoff;
 pub mod driver;
+pub mod gps;
 pub mod link;
 pub mod pty;
 pub mod testio;

@@ -10,6 +10,7 @@
 
 pub mod can;
 pub mod dronecan;
+pub mod gpsd;
 pub mod moos;
 pub mod msg;
 pub mod slcan;
