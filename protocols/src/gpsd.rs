@@ -279,6 +279,9 @@ impl Report {
 }
 
 /// One item out of the decoder.
+// Items are matched as soon as they are made; boxing the report would only add an
+// allocation per line.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum GpsdItem {
     /// A decoded report.
@@ -479,7 +482,10 @@ mod tests {
         };
         assert!(t.has_position());
         assert_eq!((t.lat, t.lon), (Some(43.8253), Some(-70.3304)));
-        assert_eq!((t.track, t.speed, t.alt_msl), (Some(45.0), Some(1.286), Some(5.0)));
+        assert_eq!(
+            (t.track, t.speed, t.alt_msl),
+            (Some(45.0), Some(1.286), Some(5.0))
+        );
         assert_eq!(t.utc_secs_of_day(), Some(16.0 * 3600.0 + 54.0 * 60.0 + 9.0));
         let GpsdItem::Report(Report::Sky(s)) = &items[4] else {
             panic!("{:?}", items[4])
@@ -504,17 +510,27 @@ mod tests {
         );
         let items = decode_all(&mut d, input.as_bytes(), 7);
         let st = d.stats();
-        assert_eq!((st.malformed, st.overlong, st.reports), (3, 1, 1), "{items:?}");
+        assert_eq!(
+            (st.malformed, st.overlong, st.reports),
+            (3, 1, 1),
+            "{items:?}"
+        );
         assert!(matches!(
             &items[0],
             GpsdItem::Rejected(GpsdError::Json { line: 1, .. })
         ));
-        assert!(matches!(items.last(), Some(GpsdItem::Report(Report::Tpv(_)))));
+        assert!(matches!(
+            items.last(),
+            Some(GpsdItem::Report(Report::Tpv(_)))
+        ));
     }
 
     #[test]
     fn watch_commands() {
-        assert_eq!(watch_command(None), "?WATCH={\"enable\":true,\"json\":true};\n");
+        assert_eq!(
+            watch_command(None),
+            "?WATCH={\"enable\":true,\"json\":true};\n"
+        );
         assert_eq!(
             watch_command(Some("/dev/a\"b")),
             "?WATCH={\"enable\":true,\"json\":true,\"device\":\"/dev/a\\\"b\"};\n"
@@ -550,7 +566,14 @@ mod tests {
             prop::option::of("[ -~]{0,20}"),
         )
             .prop_map(
-                |(mode, status, time, (lat, lon, alt_msl, track), (speed, climb, eph, magvar), device)| Tpv {
+                |(
+                    mode,
+                    status,
+                    time,
+                    (lat, lon, alt_msl, track),
+                    (speed, climb, eph, magvar),
+                    device,
+                )| Tpv {
                     device,
                     mode,
                     status,
@@ -571,7 +594,11 @@ mod tests {
     fn report() -> impl Strategy<Value = Report> {
         prop_oneof![
             tpv().prop_map(Report::Tpv),
-            (opt_f64(), prop::option::of(0u32..40), prop::collection::vec((0i64..300, any::<bool>()), 0..20))
+            (
+                opt_f64(),
+                prop::option::of(0u32..40),
+                prop::collection::vec((0i64..300, any::<bool>()), 0..20)
+            )
                 .prop_map(|(hdop, u_sat, sats)| Report::Sky(Sky {
                     hdop,
                     u_sat,

@@ -13,6 +13,6 @@ pub mod dronecan;
 pub mod gpsd;
 pub mod moos;
 pub mod msg;
+pub mod nmea0183;
 pub mod slcan;
 pub mod vesc_can;
-pub mod nmea0183;

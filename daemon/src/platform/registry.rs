@@ -5,6 +5,7 @@
 
 use std::sync::Arc;
 
+use backseat_drivers::gps::{GpsdConfig, GpsdDriver, NmeaConfig, NmeaDriver};
 use backseat_drivers::Driver;
 
 use crate::config::{ConfigError, DriverSpec};
@@ -13,7 +14,7 @@ use crate::config::{ConfigError, DriverSpec};
 pub type Build = fn(&DriverSpec) -> Result<Arc<dyn Driver>, ConfigError>;
 
 /// Every known kind, in the order `backseat check` lists them.
-pub const KINDS: &[(&str, Build)] = &[];
+pub const KINDS: &[(&str, Build)] = &[("nmea", build_nmea), ("gpsd", build_gpsd)];
 
 /// The known kinds' names.
 pub fn kind_names() -> Vec<&'static str> {
@@ -37,6 +38,22 @@ pub fn build(spec: &DriverSpec) -> Result<Arc<dyn Driver>, ConfigError> {
             ),
         )),
     }
+}
+
+/// `kind = "nmea"`: an NMEA 0183 GPS/compass (serial, pty or TCP).
+fn build_nmea(spec: &DriverSpec) -> Result<Arc<dyn Driver>, ConfigError> {
+    let s = parse::<NmeaConfig>(spec)?
+        .validate()
+        .map_err(|e| ConfigError::invalid(&spec.key(e.key), e.value, e.reason))?;
+    Ok(Arc::new(NmeaDriver::new(s)))
+}
+
+/// `kind = "gpsd"`: a gpsd client.
+fn build_gpsd(spec: &DriverSpec) -> Result<Arc<dyn Driver>, ConfigError> {
+    let s = parse::<GpsdConfig>(spec)?
+        .validate()
+        .map_err(|e| ConfigError::invalid(&spec.key(e.key), e.value, e.reason))?;
+    Ok(Arc::new(GpsdDriver::new(s)))
 }
 
 /// A driver kind's config from its table (`T` derives `Deserialize` with
@@ -68,5 +85,25 @@ mod tests {
         let e = build(&spec).err().unwrap();
         assert_eq!(e.key(), Some("driver[2].kind"));
         assert!(e.to_string().contains("unknown driver kind"), "{e}");
+    }
+
+    #[test]
+    fn nmea_and_gpsd_build_without_opening() {
+        let spec = |kind: &str, t: &str| DriverSpec {
+            index: 1,
+            name: "gps".into(),
+            kind: kind.into(),
+            table: toml::from_str(t).unwrap(),
+        };
+        let d = build(&spec("nmea", "link = \"serial:/dev/does-not-exist:4800\"")).unwrap();
+        assert_eq!((d.kind(), d.describe()), ("nmea", "serial:/dev/does-not-exist:4800".into()));
+        let e = build(&spec("nmea", "link = \"tcp:a:1\"\nchecksum = \"no\""))
+            .err()
+            .unwrap();
+        assert_eq!(e.key(), Some("driver[1].checksum"));
+        let e = build(&spec("nmea", "link = \"tcp:a:1\"\nbogus = 1")).err().unwrap();
+        assert!(e.to_string().contains("bogus"), "{e}");
+        let d = build(&spec("gpsd", "")).unwrap();
+        assert_eq!(d.kind(), "gpsd");
     }
 }

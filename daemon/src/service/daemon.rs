@@ -359,7 +359,9 @@ pub async fn run(
         world_tasks.push(tokio::spawn(run_physics(
             world.clone(),
             clock.clone(),
-            Duration::from_millis(100),
+            // Every 100 ms of the clock's time; a mock clock has no pace of its own
+            // (run_physics sees warp 1), so the tick is given in its paced wall time.
+            Duration::from_secs_f64(0.1 / if clock.is_mock() { warp.max(1e-3) } else { 1.0 }),
             stop_rx.clone(),
         )));
         twins_used = spec.twins.is_some();

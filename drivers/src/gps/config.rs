@@ -197,9 +197,15 @@ fn backoff(min: f64, max: f64) -> BackoffConfig {
 }
 
 fn link(text: &str) -> Result<LinkConfig, FieldError> {
-    let l: LinkConfig = text.parse().map_err(|e| field("link", text, format!("{e}")))?;
+    let l: LinkConfig = text
+        .parse()
+        .map_err(|e| field("link", text, format!("{e}")))?;
     if !l.is_stream() {
-        return Err(field("link", text, "a byte stream is needed (serial or tcp)"));
+        return Err(field(
+            "link",
+            text,
+            "a byte stream is needed (serial or tcp)",
+        ));
     }
     Ok(l)
 }
@@ -241,7 +247,11 @@ impl NmeaConfig {
             heading.push(k);
         }
         if !(self.cog_min_speed.is_finite() && self.cog_min_speed >= 0.0) {
-            return Err(field("cog_min_speed", self.cog_min_speed, "expected m/s ≥ 0"));
+            return Err(field(
+                "cog_min_speed",
+                self.cog_min_speed,
+                "expected m/s ≥ 0",
+            ));
         }
         for (key, v) in [("deviation", self.deviation), ("variation", self.variation)] {
             if let Some(v) = v {
@@ -324,7 +334,11 @@ impl GpsdConfig {
     pub fn validate(&self) -> Result<GpsdSettings, FieldError> {
         let l = link(&self.link)?;
         if !matches!(l, LinkConfig::TcpClient(_)) {
-            return Err(field("link", &self.link, "gpsd is reached over tcp:HOST:PORT"));
+            return Err(field(
+                "link",
+                &self.link,
+                "gpsd is reached over tcp:HOST:PORT",
+            ));
         }
         let reopen = seconds("reopen_after", self.reopen_after, true)?;
         let min = seconds("reconnect_min", self.reconnect_min, false)?;
@@ -379,7 +393,10 @@ mod tests {
             ("link = \"ttyUSB0\"", "link"),
             ("link = \"tcp:a:1\"\nchecksum = \"maybe\"", "checksum"),
             ("link = \"tcp:a:1\"\nheading = [\"gyro\"]", "heading"),
-            ("link = \"tcp:a:1\"\nheading = [\"hdt\", \"hdt\"]", "heading"),
+            (
+                "link = \"tcp:a:1\"\nheading = [\"hdt\", \"hdt\"]",
+                "heading",
+            ),
             ("link = \"tcp:a:1\"\nmax_line = 2", "max_line"),
             ("link = \"tcp:a:1\"\nvariation = 400", "variation"),
             ("link = \"tcp:a:1\"\nhealth_period = 0", "health_period"),

@@ -26,10 +26,10 @@
 //!   course, only at or above `cog_min_speed_mps`.
 
 use arrayvec::ArrayVec;
-use backseat_protocols::msg::{
-    CourseSpeed, FixQuality, Heading, HeadingSource, NavFix, Reading,
+use backseat_protocols::msg::{CourseSpeed, FixQuality, Heading, HeadingSource, NavFix, Reading};
+use backseat_protocols::nmea0183::{
+    FaaMode, Gga, GgaQuality, Gns, Hdg, Rmc, Sentence, Status, Ths, Vtg,
 };
-use backseat_protocols::nmea0183::{FaaMode, Gga, GgaQuality, Gns, Hdg, Rmc, Sentence, Status, Ths, Vtg};
 use tokio::time::{Duration, Instant};
 
 /// Metres per second in one knot.
@@ -242,7 +242,10 @@ impl Fusion {
             return;
         };
         let within = self.cfg.source_timeout;
-        if self.heading_seen[..prio].iter().any(|t| fresh(*t, now, within)) {
+        if self.heading_seen[..prio]
+            .iter()
+            .any(|t| fresh(*t, now, within))
+        {
             return;
         }
         self.heading_seen[prio] = Some(now);
@@ -446,7 +449,10 @@ mod tests {
         assert_eq!(fx[0].quality, FixQuality::Gps);
         assert!((fx[0].lat_deg - (48.0 + 7.038 / 60.0)).abs() < 1e-12);
         assert_eq!((fx[0].sats, fx[0].hdop), (Some(8), Some(0.9)));
-        assert_eq!(fx[0].utc_secs_of_day, Some(12.0 * 3600.0 + 35.0 * 60.0 + 19.0));
+        assert_eq!(
+            fx[0].utc_secs_of_day,
+            Some(12.0 * 3600.0 + 35.0 * 60.0 + 19.0)
+        );
         // One course/speed (RMC's), the VTG one suppressed; COG above 0.5 m/s is a heading.
         let cs: Vec<_> = r
             .iter()

@@ -27,7 +27,9 @@ use tokio::time::Instant;
 
 use super::config::GpsdSettings;
 use crate::backoff::{reconnecting, Session, SessionEnd};
-use crate::driver::{shutdown_signalled, Accepts, Driver, DriverError, DriverIo, DriverTask, ErrorKind};
+use crate::driver::{
+    shutdown_signalled, Accepts, Driver, DriverError, DriverIo, DriverTask, ErrorKind,
+};
 use crate::link::{open_stream, ByteStream};
 
 /// The fix quality of a TPV (before the estimated-fix rule).
@@ -204,9 +206,11 @@ impl Session for GpsdSession {
 
     async fn open(&mut self) -> Result<Self::Link, DriverError> {
         let mut s = open_stream(&self.settings.link).await?;
-        s.write_all(backseat_protocols::gpsd::watch_command(self.settings.device.as_deref()).as_bytes())
-            .await
-            .map_err(|e| DriverError::new(ErrorKind::Disconnected, format!("?WATCH: {e}")))?;
+        s.write_all(
+            backseat_protocols::gpsd::watch_command(self.settings.device.as_deref()).as_bytes(),
+        )
+        .await
+        .map_err(|e| DriverError::new(ErrorKind::Disconnected, format!("?WATCH: {e}")))?;
         Ok(s)
     }
 
@@ -314,8 +318,14 @@ mod tests {
         let [Reading::Fix(f), Reading::CourseSpeed(c)] = out.as_slice() else {
             panic!("{out:?}")
         };
-        assert_eq!((f.quality, f.sats, f.hdop), (FixQuality::Gps, Some(7), Some(0.8)));
-        assert_eq!((f.lat_deg, f.lon_deg, f.alt_m), (43.8253, -70.3304, Some(5.0)));
+        assert_eq!(
+            (f.quality, f.sats, f.hdop),
+            (FixQuality::Gps, Some(7), Some(0.8))
+        );
+        assert_eq!(
+            (f.lat_deg, f.lon_deg, f.alt_m),
+            (43.8253, -70.3304, Some(5.0))
+        );
         assert_eq!(f.utc_secs_of_day, Some(60849.5));
         assert_eq!((c.cog_deg, c.sog_mps), (Some(5.0), 1.25));
         out.clear();

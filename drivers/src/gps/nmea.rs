@@ -241,7 +241,9 @@ async fn run_session<R: AsyncRead + Unpin>(
     let mut report = tokio::time::interval(settings.health_period);
     report.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     report.reset();
-    let silence = settings.reopen_after.unwrap_or(Duration::from_secs(3600 * 24 * 365));
+    let silence = settings
+        .reopen_after
+        .unwrap_or(Duration::from_secs(3600 * 24 * 365));
     let mut last_sentence = Instant::now();
     loop {
         let deadline = last_sentence + silence;
@@ -307,9 +309,17 @@ mod tests {
         let mut s = Vec::new();
         for i in 0..n {
             let lat_min = 7.0 + i as f64 * 0.001;
-            s.extend(line(&format!("GPGGA,1235{:02}.00,48{lat_min:09.6},N,01131.000,E,1,08,0.9,5.0,M,46.9,M,,", i % 60)).bytes());
+            s.extend(
+                line(&format!(
+                    "GPGGA,1235{:02}.00,48{lat_min:09.6},N,01131.000,E,1,08,0.9,5.0,M,46.9,M,,",
+                    i % 60
+                ))
+                .bytes(),
+            );
             s.extend(b"\x00\xff garbage $$ \r\n");
-            s.extend(line("GPRMC,123519,A,4807.038,N,01131.000,E,002.4,084.4,230394,003.1,W").bytes());
+            s.extend(
+                line("GPRMC,123519,A,4807.038,N,01131.000,E,002.4,084.4,230394,003.1,W").bytes(),
+            );
             s.extend(b"$GPHDT,1.0,T*00\r\n"); // bad checksum
             s.extend(line("GPVTG,054.7,T,034.4,M,005.5,N,010.2,K").bytes());
             s.extend(line("HEHDT,10.5,T").bytes());
@@ -402,7 +412,11 @@ mod tests {
         c.write_all(&s1).await.unwrap();
         let mut fixes = 0;
         let mut last_health = None;
-        while fixes < 2 * n || last_health.as_ref().is_none_or(|h: &LinkHealth| h.rx_ok < 40) {
+        while fixes < 2 * n
+            || last_health
+                .as_ref()
+                .is_none_or(|h: &LinkHealth| h.rx_ok < 40)
+        {
             let t = rx.recv().await.unwrap();
             match t.reading {
                 Reading::Fix(_) => fixes += 1,
@@ -413,7 +427,10 @@ mod tests {
         let h = last_health.unwrap();
         assert_eq!((h.state, h.reconnects), (LinkState::Up, 1), "{h:?}");
         assert_eq!(h.rx_errors, 2 * 3 * n as u64);
-        assert!(h.detail.contains(&format!("checksum={};", 2 * 2 * n)), "{h:?}");
+        assert!(
+            h.detail.contains(&format!("checksum={};", 2 * 2 * n)),
+            "{h:?}"
+        );
         stop.send(true).unwrap();
         task.await.unwrap().unwrap();
     }

@@ -132,7 +132,9 @@ pub struct NmeaTwin {
 
 fn rate(name: &str, hz: f64) -> Result<Option<f64>, TwinConfigError> {
     if !(hz.is_finite() && (0.0..=1000.0).contains(&hz)) {
-        return Err(TwinConfigError(format!("{name} = {hz}: expected 0 to 1000 Hz")));
+        return Err(TwinConfigError(format!(
+            "{name} = {hz}: expected 0 to 1000 Hz"
+        )));
     }
     Ok((hz > 0.0).then(|| 1.0 / hz))
 }
@@ -244,12 +246,7 @@ impl NmeaTwin {
 
     /// How often to poll the vehicle, in its time: half the shortest sentence period.
     pub fn poll_period(&self) -> f64 {
-        self.periods
-            .iter()
-            .flatten()
-            .copied()
-            .fold(1.0, f64::min)
-            / 2.0
+        self.periods.iter().flatten().copied().fold(1.0, f64::min) / 2.0
     }
 
     /// What the twin has written.
@@ -457,7 +454,10 @@ mod tests {
         // 2026-12-17T16:54:09.25Z
         let (t, d) = utc(1_797_526_449.25);
         let t = t.unwrap();
-        assert_eq!((t.hour, t.minute, t.second, t.nanos), (16, 54, 9, 250_000_000));
+        assert_eq!(
+            (t.hour, t.minute, t.second, t.nanos),
+            (16, 54, 9, 250_000_000)
+        );
         assert_eq!(d, Date::new(2026, 12, 17));
         // 1970 is outside RMC's two-digit years: no date, but a time.
         assert_eq!(utc(0.0), (Time::new(0, 0, 0, 0), None));
@@ -495,7 +495,10 @@ mod tests {
         let mut tw = NmeaTwin::new(&NmeaTwinConfig::default()).unwrap();
         let bytes = tw.step(&state(1_797_526_449.0)).to_vec();
         let text = String::from_utf8(bytes.clone()).unwrap();
-        assert!(text.starts_with("$GPGGA,165409.00,4349.518000,N,07019.824000,W,1,10,0.9,"), "{text}");
+        assert!(
+            text.starts_with("$GPGGA,165409.00,4349.518000,N,07019.824000,W,1,10,0.9,"),
+            "{text}"
+        );
         assert!(text.contains("$HEHDT,0,T*"), "{text}");
         let mut d = Decoder::new(Config::default());
         d.push(&bytes);
