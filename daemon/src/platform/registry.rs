@@ -96,12 +96,17 @@ mod tests {
             table: toml::from_str(t).unwrap(),
         };
         let d = build(&spec("nmea", "link = \"serial:/dev/does-not-exist:4800\"")).unwrap();
-        assert_eq!((d.kind(), d.describe()), ("nmea", "serial:/dev/does-not-exist:4800".into()));
+        assert_eq!(
+            (d.kind(), d.describe()),
+            ("nmea", "serial:/dev/does-not-exist:4800".into())
+        );
         let e = build(&spec("nmea", "link = \"tcp:a:1\"\nchecksum = \"no\""))
             .err()
             .unwrap();
         assert_eq!(e.key(), Some("driver[1].checksum"));
-        let e = build(&spec("nmea", "link = \"tcp:a:1\"\nbogus = 1")).err().unwrap();
+        let e = build(&spec("nmea", "link = \"tcp:a:1\"\nbogus = 1"))
+            .err()
+            .unwrap();
         assert!(e.to_string().contains("bogus"), "{e}");
         let d = build(&spec("gpsd", "")).unwrap();
         assert_eq!(d.kind(), "gpsd");

@@ -86,7 +86,10 @@ fn nmea() -> TwinSetup {
         });
         Ok(TwinPlatform {
             drivers: vec![
-                ("gps".into(), Arc::new(NmeaDriver::new(NmeaSettings::new(link)))),
+                (
+                    "gps".into(),
+                    Arc::new(NmeaDriver::new(NmeaSettings::new(link))),
+                ),
                 (
                     "sim".into(),
                     Arc::new(SimDriver {
