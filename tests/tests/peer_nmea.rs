@@ -5,7 +5,13 @@
 //!   seeded random values) and its fields equal ours;
 //! * (b) pynmea2 renders a few thousand sentences from seeded random values
 //!   (padded and unpadded degrees, unpadded PRNs, GNS mode strings such as
-//!   "AAN", empty fields, every RMC version) and we parse them with equal fields.
+//!   "AAN", empty fields, every RMC version) and we parse them with equal fields;
+//! * (c) pynmea2 parses every sentence our NMEA twin (`drivers::gps::NmeaTwin`) writes,
+//!   about 11,000 from four twins (GP/GN/GL talkers, HE/HC gyros, fix qualities 0, 1, 2
+//!   and 4, both hemispheres, the equator, the prime meridian and the antimeridian, rates
+//!   of 5 to 20 Hz, noise, dropouts, corrupted bytes): its fields equal ours, those of
+//!   the noise-free twin equal the vehicle's state to the twin's rounding, and every line
+//!   with a corrupted byte is rejected by both.
 //!
 //! Both sides reduce a sentence to the same record (`KIND`, then `name=value`
 //! fields, empty for absent). Numbers are compared with a tolerance of
@@ -462,12 +468,17 @@ fn run_peer(args: &[&str], stdin: &str) -> Option<String> {
         .stderr(Stdio::piped())
         .spawn()
         .expect("start the peer");
+    // Written from another thread: the peer answers line by line, and a large input
+    // would otherwise fill both pipes.
     let mut input = child.stdin.take().expect("stdin");
-    input
-        .write_all(stdin.as_bytes())
-        .expect("write to the peer");
-    drop(input);
+    let stdin = stdin.to_string();
+    let writer = std::thread::spawn(move || {
+        input
+            .write_all(stdin.as_bytes())
+            .expect("write to the peer");
+    });
     let out = child.wait_with_output().expect("peer output");
+    writer.join().expect("the writer thread");
     assert!(
         out.status.success(),
         "peer failed: {}",
@@ -547,4 +558,190 @@ fn we_parse_what_pynmea2_writes() {
         failures[..failures.len().min(30)].join("\n")
     );
     println!("we read {n} pynmea2 sentences with equal fields");
+}
+
+/// A vehicle moving along a straight line with a turning heading, from `(lat0, lon0)`.
+fn twin_state(t: f64, lat0: f64, lon0: f64) -> backseat_drivers::twin::VehicleState {
+    let k = t - 1.8e9;
+    backseat_drivers::twin::VehicleState {
+        time_s: t,
+        lat_deg: lat0 + k * 2e-6,
+        lon_deg: lon0 - k * 3e-6,
+        x_m: 0.0,
+        y_m: 0.0,
+        // Through the whole circle and across 360/0 (with the twin's rounding to 0.01°).
+        heading_deg: (k * 7.3).rem_euclid(360.0) - 0.001,
+        speed_mps: 1.0 + (k * 0.1).sin(),
+        cog_deg: (k * 7.3 + 5.0).rem_euclid(360.0),
+        sog_mps: (1.0 + (k * 0.1).sin()).max(0.0),
+        depth_m: 0.0,
+        yaw_rate_dps: 7.3,
+        battery_v: 16.0,
+    }
+}
+
+#[test]
+fn pynmea2_parses_every_sentence_our_twin_writes() {
+    use backseat_drivers::gps::{NmeaTwin, NmeaTwinConfig};
+    // Four twins: noise-free GPS in the north-west, noisy GN RTK with corrupted bytes in
+    // the south-east, no fix (status V) across the equator and the prime meridian, and
+    // 20 Hz near the pole and the antimeridian.
+    let cases: [(NmeaTwinConfig, f64, f64); 4] = [
+        (NmeaTwinConfig::default(), 43.825, -70.330),
+        (
+            NmeaTwinConfig {
+                talker: "GN".into(),
+                quality: 4,
+                satellites: 23,
+                hdop: 0.61,
+                position_noise_m: 1.5,
+                heading_noise_deg: 0.5,
+                speed_noise_mps: 0.05,
+                dropout_rate: 0.05,
+                dropout_s: 2.0,
+                corrupt_fraction: 0.05,
+                seed: 11,
+                ..NmeaTwinConfig::default()
+            },
+            -33.86,
+            151.21,
+        ),
+        (
+            NmeaTwinConfig {
+                talker: "GN".into(),
+                heading_talker: "HC".into(),
+                quality: 0,
+                satellites: 0,
+                hdop: 99.0,
+                ..NmeaTwinConfig::default()
+            },
+            -0.0002,
+            0.0003,
+        ),
+        (
+            NmeaTwinConfig {
+                gga_hz: 20.0,
+                rmc_hz: 5.0,
+                vtg_hz: 20.0,
+                hdt_hz: 20.0,
+                talker: "GL".into(),
+                quality: 2,
+                ..NmeaTwinConfig::default()
+            },
+            89.99,
+            179.9995,
+        ),
+    ];
+    // Every line the twins wrote (split at any line end, as both readers split), with
+    // the state it came from.
+    let mut lines: Vec<(Vec<u8>, usize, backseat_drivers::twin::VehicleState)> = Vec::new();
+    let mut written = 0;
+    let mut corrupted = 0;
+    for (case, (cfg, lat0, lon0)) in cases.iter().enumerate() {
+        let mut twin = NmeaTwin::new(cfg).expect("a valid twin");
+        let mut t = 1.8e9;
+        while t < 1.8e9 + 60.0 {
+            let s = twin_state(t, *lat0, *lon0);
+            let bytes = twin.step(&s).to_vec();
+            for l in bytes.split(|&b| b == b'\r' || b == b'\n') {
+                if !l.is_empty() {
+                    lines.push((l.to_vec(), case, s));
+                }
+            }
+            t += 0.025;
+        }
+        written += twin.stats().sentences;
+        corrupted += twin.stats().corrupted;
+    }
+    assert!(written > 8000, "{written} sentences");
+    assert!(corrupted > 50, "{corrupted} corrupted");
+    let input: String = lines
+        .iter()
+        .map(|(l, ..)| format!("{}\n", String::from_utf8_lossy(l)))
+        .collect();
+    let Some(out) = run_peer(&["parse"], &input) else {
+        return;
+    };
+    let theirs: Vec<&str> = out.lines().collect();
+    assert_eq!(theirs.len(), lines.len(), "one record per line");
+    let mut failures = Vec::new();
+    let mut both_read = 0;
+    let mut both_rejected = 0;
+    let mut kinds = std::collections::BTreeSet::new();
+    for ((line, case, state), t) in lines.iter().zip(&theirs) {
+        let shown = String::from_utf8_lossy(line);
+        let ours_now = parse_line(line, &Config::default()).map(|s| ours(&s));
+        match (parse_record(t), ours_now) {
+            (Ok(theirs), Ok(ours_now)) => {
+                both_read += 1;
+                kinds.insert(theirs.0.clone());
+                if let Err(e) = compare(&theirs, &ours_now) {
+                    failures.push(format!("{shown}: {e}"));
+                    continue;
+                }
+                // The noise-free twin: pynmea2's values are the vehicle's (to the
+                // twin's rounding: 1e-6 minute, 0.01°, 0.001 kn).
+                if *case == 0 {
+                    let get = |k: &str| {
+                        theirs
+                            .1
+                            .iter()
+                            .find(|(n, _)| n == k)
+                            .and_then(|(_, v)| v.parse::<f64>().ok())
+                    };
+                    let near = |k: &str, want: f64, tol: f64| match get(k) {
+                        Some(v) if (v - want).abs() <= tol => Ok(()),
+                        v => Err(format!("{k}: pynmea2 {v:?}, vehicle {want}")),
+                    };
+                    let heading = |d: f64| (d * 100.0).round().rem_euclid(36_000.0) / 100.0;
+                    let r = match theirs.0.as_str() {
+                        "GGA" => {
+                            near("lat", state.lat_deg, 2e-8).and(near("lon", state.lon_deg, 2e-8))
+                        }
+                        "RMC" => near("lat", state.lat_deg, 2e-8)
+                            .and(near("lon", state.lon_deg, 2e-8))
+                            .and(near("sog", state.sog_mps * 3600.0 / 1852.0, 6e-4))
+                            .and(near("cog", heading(state.cog_deg), 1e-9)),
+                        "VTG" => near("sog_kn", state.sog_mps * 3600.0 / 1852.0, 6e-4).and(near(
+                            "cog_true",
+                            heading(state.cog_deg),
+                            1e-9,
+                        )),
+                        "HDT" => near("heading", heading(state.heading_deg), 1e-9),
+                        _ => Ok(()),
+                    };
+                    if let Err(e) = r {
+                        failures.push(format!("{shown}: {e}"));
+                    }
+                }
+            }
+            (Err(_), Err(_)) => both_rejected += 1,
+            (theirs, ours_now) => failures.push(format!(
+                "{shown}: pynmea2 {theirs:?}, ours {:?}",
+                ours_now.map_err(|e| e.to_string())
+            )),
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{} of {} lines differ:\n{}",
+        failures.len(),
+        lines.len(),
+        failures[..failures.len().min(30)].join("\n")
+    );
+    let kinds: Vec<&str> = kinds.iter().map(String::as_str).collect();
+    assert_eq!(kinds, ["GGA", "HDT", "RMC", "VTG"]);
+    assert_eq!(
+        both_read as u64,
+        written - corrupted,
+        "every intact sentence read by both"
+    );
+    assert!(
+        both_rejected as u64 >= corrupted,
+        "every corrupted one rejected by both"
+    );
+    println!(
+        "pynmea2 and we read {both_read} twin sentences with equal fields and both rejected \
+         {both_rejected} lines ({corrupted} sentences corrupted by the twin)"
+    );
 }
