@@ -35,6 +35,17 @@ use tokio::time::{Duration, Instant};
 /// Metres per second in one knot.
 pub const MPS_PER_KNOT: f64 = 1852.0 / 3600.0;
 
+/// An angle in degrees brought into [0, 360). `rem_euclid` alone is not enough: for a
+/// tiny negative angle (`HDT,-1e-20`) the sum rounds up to 360, which is 0.
+pub fn wrap_deg(d: f64) -> f64 {
+    let w = d.rem_euclid(360.0);
+    if w >= 360.0 {
+        0.0
+    } else {
+        w
+    }
+}
+
 /// A heading source a driver can be told to use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum HeadingKind {
@@ -250,7 +261,7 @@ impl Fusion {
         }
         self.heading_seen[prio] = Some(now);
         out.push(Reading::Heading(Heading {
-            heading_deg: deg.rem_euclid(360.0),
+            heading_deg: wrap_deg(deg),
             source: kind.source(),
         }));
     }
@@ -369,7 +380,7 @@ fn rmc_course(r: &Rmc) -> Option<CourseSpeed> {
     }
     let sog = finite(r.sog_kn)?;
     Some(CourseSpeed {
-        cog_deg: finite(r.cog_deg).map(|c| c.rem_euclid(360.0)),
+        cog_deg: finite(r.cog_deg).map(wrap_deg),
         sog_mps: sog * MPS_PER_KNOT,
     })
 }
@@ -382,7 +393,7 @@ fn vtg_course(v: &Vtg) -> Option<CourseSpeed> {
         .map(|k| k * MPS_PER_KNOT)
         .or_else(|| finite(v.sog_kmh).map(|k| k / 3.6))?;
     Some(CourseSpeed {
-        cog_deg: finite(v.cog_true_deg).map(|c| c.rem_euclid(360.0)),
+        cog_deg: finite(v.cog_true_deg).map(wrap_deg),
         sog_mps: sog,
     })
 }
@@ -437,6 +448,28 @@ mod tests {
                 _ => None,
             })
             .collect()
+    }
+
+    #[test]
+    fn angles_are_below_360() {
+        // Found by the gps_fusion fuzz target: -1e-20 + 360 rounds to 360.
+        assert_eq!(wrap_deg(-1e-20), 0.0);
+        assert_eq!(wrap_deg(360.0), 0.0);
+        assert_eq!(wrap_deg(-90.0), 270.0);
+        let mut f = Fusion::new(FusionConfig::default());
+        let r = run(
+            &mut f,
+            Instant::now(),
+            &[
+                "HEHDT,-0.00000000000000000001,T",
+                "GPVTG,-0.00000000000000000001,T,,M,5.0,N,,K,A",
+            ],
+        );
+        assert_eq!(headings(&r), [(HeadingSource::Hdt, 0.0)]);
+        assert!(r.iter().any(|r| matches!(
+            r,
+            Reading::CourseSpeed(CourseSpeed { cog_deg: Some(c), .. }) if *c == 0.0
+        )));
     }
 
     #[test]

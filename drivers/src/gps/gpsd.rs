@@ -106,7 +106,7 @@ impl GpsdMapper {
                             cog_deg: t
                                 .track
                                 .filter(|c| c.is_finite())
-                                .map(|c| c.rem_euclid(360.0)),
+                                .map(super::fusion::wrap_deg),
                             sog_mps: sog,
                         }));
                     }
@@ -116,7 +116,7 @@ impl GpsdMapper {
             Report::Att(a) if self.ours(&a.device) => {
                 if let Some(h) = a.heading.filter(|h| h.is_finite()) {
                     out.push(Reading::Heading(Heading {
-                        heading_deg: h.rem_euclid(360.0),
+                        heading_deg: super::fusion::wrap_deg(h),
                         source: HeadingSource::Imu,
                     }));
                 }

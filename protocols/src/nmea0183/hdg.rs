@@ -64,7 +64,7 @@ impl Hdg {
     /// in [0, 360).
     pub fn magnetic_heading_deg(&self) -> Option<f64> {
         self.sensor_heading_deg
-            .map(|h| (h + self.deviation_deg.unwrap_or(0.0)).rem_euclid(360.0))
+            .map(|h| wrap_deg(h + self.deviation_deg.unwrap_or(0.0)))
     }
 
     /// True heading: magnetic heading plus the variation given here, or
@@ -72,8 +72,18 @@ impl Hdg {
     /// sentence has none; `None` if neither is known. In [0, 360).
     pub fn true_heading_deg(&self, fallback_variation_deg: Option<f64>) -> Option<f64> {
         let var = self.variation_deg.or(fallback_variation_deg)?;
-        self.magnetic_heading_deg()
-            .map(|m| (m + var).rem_euclid(360.0))
+        self.magnetic_heading_deg().map(|m| wrap_deg(m + var))
+    }
+}
+
+/// `d` in [0, 360): `rem_euclid` alone gives 360 for a tiny negative angle (the sum
+/// rounds up), which is 0.
+fn wrap_deg(d: f64) -> f64 {
+    let w = d.rem_euclid(360.0);
+    if w >= 360.0 {
+        0.0
+    } else {
+        w
     }
 }
 
@@ -107,5 +117,14 @@ mod tests {
         assert_eq!(h.true_heading_deg(None), None);
         assert_eq!(h.true_heading_deg(Some(-1.5)), Some(359.0));
         assert_eq!(encode(&Sentence::Hdg(h)), line("HCHDG,359.5,1,E,,"));
+    }
+
+    #[test]
+    fn a_tiny_negative_sum_is_zero_not_360() {
+        let Sentence::Hdg(h) = decode(&line("HCHDG,0,0.00000000000000000001,W,0,E")) else {
+            panic!("not HDG")
+        };
+        assert_eq!(h.magnetic_heading_deg(), Some(0.0));
+        assert_eq!(h.true_heading_deg(None), Some(0.0));
     }
 }
