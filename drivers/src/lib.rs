@@ -12,6 +12,7 @@
 //! * [`link`]: link strings (`serial:/dev/ttyUSB0:4800`, `tcp:HOST:PORT`, ...) and opening them.
 //! * [`backoff`]: the reconnect-with-backoff loop every driver uses.
 //! * [`can`]: CAN links (SocketCAN, SLCAN, in-process) and the CAN thruster drivers.
+//! * [`gps`]: NMEA 0183 GPS/compass and gpsd drivers, and the NMEA twin.
 //! * [`pty`]: pseudo-terminals for twins and tests.
 //! * [`testio`]: readers that return partial reads, for tests.
 //! * [`twin`]: the simulated vehicle as twins see it.
@@ -21,6 +22,7 @@
 pub mod backoff;
 pub mod can;
 pub mod driver;
+pub mod gps;
 pub mod link;
 pub mod mavlink;
 pub mod pty;

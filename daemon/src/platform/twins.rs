@@ -19,6 +19,9 @@
 //!   `takeover_on_deploy = false`, commands it once deployed); it keeps vehicle time at
 //!   the warp, and its GUID_TIMEOUT is 3 s or three of the driver's 10 Hz target periods
 //!   in vehicle seconds, whichever is longer (so a high warp does not starve it).
+//! * `nmea`: the NMEA twin writes GGA/RMC/VTG/HDT at 10 Hz of simulated time to a pty;
+//!   the real `nmea` driver (`gps`) reads the pty like a serial port and provides all the
+//!   navigation; a nav-less [`SimDriver`] (`sim`) takes the mixer's thrust.
 
 use std::sync::Arc;
 
@@ -36,6 +39,7 @@ const PLATFORMS: &[(&str, Setup)] = &[
     ("can", can),
     ("slcan", slcan),
     ("mavlink", mavlink),
+    ("nmea", nmea),
 ];
 
 /// The twin setup for `name`, or an error listing the known ones.
@@ -187,6 +191,54 @@ fn mavlink() -> TwinSetup {
             drivers: vec![("autopilot".into(), Arc::new(driver))],
             tasks: vec![task],
             guards: vec![Box::new(handle)],
+        })
+    })
+}
+
+fn nmea() -> TwinSetup {
+    use backseat_drivers::gps::{run_twin, NmeaDriver, NmeaSettings, NmeaTwin, NmeaTwinConfig};
+    use backseat_drivers::link::{LinkConfig, Parity, SerialConfig};
+    use backseat_drivers::pty::PtyPair;
+    Box::new(|world: Arc<SimWorld>, ctx: TwinContext| {
+        let path = ctx.dir.join("gps");
+        let (master, guard) = PtyPair::open(Some(&path))
+            .map_err(|e| format!("pty for the NMEA twin: {e}"))?
+            .into_parts();
+        let twin = NmeaTwin::new(&NmeaTwinConfig::default()).map_err(|e| e.to_string())?;
+        let poll = std::time::Duration::from_secs_f64(twin.poll_period() / ctx.warp.max(1e-3));
+        let vehicle: Arc<dyn backseat_drivers::twin::SimVehicle> = world.clone();
+        let shutdown = ctx.shutdown.clone();
+        let task = tokio::spawn(async move {
+            if let Err(e) = run_twin(twin, vehicle, master, poll, shutdown).await {
+                tracing::warn!(error = %e, "NMEA twin stopped");
+            }
+        });
+        let link = LinkConfig::Serial(SerialConfig {
+            path,
+            baud: 4800,
+            data_bits: 8,
+            parity: Parity::None,
+            stop_bits: 1,
+            rtscts: false,
+        });
+        Ok(TwinPlatform {
+            drivers: vec![
+                (
+                    "gps".into(),
+                    Arc::new(NmeaDriver::new(NmeaSettings::new(link))),
+                ),
+                (
+                    "sim".into(),
+                    Arc::new(SimDriver {
+                        world,
+                        nav_hz: None,
+                        warp: ctx.warp,
+                        accepts: Accepts::Thrust,
+                    }),
+                ),
+            ],
+            tasks: vec![task],
+            guards: vec![Box::new(guard)],
         })
     })
 }
