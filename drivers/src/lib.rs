@@ -13,11 +13,13 @@
 //! * [`pty`]: pseudo-terminals for twins and tests.
 //! * [`testio`]: readers that return partial reads, for tests.
 //! * [`twin`]: the simulated vehicle as twins see it.
+//! * [`frontseat`]: vendor front seats (Heron, Bluefin, Iver, BlueBoat) and their twins.
 #![warn(missing_docs)]
 #![deny(unsafe_code)]
 
 pub mod backoff;
 pub mod driver;
+pub mod frontseat;
 pub mod link;
 pub mod pty;
 pub mod testio;

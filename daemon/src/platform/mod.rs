@@ -8,8 +8,10 @@
 //! * [`safety`]: the front-seat state machine (STANDBY/LISTEN/COMMAND/HELM_ERROR/FS_ERROR).
 //! * [`mixer`]: thrust/rudder to per-thruster commands.
 //! * [`sim`]: the simulated vehicle as a platform, shared with the twins.
+//! * [`frontseat`]: the vendor front seats' driver kinds and twin platforms.
 
 pub mod adapter;
+pub mod frontseat;
 pub mod mixer;
 pub mod registry;
 pub mod safety;

@@ -13,7 +13,10 @@ use crate::config::{ConfigError, DriverSpec};
 pub type Build = fn(&DriverSpec) -> Result<Arc<dyn Driver>, ConfigError>;
 
 /// Every known kind, in the order `backseat check` lists them.
-pub const KINDS: &[(&str, Build)] = &[];
+pub const KINDS: &[(&str, Build)] = &[
+    // Vendor front seats (issue 14).
+    ("heron", super::frontseat::build_heron),
+];
 
 /// The known kinds' names.
 pub fn kind_names() -> Vec<&'static str> {

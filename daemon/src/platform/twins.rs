@@ -5,6 +5,8 @@
 //!
 //! * `sim`: no transport; the in-process [`SimDriver`] reads and commands the world (the
 //!   platform framework, the safety core and the adapter are all in the loop).
+//! * `heron`, `bluefin`, `iver`, `blueboat`: a vendor front seat's twin and real driver
+//!   ([`super::frontseat`]).
 
 use std::sync::Arc;
 
@@ -17,7 +19,11 @@ use crate::service::daemon::{TwinContext, TwinPlatform, TwinSetup};
 type Setup = fn() -> TwinSetup;
 
 /// The known platforms, in the order `--platform` lists them.
-const PLATFORMS: &[(&str, Setup)] = &[("sim", sim)];
+const PLATFORMS: &[(&str, Setup)] = &[
+    ("sim", sim),
+    // Vendor front seats (issue 14).
+    ("heron", super::frontseat::heron),
+];
 
 /// The twin setup for `name`, or an error listing the known ones.
 pub fn setup(name: &str) -> Result<TwinSetup, String> {

@@ -97,6 +97,8 @@ pub use modes::{
 pub use passthrough::{Proprietary, Unknown};
 pub use raw::{Fields, RawSentence, MAX_ADDRESS_LEN};
 pub use reader::FieldCount;
+/// The field reader, for the front-seat codecs built on this framing (`crate::frontseat`).
+pub(crate) use reader::Reader;
 pub use rmc::Rmc;
 pub use rot::Rot;
 pub use sentence::Sentence;

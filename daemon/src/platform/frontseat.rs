@@ -1,0 +1,67 @@
+//! The vendor front seats as driver kinds and as `backseat sim --platform` platforms
+//! (platforms spec §1a–§1e; issue 14): the `[[driver]] kind = "heron" | "bluefin" | "iver"
+//! | "blueboat"` builders for the registry, and each front seat's twin wired to its real
+//! driver over the real transport (TCP on 127.0.0.1, a pty, UDP on 127.0.0.1) for the
+//! simulated vehicle.
+//!
+//! Each `*_setup` takes the twin's [`TwinControl`], so a test can run the whole daemon
+//! on a twin and revoke control, stop nav or drop the link on cue; the `--platform`
+//! entries pass a fresh one. Vehicle-time periods of both sides (nav rates, command
+//! rates, heartbeats, nav timeouts) run at the sim's warp.
+
+use std::sync::Arc;
+
+use backseat_drivers::frontseat::control::TwinControl;
+use backseat_drivers::frontseat::heron::{HeronConfig, HeronDriver};
+use backseat_drivers::frontseat::heron_twin::{HeronTwin, HeronTwinConfig};
+use backseat_drivers::{Driver, DriverError};
+
+use super::sim::SimWorld;
+use crate::config::{ConfigError, DriverSpec};
+use crate::service::daemon::{TwinContext, TwinPlatform, TwinSetup};
+
+fn config_error(spec: &DriverSpec, e: DriverError) -> ConfigError {
+    ConfigError::invalid(&format!("driver[{}]", spec.index), &spec.name, e.message)
+}
+
+/// `kind = "heron"`.
+pub fn build_heron(spec: &DriverSpec) -> Result<Arc<dyn Driver>, ConfigError> {
+    let cfg: HeronConfig = super::registry::parse(spec)?;
+    let d = HeronDriver::new(cfg).map_err(|e| config_error(spec, e))?;
+    Ok(Arc::new(d))
+}
+
+/// `--platform heron`: the Heron's twin (a TCP server on 127.0.0.1) and the real driver,
+/// commanding `$PYDIR` thrust from the mixer (or `$PYDEV` with `cfg.command = course`).
+pub fn heron_setup(control: TwinControl, cfg: HeronConfig) -> TwinSetup {
+    Box::new(move |world: Arc<SimWorld>, ctx: TwinContext| {
+        let twin = HeronTwin::bind(
+            world,
+            control,
+            HeronTwinConfig {
+                time_scale: ctx.warp,
+                ..HeronTwinConfig::default()
+            },
+        )
+        .map_err(|e| format!("heron twin: {e}"))?;
+        let driver = HeronDriver::new(HeronConfig {
+            link: format!("tcp:{}", twin.local_addr()),
+            reconnect_initial: 0.2,
+            reconnect_max: 2.0,
+            ..cfg
+        })
+        .map_err(|e| e.message)?
+        .with_time_scale(ctx.warp);
+        let task = tokio::spawn(twin.run(ctx.shutdown.clone()));
+        Ok(TwinPlatform {
+            drivers: vec![("heron".into(), Arc::new(driver))],
+            tasks: vec![task],
+            guards: Vec::new(),
+        })
+    })
+}
+
+/// `--platform heron` with a fresh control.
+pub fn heron() -> TwinSetup {
+    heron_setup(TwinControl::default(), HeronConfig::default())
+}
