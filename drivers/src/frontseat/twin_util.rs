@@ -82,7 +82,7 @@ mod tests {
     }
 }
 
-/// A small kinematic vehicle for twins' tests (and any test that needs a [`SimVehicle`]
+/// A small kinematic vehicle for twins' tests (and any test that needs a [`SimVehicle`](crate::twin::SimVehicle)
 /// without the daemon's model): thrust drives speed (100 % = `max_speed`), the thrust
 /// difference of two thrusters or a rudder turns it, and a course command is held by a
 /// proportional heading and speed loop. Time advances only through [`Self::step`].
