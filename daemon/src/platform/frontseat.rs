@@ -11,6 +11,8 @@
 
 use std::sync::Arc;
 
+use backseat_drivers::frontseat::bluefin::{BluefinConfig, BluefinDriver};
+use backseat_drivers::frontseat::bluefin_twin::{BluefinTwin, BluefinTwinConfig};
 use backseat_drivers::frontseat::control::TwinControl;
 use backseat_drivers::frontseat::heron::{HeronConfig, HeronDriver};
 use backseat_drivers::frontseat::heron_twin::{HeronTwin, HeronTwinConfig};
@@ -64,4 +66,53 @@ pub fn heron_setup(control: TwinControl, cfg: HeronConfig) -> TwinSetup {
 /// `--platform heron` with a fresh control.
 pub fn heron() -> TwinSetup {
     heron_setup(TwinControl::default(), HeronConfig::default())
+}
+
+/// `kind = "bluefin"`.
+pub fn build_bluefin(spec: &DriverSpec) -> Result<Arc<dyn Driver>, ConfigError> {
+    let cfg: BluefinConfig = super::registry::parse(spec)?;
+    let d = BluefinDriver::new(cfg).map_err(|e| config_error(spec, e))?;
+    Ok(Arc::new(d))
+}
+
+/// `--platform bluefin`: a simulated Huxley (TCP on 127.0.0.1) granting payload control
+/// by `cfg`'s hook, and the real driver (`$BPRMB` heading/speed while granted; the
+/// battery asked for with `extra_bplog = ["RBS"]`).
+pub fn bluefin_setup(control: TwinControl, cfg: BluefinConfig) -> TwinSetup {
+    Box::new(move |world: Arc<SimWorld>, ctx: TwinContext| {
+        let twin = BluefinTwin::bind(
+            world,
+            control,
+            BluefinTwinConfig {
+                hook: cfg.accepting_commands_hook,
+                time_scale: ctx.warp,
+                ..BluefinTwinConfig::default()
+            },
+        )
+        .map_err(|e| format!("bluefin twin: {e}"))?;
+        let mut extra = cfg.extra_bplog.clone();
+        if !extra.iter().any(|e| e.eq_ignore_ascii_case("RBS")) {
+            extra.push("RBS".into());
+        }
+        let driver = BluefinDriver::new(BluefinConfig {
+            link: format!("tcp:{}", twin.local_addr()),
+            extra_bplog: extra,
+            reconnect_initial: 0.2,
+            reconnect_max: 2.0,
+            ..cfg
+        })
+        .map_err(|e| e.message)?
+        .with_time_scale(ctx.warp);
+        let task = tokio::spawn(twin.run(ctx.shutdown.clone()));
+        Ok(TwinPlatform {
+            drivers: vec![("bluefin".into(), Arc::new(driver))],
+            tasks: vec![task],
+            guards: Vec::new(),
+        })
+    })
+}
+
+/// `--platform bluefin` with a fresh control (control granted).
+pub fn bluefin() -> TwinSetup {
+    bluefin_setup(TwinControl::default(), BluefinConfig::default())
 }

@@ -16,6 +16,7 @@ pub type Build = fn(&DriverSpec) -> Result<Arc<dyn Driver>, ConfigError>;
 pub const KINDS: &[(&str, Build)] = &[
     // Vendor front seats (issue 14).
     ("heron", super::frontseat::build_heron),
+    ("bluefin", super::frontseat::build_bluefin),
 ];
 
 /// The known kinds' names.

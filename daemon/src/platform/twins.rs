@@ -23,6 +23,7 @@ const PLATFORMS: &[(&str, Setup)] = &[
     ("sim", sim),
     // Vendor front seats (issue 14).
     ("heron", super::frontseat::heron),
+    ("bluefin", super::frontseat::bluefin),
 ];
 
 /// The twin setup for `name`, or an error listing the known ones.

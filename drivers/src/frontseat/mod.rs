@@ -16,6 +16,8 @@
 //! can revoke control, stop nav, ignore commands or drop the link on cue, and read what
 //! went out on the wire.
 
+pub mod bluefin;
+pub mod bluefin_twin;
 pub mod common;
 pub mod control;
 pub mod heron;
