@@ -16,6 +16,8 @@ use backseat_drivers::frontseat::bluefin_twin::{BluefinTwin, BluefinTwinConfig};
 use backseat_drivers::frontseat::control::TwinControl;
 use backseat_drivers::frontseat::heron::{HeronConfig, HeronDriver};
 use backseat_drivers::frontseat::heron_twin::{HeronTwin, HeronTwinConfig};
+use backseat_drivers::frontseat::iver::{IverConfig, IverDriver};
+use backseat_drivers::frontseat::iver_twin::{IverTwin, IverTwinConfig};
 use backseat_drivers::{Driver, DriverError};
 
 use super::sim::SimWorld;
@@ -115,4 +117,51 @@ pub fn bluefin_setup(control: TwinControl, cfg: BluefinConfig) -> TwinSetup {
 /// `--platform bluefin` with a fresh control (control granted).
 pub fn bluefin() -> TwinSetup {
     bluefin_setup(TwinControl::default(), BluefinConfig::default())
+}
+
+/// `kind = "iver"`.
+pub fn build_iver(spec: &DriverSpec) -> Result<Arc<dyn Driver>, ConfigError> {
+    let cfg: IverConfig = super::registry::parse(spec)?;
+    let d = IverDriver::new(cfg).map_err(|e| config_error(spec, e))?;
+    Ok(Arc::new(d))
+}
+
+/// `--platform iver`: a simulated Iver on a pty (its symlink in the twins' directory) and
+/// the real driver opening it as a serial port (`$OSD` requests, `$OMS` courses).
+pub fn iver_setup(control: TwinControl, cfg: IverConfig) -> TwinSetup {
+    Box::new(move |world: Arc<SimWorld>, ctx: TwinContext| {
+        let link = ctx.dir.join("iver");
+        let (twin, pair) = IverTwin::open(
+            world,
+            control,
+            IverTwinConfig {
+                depth_in_metres: cfg.remote_helm_version >= 5,
+                time_scale: ctx.warp,
+            },
+            link.clone(),
+        )
+        .map_err(|e| format!("iver twin: {e}"))?;
+        let driver = IverDriver::new(IverConfig {
+            link: format!("serial:{}:19200", link.display()),
+            // Five requests a second of vehicle time: a warped sim's scheduling jitter
+            // stays well inside the adapter's nav staleness.
+            request_period: cfg.request_period.min(0.2),
+            reconnect_initial: 0.2,
+            reconnect_max: 2.0,
+            ..cfg
+        })
+        .map_err(|e| e.message)?
+        .with_time_scale(ctx.warp);
+        let task = tokio::spawn(twin.run(pair, ctx.shutdown.clone()));
+        Ok(TwinPlatform {
+            drivers: vec![("iver".into(), Arc::new(driver))],
+            tasks: vec![task],
+            guards: Vec::new(),
+        })
+    })
+}
+
+/// `--platform iver` with a fresh control (Remote Helm accepted).
+pub fn iver() -> TwinSetup {
+    iver_setup(TwinControl::default(), IverConfig::default())
 }

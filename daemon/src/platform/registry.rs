@@ -17,6 +17,7 @@ pub const KINDS: &[(&str, Build)] = &[
     // Vendor front seats (issue 14).
     ("heron", super::frontseat::build_heron),
     ("bluefin", super::frontseat::build_bluefin),
+    ("iver", super::frontseat::build_iver),
 ];
 
 /// The known kinds' names.

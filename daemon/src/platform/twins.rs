@@ -24,6 +24,7 @@ const PLATFORMS: &[(&str, Setup)] = &[
     // Vendor front seats (issue 14).
     ("heron", super::frontseat::heron),
     ("bluefin", super::frontseat::bluefin),
+    ("iver", super::frontseat::iver),
 ];
 
 /// The twin setup for `name`, or an error listing the known ones.

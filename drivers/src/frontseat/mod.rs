@@ -6,7 +6,7 @@
 //! |---|---|---|---|---|
 //! | [`heron`] | TCP client (port 29500) | `CPNVG`, `CPRBS`, `CPRCS`, GPS `RMC`/`GGA` | `PYDIR` L/R % at 10 Hz (thrust) or `PYDEV` (course) | connected with nav = accepting; RC driving = in control |
 //! | `bluefin` | TCP or serial | `BFNVG`, `BFNVR`, `BFRBS` | `BPRMB`, ACK-gated, only while granted | the grant (`BFMSC`/`BFMIS`/`BFCTL`), demerits = ignoring |
-//! | `iver` | serial | `$OSI`, compass | `$OMS` with a timeout | the `$OSI` mode through a table |
+//! | [`iver`] | serial (19200) | `$OSI`, compass | `$OMS` with a timeout | the `$OSI` mode through a table |
 //! | `blueboat` | UDP (broker v2) | `NAV_*_DGNSS`, `NAV_HEADING_AHRS` | `DESIRED_THRUST_L/R` | frames flowing = accepting; RC mixing = in control |
 //!
 //! Every driver reports [`backseat_protocols::msg::Reading::FrontSeat`] whenever its
@@ -22,6 +22,8 @@ pub mod common;
 pub mod control;
 pub mod heron;
 pub mod heron_twin;
+pub mod iver;
+pub mod iver_twin;
 pub mod twin_util;
 
 #[cfg(test)]
