@@ -11,6 +11,8 @@
 
 use std::sync::Arc;
 
+use backseat_drivers::frontseat::blueboat::{BlueBoatConfig, BlueBoatDriver};
+use backseat_drivers::frontseat::blueboat_twin::{BlueBoatTwin, BlueBoatTwinConfig};
 use backseat_drivers::frontseat::bluefin::{BluefinConfig, BluefinDriver};
 use backseat_drivers::frontseat::bluefin_twin::{BluefinTwin, BluefinTwinConfig};
 use backseat_drivers::frontseat::control::TwinControl;
@@ -164,4 +166,47 @@ pub fn iver_setup(control: TwinControl, cfg: IverConfig) -> TwinSetup {
 /// `--platform iver` with a fresh control (Remote Helm accepted).
 pub fn iver() -> TwinSetup {
     iver_setup(TwinControl::default(), IverConfig::default())
+}
+
+/// `kind = "blueboat"`.
+pub fn build_blueboat(spec: &DriverSpec) -> Result<Arc<dyn Driver>, ConfigError> {
+    let cfg: BlueBoatConfig = super::registry::parse(spec)?;
+    let d = BlueBoatDriver::new(cfg).map_err(|e| config_error(spec, e))?;
+    Ok(Arc::new(d))
+}
+
+/// `--platform blueboat`: a simulated BlueBoat front seat on UDP 127.0.0.1 and the real
+/// driver trading broker v2 frames with it (`DESIRED_THRUST_L/R` from the mixer).
+pub fn blueboat_setup(control: TwinControl, cfg: BlueBoatConfig) -> TwinSetup {
+    Box::new(move |world: Arc<SimWorld>, ctx: TwinContext| {
+        let sock = std::net::UdpSocket::bind(("127.0.0.1", 0))
+            .map_err(|e| format!("blueboat twin: {e}"))?;
+        let twin = BlueBoatTwin::from_std(
+            world,
+            control,
+            BlueBoatTwinConfig {
+                time_scale: ctx.warp,
+                ..BlueBoatTwinConfig::default()
+            },
+            sock,
+        )
+        .map_err(|e| format!("blueboat twin: {e}"))?;
+        let driver = BlueBoatDriver::new(BlueBoatConfig {
+            link: format!("udp:127.0.0.1:0>{}", twin.local_addr()),
+            ..cfg
+        })
+        .map_err(|e| e.message)?
+        .with_time_scale(ctx.warp);
+        let task = tokio::spawn(twin.run(ctx.shutdown.clone()));
+        Ok(TwinPlatform {
+            drivers: vec![("blueboat".into(), Arc::new(driver))],
+            tasks: vec![task],
+            guards: Vec::new(),
+        })
+    })
+}
+
+/// `--platform blueboat` with a fresh control.
+pub fn blueboat() -> TwinSetup {
+    blueboat_setup(TwinControl::default(), BlueBoatConfig::default())
 }

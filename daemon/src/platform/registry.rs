@@ -18,6 +18,7 @@ pub const KINDS: &[(&str, Build)] = &[
     ("heron", super::frontseat::build_heron),
     ("bluefin", super::frontseat::build_bluefin),
     ("iver", super::frontseat::build_iver),
+    ("blueboat", super::frontseat::build_blueboat),
 ];
 
 /// The known kinds' names.

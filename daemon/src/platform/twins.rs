@@ -25,6 +25,7 @@ const PLATFORMS: &[(&str, Setup)] = &[
     ("heron", super::frontseat::heron),
     ("bluefin", super::frontseat::bluefin),
     ("iver", super::frontseat::iver),
+    ("blueboat", super::frontseat::blueboat),
 ];
 
 /// The twin setup for `name`, or an error listing the known ones.
