@@ -14,7 +14,11 @@
 //! * Bluefin: control revoked (no `$BPRMB` at all while not granted), the vehicle
 //!   ignoring commands (no `$BFACK`: demerits → FS_ERROR:FS_IGNORING_COMMANDS, the
 //!   heartbeat says failed) and recovering when it acknowledges again (Goby's gap), link
-//!   loss with the handshake repeated on reconnection.
+//!   loss with the handshake repeated on reconnection;
+//! * Iver: parking (the mode table: COMMAND → LISTEN, no `$OMS` at all), unplugging and
+//!   replugging the serial line (a new pty on the same path);
+//! * BlueBoat: RC mixing selected (IN_CONTROL), frames without nav, no frames at all
+//!   (NOT_CONNECTED), each with all-stop frames while it lasts.
 //!
 //! Skips with a message where `../shared/fixtures` is absent.
 
@@ -27,13 +31,16 @@ use std::time::Duration;
 use backseat::alog::parse_record;
 use backseat::config::{MoosMode, RawConfig};
 use backseat::moos::tools::{poke, Assignment};
-use backseat::platform::frontseat::{bluefin_setup, heron_setup};
+use backseat::platform::frontseat::{blueboat_setup, bluefin_setup, heron_setup, iver_setup};
 use backseat::service::daemon::{self, DaemonClock, DaemonSpec, TwinSetup};
 use backseat::sim::{Poke, PokeWhen, StopRule};
+use backseat_drivers::frontseat::blueboat::BlueBoatConfig;
 use backseat_drivers::frontseat::bluefin::BluefinConfig;
 use backseat_drivers::frontseat::control::TwinControl;
 use backseat_drivers::frontseat::heron::HeronConfig;
+use backseat_drivers::frontseat::iver::IverConfig;
 use backseat_e2e::shared_dir;
+use backseat_protocols::frontseat::broker::Frame;
 use tokio::sync::oneshot;
 
 const WARP: f64 = 10.0;
@@ -405,6 +412,193 @@ fn bluefin_stops_commanding_when_revoked_or_ignored_and_recovers() {
             "COMMAND",
             // ignored
             "FS_ERROR:FS_IGNORING_COMMANDS",
+            "STANDBY",
+            "LISTEN",
+            "COMMAND",
+            // link lost
+            "FS_ERROR:FS_NOT_CONNECTED",
+            "STANDBY",
+            "LISTEN",
+            "COMMAND",
+        ],
+    );
+}
+
+// ---------- Iver ----------
+
+/// An `$OMS` with a speed.
+fn oms_moving(line: &str) -> bool {
+    fields(line, "OMS").is_some_and(|f| {
+        f.get(3)
+            .and_then(|v| v.parse::<f64>().ok())
+            .is_some_and(|s| s > 0.0)
+    })
+}
+
+async fn wait_oms_moving(c: &TwinControl, what: &str) {
+    let m = c.mark();
+    c.wait_for(m, WAIT, |l| l.iter().any(|s| oms_moving(s)))
+        .await
+        .unwrap_or_else(|| panic!("{what}: no $OMS course"));
+}
+
+#[test]
+fn iver_stops_commanding_in_parking_and_after_unplugging_and_recovers() {
+    let Some(shared) = shared_dir("iver state machine") else {
+        return;
+    };
+    let c = TwinControl::default();
+    let sc = c.clone();
+    let states = run(
+        &shared,
+        "iver",
+        iver_setup(c, IverConfig::default()),
+        move |_addr| async move {
+            let c = sc;
+            wait_oms_moving(&c, "start").await;
+
+            // Parking: not one course after the next request, until Remote Helm is back.
+            let m = c.mark();
+            c.set_control(false);
+            let lines = c
+                .wait_for(m, WAIT, |l| {
+                    l.iter().filter(|s| s.starts_with("$OSD")).count() >= 20
+                })
+                .await
+                .expect("requests while parked");
+            let second = lines
+                .iter()
+                .enumerate()
+                .filter(|(_, s)| s.starts_with("$OSD"))
+                .nth(1)
+                .map(|(i, _)| i)
+                .unwrap();
+            let moving: Vec<&String> = lines[second..].iter().filter(|s| oms_moving(s)).collect();
+            assert!(moving.is_empty(), "courses while parked: {moving:?}");
+            c.set_control(true);
+            wait_oms_moving(&c, "Remote Helm back").await;
+
+            // Unplugged: a new pty on the same path, the driver reopens it.
+            let before = c.connections();
+            c.set_link(false);
+            tokio::time::sleep(Duration::from_millis(500)).await;
+            c.set_link(true);
+            wait_oms_moving(&c, "plugged back").await;
+            assert_eq!(c.connections(), before + 1);
+        },
+    );
+    assert_in_order(
+        &states,
+        &[
+            "COMMAND",
+            // parked
+            "LISTEN",
+            "COMMAND",
+            // unplugged
+            "FS_ERROR:FS_NOT_CONNECTED",
+            "STANDBY",
+            "LISTEN",
+            "COMMAND",
+        ],
+    );
+}
+
+// ---------- BlueBoat ----------
+
+fn frame_thrust(line: &str) -> Option<(f64, f64, f64)> {
+    let f = Frame::decode(line.as_bytes()).ok()?;
+    Some((
+        f.get_f64("DESIRED_THRUST_L")?,
+        f.get_f64("DESIRED_THRUST_R")?,
+        f.get_f64("ALL_STOP")?,
+    ))
+}
+
+fn frame_moving(line: &str) -> bool {
+    frame_thrust(line).is_some_and(|(l, r, _)| l != 0.0 || r != 0.0)
+}
+
+fn frame_stop(line: &str) -> bool {
+    frame_thrust(line).is_some_and(|(l, r, s)| l == 0.0 && r == 0.0 && s == 1.0)
+}
+
+async fn wait_frame_moving(c: &TwinControl, what: &str) {
+    let m = c.mark();
+    c.wait_for(m, WAIT, |l| l.iter().any(|s| frame_moving(s)))
+        .await
+        .unwrap_or_else(|| panic!("{what}: no thrust"));
+}
+
+/// An all-stop frame, then `n` more frames (10 Hz), every one an all-stop.
+async fn assert_frames_stopped(c: &TwinControl, m: usize, n: usize, what: &str) {
+    let lines = c
+        .wait_for(m, WAIT, |l| {
+            l.iter()
+                .position(|s| frame_stop(s))
+                .is_some_and(|i| l.len() - i > n)
+        })
+        .await
+        .unwrap_or_else(|| panic!("{what}: no all-stop"));
+    let first = lines.iter().position(|s| frame_stop(s)).unwrap();
+    let moving: Vec<&String> = lines[first..].iter().filter(|s| frame_moving(s)).collect();
+    assert!(
+        moving.is_empty(),
+        "{what}: thrust after the all-stop: {moving:?}"
+    );
+}
+
+#[test]
+fn blueboat_stops_on_rc_mixing_nav_loss_and_link_loss_and_recovers() {
+    let Some(shared) = shared_dir("blueboat state machine") else {
+        return;
+    };
+    let c = TwinControl::default();
+    let sc = c.clone();
+    let states = run(
+        &shared,
+        "blueboat",
+        blueboat_setup(c, BlueBoatConfig::default()),
+        move |_addr| async move {
+            let c = sc;
+            wait_frame_moving(&c, "start").await;
+
+            // RC mixing selected on the boat.
+            let m = c.mark();
+            c.set_control(false);
+            assert_frames_stopped(&c, m, 30, "RC mixing").await;
+            c.set_control(true);
+            wait_frame_moving(&c, "RC mixing off").await;
+
+            // Frames without nav.
+            let m = c.mark();
+            c.set_nav(false);
+            assert_frames_stopped(&c, m, 40, "nav lost").await;
+            c.set_nav(true);
+            wait_frame_moving(&c, "nav back").await;
+
+            // No frames either way.
+            c.set_link(false);
+            tokio::time::sleep(Duration::from_millis(500)).await;
+            c.set_link(true);
+            let m = c.mark();
+            // The first frames after the gap are stops (the state machine starts again
+            // from STANDBY), then thrust.
+            let lines = c
+                .wait_for(m, WAIT, |l| l.iter().any(|s| frame_moving(s)))
+                .await
+                .expect("thrust after the link came back");
+            assert!(frame_stop(&lines[0]), "{:?}", &lines[..3.min(lines.len())]);
+        },
+    );
+    assert_in_order(
+        &states,
+        &[
+            "COMMAND",
+            // RC mixing
+            "LISTEN",
+            "COMMAND",
+            // nav lost
+            "FS_ERROR:FS_NOT_PROVIDING_DATA",
             "STANDBY",
             "LISTEN",
             "COMMAND",
