@@ -10,6 +10,7 @@
 
 pub mod can;
 pub mod dronecan;
+pub mod frontseat;
 pub mod gpsd;
 pub mod mavlink;
 pub mod moos;

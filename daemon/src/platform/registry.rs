@@ -20,6 +20,11 @@ pub const KINDS: &[(&str, Build)] = &[
     ("mavlink", build_mavlink),
     ("nmea", build_nmea),
     ("gpsd", build_gpsd),
+    // Vendor front seats (issue 14).
+    ("heron", super::frontseat::build_heron),
+    ("bluefin", super::frontseat::build_bluefin),
+    ("iver", super::frontseat::build_iver),
+    ("blueboat", super::frontseat::build_blueboat),
 ];
 
 fn esc_config_error(

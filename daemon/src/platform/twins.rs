@@ -22,6 +22,8 @@
 //! * `nmea`: the NMEA twin writes GGA/RMC/VTG/HDT at 10 Hz of simulated time to a pty;
 //!   the real `nmea` driver (`gps`) reads the pty like a serial port and provides all the
 //!   navigation; a nav-less [`SimDriver`] (`sim`) takes the mixer's thrust.
+//! * `heron`, `bluefin`, `iver`, `blueboat`: a vendor front seat's twin and real driver
+//!   ([`super::frontseat`]).
 
 use std::sync::Arc;
 
@@ -40,6 +42,11 @@ const PLATFORMS: &[(&str, Setup)] = &[
     ("slcan", slcan),
     ("mavlink", mavlink),
     ("nmea", nmea),
+    // Vendor front seats (issue 14).
+    ("heron", super::frontseat::heron),
+    ("bluefin", super::frontseat::bluefin),
+    ("iver", super::frontseat::iver),
+    ("blueboat", super::frontseat::blueboat),
 ];
 
 /// The twin setup for `name`, or an error listing the known ones.
