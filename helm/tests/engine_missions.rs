@@ -94,11 +94,8 @@ fn m2_berta_known_types_instantiate() {
     let m = parse_bhv(&text, "targ_abe.bhv").unwrap();
     let missing = instantiate_all(&m);
     println!("not registered (other helpers' behaviours): {missing:?}");
-    // BHV_Loiter and BHV_StationKeep are registered now.
-    assert!(
-        missing.iter().all(|k| k == "BHV_AvdColregsV22"),
-        "{missing:?}"
-    );
+    // Every type of m2_berta is registered now (BHV_AvdColregsV22 included).
+    assert!(missing.is_empty(), "{missing:?}");
 }
 
 fn cfg() -> HelmConfig {

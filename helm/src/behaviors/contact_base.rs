@@ -649,8 +649,9 @@ impl ContactBase {
             "CN_GROUP" => Some(self.cn.group.clone()),
             "CN_RANGE" | "RANGE" => Some(fmt_num(self.range, 1)),
             "ROC" => Some(format_double(s.rate_of_closure)),
-            "OS_CN_REL_BNG" => Some(format_double(s.os_cn_rel_bng)),
-            "CN_OS_REL_BNG" => Some(format_double(s.cn_os_rel_bng)),
+            // One decimal, as the reference prints them (m2_berta's INFO spawnxflag).
+            "OS_CN_REL_BNG" => Some(fmt_num(s.os_cn_rel_bng, 1)),
+            "CN_OS_REL_BNG" => Some(fmt_num(s.cn_os_rel_bng, 1)),
             "BNG_RATE" => Some(format_double(s.bearing_rate)),
             "CN_SPD_IN_OS_POS" => Some(format_double(s.cn_spd_in_os_pos)),
             "OS_FORE_OF_CN" => b(s.os_fore_of_cn),

@@ -11,6 +11,8 @@
 //! Behaviour posts are buffered in the core ([`BehaviorCore::posts`]) and flushed by the
 //! engine after all behaviours ran (§4.6, quirk §14.8).
 
+pub mod avd_colregs;
+pub mod avd_colregs_v22;
 pub mod avoid_collision;
 pub mod avoid_obstacle_v21;
 pub mod avoid_obstacle_v24;
@@ -637,6 +639,8 @@ pub const KNOWN_TYPES: &[&str] = &[
     "BHV_AvoidObstacle",
     "BHV_AvoidObstacleV21",
     "BHV_AvoidObstacleV24",
+    // COLREGS (issue 16).
+    "BHV_AvdColregsV22",
 ];
 
 /// A default-configured behaviour of registered type `kind` (case-sensitive, as the
@@ -678,6 +682,7 @@ pub fn new_behavior(kind: &str) -> Option<Box<dyn Behavior>> {
         ))),
         "BHV_AvoidObstacleV21" => Some(Box::new(avoid_obstacle_v21::AvoidObstacleV21::default())),
         "BHV_AvoidObstacleV24" => Some(Box::new(avoid_obstacle_v24::AvoidObstacleV24::new())),
+        "BHV_AvdColregsV22" => Some(Box::new(avd_colregs_v22::AvdColregsV22::new())),
         _ => None,
     }
 }
