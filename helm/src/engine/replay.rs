@@ -43,6 +43,55 @@ pub const DELIVERY_MARGIN: f64 = 0.004;
 /// 40 ms MOOS).
 pub const LATE_MARGIN: f64 = 0.040;
 
+/// Margin for inputs relayed from another community by pShare (m2_berta's shoreside
+/// pokes): the README finds relayed mail read best with δ = 50–75 ms.
+pub const RELAY_MARGIN: f64 = 0.075;
+
+/// The variables a trace header says were relayed to the vehicle from elsewhere:
+/// the `# poke schedule:` line's `(relayed by ... to each vehicle as A, B, C)`.
+pub fn relayed_vars(text: &str) -> Vec<String> {
+    let Some(line) = text
+        .lines()
+        .take_while(|l| l.starts_with('#'))
+        .find_map(|l| l.strip_prefix("# poke schedule:"))
+    else {
+        return Vec::new();
+    };
+    let Some((_, rest)) = line.split_once("relayed by") else {
+        return Vec::new();
+    };
+    let Some((_, list)) = rest.split_once(" as ") else {
+        return Vec::new();
+    };
+    let list = list.split(')').next().unwrap_or("");
+    list.split(',')
+        .map(str::trim)
+        .filter(|v| !v.is_empty() && v.chars().all(|c| c.is_ascii_uppercase() || c == '_'))
+        .map(str::to_string)
+        .collect()
+}
+
+/// The `updates` variables of a mission's spawn templates (m2_berta's
+/// `CONTACT_INFO`): the contact manager's spawn requests.
+pub fn spawn_update_vars(mission: &MissionSpec) -> Vec<String> {
+    let mut v: Vec<String> = mission
+        .behaviors
+        .iter()
+        .filter(|b| b.templating != crate::mission::bhv::Templating::Disallow)
+        .filter_map(|b| b.generic.updates.clone())
+        .collect();
+    v.sort();
+    v.dedup();
+    v
+}
+
+/// The `reps:N` of an `IVPHELM_LEDGER_SUMMARY` (`now:1, reps:278, who:ben`).
+fn ledger_reps(v: &Value) -> Option<usize> {
+    let Value::Str(s) = v else { return None };
+    let rest = s.split("reps:").nth(1)?;
+    rest.split(',').next()?.trim().parse().ok()
+}
+
 /// The `(var, t)` of every re-timed IN event listed in a trace header
 /// (`# late: VAR=value from APP: ... IN event placed at T ...`).
 pub fn late_events(text: &str) -> Vec<(String, f64)> {
@@ -599,10 +648,22 @@ fn unlogged_first_call(events: &[TraceEvent], first_open: Option<usize>) -> Opti
 ///
 /// `time_origin` is the MOOS time of trace time 0 (see [`time_origin`]): the reference's
 /// IVPHELM_SUMMARY reports absolute times, ours the trace's.
+///
+/// Relayed inputs, whose arrival the trace cannot time (README "How ambiguous the
+/// inputs are"): the `relayed` variables are fed with [`RELAY_MARGIN`] instead of
+/// [`DELIVERY_MARGIN`]; `NODE_REPORT`s are fed, in order, as many as the reference's
+/// `IVPHELM_LEDGER_SUMMARY` of the call says it had processed (`reps:N`, the README's
+/// observable of which reports an iteration read), and by the ordinary rule in calls
+/// without one. The `batched` variables (the contact manager's spawn requests, see
+/// [`spawn_update_vars`]) are fed with [`LATE_MARGIN`], one comms batching window:
+/// in m2_berta a `CONTACT_INFO` posted 34.8 ms before a call was not read by it and
+/// one posted 40.2 ms before was (all 12 spawns of both traces fit this window).
 pub fn replay_events(
     helm: &mut Helm,
     events: &[TraceEvent],
     late: &[(String, f64)],
+    relayed: &[String],
+    batched: &[String],
     event_vars: &[String],
     time_origin: f64,
 ) -> ReplayReport {
@@ -639,11 +700,27 @@ pub fn replay_events(
     let mut last_state = [String::new(), String::new()];
     let mut fed = 0;
     let mut pending: Vec<&TraceEvent> = Vec::new();
+    let is_report = |e: &TraceEvent| e.kind == TraceKind::In && e.var == "NODE_REPORT";
+    let reports: Vec<usize> = (0..events.len())
+        .filter(|&i| is_report(&events[i]))
+        .collect();
+    let calibrate = events
+        .iter()
+        .any(|e| e.kind == TraceKind::Out && e.var == "IVPHELM_LEDGER_SUMMARY");
+    let mut reports_fed = 0;
+    let mut relay_pending: Vec<&TraceEvent> = Vec::new();
     for (ci, &oi) in opens.iter().enumerate() {
         let s_n = events[oi].t;
         let end_i = opens.get(ci + 1).copied().unwrap_or(events.len());
         let mut mail = Vec::new();
         let mut held: Vec<&TraceEvent> = Vec::new();
+        for e in std::mem::take(&mut relay_pending) {
+            if e.t < s_n - RELAY_MARGIN {
+                held.push(e);
+            } else {
+                relay_pending.push(e);
+            }
+        }
         // Re-timed events not yet due are held back, keeping their order.
         for e in std::mem::take(&mut pending) {
             if e.t < s_n - LATE_MARGIN {
@@ -655,6 +732,17 @@ pub fn replay_events(
         while fed < events.len() && events[fed].t < s_n - DELIVERY_MARGIN {
             let e = &events[fed];
             fed += 1;
+            if calibrate && is_report(e) {
+                continue;
+            }
+            if e.kind == TraceKind::In && relayed.contains(&e.var) && e.t >= s_n - RELAY_MARGIN {
+                relay_pending.push(e);
+                continue;
+            }
+            if e.kind == TraceKind::In && batched.contains(&e.var) && e.t >= s_n - LATE_MARGIN {
+                pending.push(e);
+                continue;
+            }
             let is_late = e.kind == TraceKind::In
                 && late
                     .iter()
@@ -664,6 +752,22 @@ pub fn replay_events(
                 continue;
             }
             held.push(e);
+        }
+        if calibrate {
+            let target = events[oi..end_i]
+                .iter()
+                .find(|e| e.kind == TraceKind::Out && e.var == "IVPHELM_LEDGER_SUMMARY")
+                .and_then(|e| ledger_reps(&e.value))
+                .unwrap_or_else(|| {
+                    reports
+                        .iter()
+                        .filter(|&&i| events[i].t < s_n - DELIVERY_MARGIN)
+                        .count()
+                });
+            while reports_fed < target.min(reports.len()) && events[reports[reports_fed]].t < s_n {
+                held.push(&events[reports[reports_fed]]);
+                reports_fed += 1;
+            }
         }
         for e in held {
             match e.kind {
@@ -872,11 +976,15 @@ pub fn replay_trace(trace: &Path, moos: &Path) -> Result<ReplayReport, Error> {
         .map_err(|e| Error::Config(format!("{}: {e}", trace.display())))?;
     let (cfg, mission) = load_mission(moos)?;
     let vars = compared_vars(&mission);
+    let batched = spawn_update_vars(&mission);
     let mut helm = Helm::new(cfg, mission)?;
     let (events, _) = parse_trace(&text);
     let late = late_events(&text);
+    let relayed = relayed_vars(&text);
     let origin = time_origin(&text).unwrap_or(0.0);
-    Ok(replay_events(&mut helm, &events, &late, &vars, origin))
+    Ok(replay_events(
+        &mut helm, &events, &late, &relayed, &batched, &vars, origin,
+    ))
 }
 
 /// The `.moos` file a trace was made from, located beside the traces: the header line
