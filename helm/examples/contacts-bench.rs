@@ -4,7 +4,9 @@
 //! `Helm::tick` with one and with five spawned BHV_AvoidCollision behaviours (each producing a
 //! function every iteration) plus a waypoint, on speed domains of 21 (m2_berta's) and
 //! 41 points (s1_alpha's), and with five on coarser piece layouts (`build_info = clear`
-//! then a `uniform_piece`). Prints the median, p99 and max wall time per iteration and
+//! then a `uniform_piece`), and (`colregs`) with one and four spawned BHV_AvdColregsV22
+//! (m2_berta's template, speed:0:2:21). Prints the median, p99 and max wall time per
+//! iteration and
 //! the thread's mean CPU time per iteration (from `/proc/thread-self/schedstat`).
 //!
 //! Run: `cargo run --release -p backseat-helm --example contacts-bench`
@@ -105,7 +107,7 @@ fn function_build(kind: &str, lines: &[(&str, &str)], n: usize, contact: bool) -
     times
 }
 
-const HELM_BHV: &str = r#"
+const WAYPOINT: &str = r#"
 Behavior = BHV_Waypoint
 {
   name   = transit
@@ -113,7 +115,37 @@ Behavior = BHV_Waypoint
   speed  = 2
   points = 0,500
 }
+"#;
 
+/// m2_berta's BHV_AvdColregsV22 template (refinery flag, per-contact posts, bearing
+/// line, runxflag with the COLREGS macros), with the relevance and completion ranges
+/// widened so the ring of contacts below stays relevant.
+const COLREGS_BHV: &str = r#"
+Behavior = BHV_AvdColregsV22
+{
+  name       = avdcol_
+  pwt        = 150
+  updates    = CONTACT_INFO
+  templating = spawn
+  contact    = to-be-set
+  on_no_contact_ok = true
+  extrapolate = true
+  decay = 30,60
+  runxflag = STATUS={"TargetId":"$[CN_NAME]", "Priority":"$[APWT]", "Mode":"$[FULL_MODE]", "ModeId":"$[MODE_ID]"}
+  can_disable = true
+  post_per_contact_info = true
+  use_refinery = true
+  pwt_outer_dist = 200
+  pwt_inner_dist = 50
+  completed_dist = 400
+  min_util_cpa_dist = 10
+  max_util_cpa_dist = 18
+  pwt_grade = linear
+  bearing_line_config = white:0, green:0.65, yellow:0.8, red:1.0
+}
+"#;
+
+const HELM_BHV: &str = r#"
 Behavior = BHV_AvoidCollision
 {
   name       = avd_
@@ -132,14 +164,22 @@ Behavior = BHV_AvoidCollision
 /// `build_info`: a piece layout for the AvoidCollision template, replacing its defaults
 /// (`build_info = clear` first: a user's `uniform_piece` alone would not override the
 /// default one, see `behaviors::reflect`).
-/// `pieces`: the size each avoidance function must have (checked every iteration).
+/// `pieces`: the size each avoidance function must have (checked every iteration;
+/// `None`: any size, for COLREGS whose stand-on functions are ZAICs). `colregs`: the
+/// avoidance template is [`COLREGS_BHV`] instead of BHV_AvoidCollision.
 fn helm_tick(
     n: usize,
     speed_domain: &str,
     contacts: usize,
     build_info: Option<&str>,
-    pieces: usize,
+    pieces: Option<usize>,
+    colregs: bool,
 ) -> Vec<f64> {
+    let (template, kind) = if colregs {
+        (COLREGS_BHV, "BHV_AvdColregsV22")
+    } else {
+        (HELM_BHV, "BHV_AvoidCollision")
+    };
     let cfg = HelmConfig::from_params(
         "abe",
         &[
@@ -148,12 +188,13 @@ fn helm_tick(
         ],
     );
     let bhv = match build_info {
-        Some(b) => HELM_BHV.replace(
+        Some(b) => template.replace(
             "  templating = spawn",
             &format!("  templating = spawn\n  build_info = clear\n  build_info = {b}"),
         ),
-        None => HELM_BHV.to_string(),
+        None => template.to_string(),
     };
+    let bhv = format!("{WAYPOINT}{bhv}");
     let mut helm = Helm::new(cfg, parse_bhv(&bhv, "bench.bhv").unwrap()).unwrap();
     let names = &["c1", "c2", "c3", "c4", "c5"][..contacts];
     // Five contacts on a ring of 60..140 m around ownship (which runs north at
@@ -202,7 +243,7 @@ fn helm_tick(
         let active = out
             .reports
             .iter()
-            .filter(|r| r.kind == "BHV_AvoidCollision" && r.pieces == pieces)
+            .filter(|r| r.kind == kind && pieces.is_none_or(|p| r.pieces == p) && r.pieces > 0)
             .count();
         assert_eq!(
             active, contacts,
@@ -213,7 +254,7 @@ fn helm_tick(
 }
 
 fn main() {
-    // An optional argument picks one measurement: ac, v21, v24 or tick.
+    // An optional argument picks one measurement: ac, v21, v24, tick or colregs.
     let only = std::env::args().nth(1);
     let want = |k: &str| only.as_deref().is_none_or(|o| o == k);
     println!(
@@ -265,11 +306,11 @@ fn main() {
     if want("tick") {
         stats(
             "Helm::tick, 1 AvoidCollision + waypoint, speed:0:4:21",
-            measured(|| helm_tick(2000, "speed:0:4:21", 1, None, 840)),
+            measured(|| helm_tick(2000, "speed:0:4:21", 1, None, Some(840), false)),
         );
         stats(
             "Helm::tick, 5 AvoidCollision + waypoint, speed:0:4:21",
-            measured(|| helm_tick(2000, "speed:0:4:21", 5, None, 840)),
+            measured(|| helm_tick(2000, "speed:0:4:21", 5, None, Some(840), false)),
         );
         stats(
             "  same, build_info = clear, course:6,speed:3 (420 pcs)",
@@ -279,7 +320,8 @@ fn main() {
                     "speed:0:4:21",
                     5,
                     Some("uniform_piece = discrete @ course:6,speed:3 # uniform_grid = discrete @ course:18,speed:6"),
-                    420,
+                    Some(420),
+                    false,
                 )
             }),
         );
@@ -291,13 +333,37 @@ fn main() {
                     "speed:0:4:21",
                     5,
                     Some("uniform_piece = discrete @ course:12,speed:7 # uniform_grid = discrete @ course:24,speed:7"),
-                    90,
+                    Some(90),
+                    false,
                 )
             }),
         );
         stats(
             "Helm::tick, 5 AvoidCollision + waypoint, speed:0:4:41",
-            measured(|| helm_tick(1000, "speed:0:4:41", 5, None, 1680)),
+            measured(|| helm_tick(1000, "speed:0:4:41", 5, None, Some(1680), false)),
+        );
+    }
+    if want("colregs") {
+        stats(
+            "Helm::tick, 1 AvdColregsV22 + waypoint, speed:0:2:21",
+            measured(|| helm_tick(2000, "speed:0:2:21", 1, None, None, true)),
+        );
+        stats(
+            "Helm::tick, 4 AvdColregsV22 + waypoint, speed:0:2:21",
+            measured(|| helm_tick(2000, "speed:0:2:21", 4, None, None, true)),
+        );
+        stats(
+            "  same, build_info = clear, course:12,speed:7 (90 pcs)",
+            measured(|| {
+                helm_tick(
+                    2000,
+                    "speed:0:2:21",
+                    4,
+                    Some("uniform_piece = discrete @ course:12,speed:7 # uniform_grid = discrete @ course:24,speed:7"),
+                    None,
+                    true,
+                )
+            }),
         );
     }
 }
