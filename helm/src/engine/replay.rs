@@ -11,7 +11,9 @@
 //! **Traces** ([`parse_trace`], [`replay_trace`]): the format of
 //! `shared/fixtures/traces/README.md`. The replay follows its rule: each `Iterate()`
 //! call opens with an `OUT IVPHELM_CPU` line at time s_n; IN/ECHO/ECHO_INIT events with
-//! `t < s_n − 4 ms` are fed before ticking at s_n; the reference posts of that call are
+//! `t < s_n − 4 ms` are fed before ticking at s_n (relayed and batched mail, whose
+//! arrival the trace cannot time, by the rules of [`replay_events`]: NODE_REPORTs as the
+//! reference's ledger summary counts them); the reference posts of that call are
 //! the OUT events in `[s_n, s_{n+1})`. The [`ReplayReport`] gives match rates for the
 //! event sequences (IVPHELM_STATE changes, IVPHELM_ALLSTOP, WPT_INDEX, WPT_STAT,
 //! endflag variables, IVPHELM_LIFE_EVENT without `time=`, and the others of
@@ -1060,6 +1062,8 @@ mod tests {
                 let _ = parse_script(t);
                 let _ = parse_trace(t);
                 let _ = late_events(t);
+                let _ = relayed_vars(t);
+                let _ = ledger_reps(&Value::Str(t.to_string()));
                 let _ = mission_of_trace(Path::new("/a/b/c.trace"), t);
                 let _ = trace_value(t);
             }
@@ -1086,6 +1090,21 @@ mod tests {
                 got.into_iter().map(|e| (e.mail.var, e.mail.value, e.t)).collect();
             prop_assert_eq!(got, want);
         }
+    }
+
+    #[test]
+    fn relayed_vars_and_ledger_reps_from_the_header() {
+        let text = "# poke schedule: shoreside uPokeDB DEPLOY_ALL=true after X (relayed by \
+                    uFldShoreBroker/pShare to each vehicle as DEPLOY, MOOS_MANUAL_OVERRIDE, AVOID); run\n\
+                    1.0 IN X 1.00000\n";
+        assert_eq!(
+            relayed_vars(text),
+            ["DEPLOY", "MOOS_MANUAL_OVERRIDE", "AVOID"]
+        );
+        assert!(relayed_vars("# poke schedule: uPokeDB DEPLOY=true\n").is_empty());
+        let v = Value::Str("now:1, reps:278, who:ben".into());
+        assert_eq!(ledger_reps(&v), Some(278));
+        assert_eq!(ledger_reps(&Value::Str("now:1".into())), None);
     }
 
     #[test]
