@@ -271,12 +271,13 @@ impl AvdColregsV22 {
         };
         let params = self.mode_params();
         let notes = self.modes.update(&params, &situation);
-        let per_contact = self.base.post_per_contact_info;
-        for reason in &notes.headon {
-            let var = format!("HEADON_DEBUG_{}", core.us.to_uppercase());
-            core.post(&var, format!("contact={},{reason}", self.base.contact));
-        }
-        if per_contact {
+        // Like every per-contact post, the checks' debug posts need
+        // post_per_contact_info (V19 posted them regardless, §8.7.9).
+        if self.base.post_per_contact_info {
+            for reason in &notes.headon {
+                let var = format!("HEADON_DEBUG_{}", core.us.to_uppercase());
+                core.post(&var, format!("contact={},{reason}", self.base.contact));
+            }
             if let Some(d) = notes.xcn_bow_dist {
                 core.post(&self.base.per_contact("XCN_BOW_DIST_"), d);
             }
