@@ -11,7 +11,9 @@
 //! **Traces** ([`parse_trace`], [`replay_trace`]): the format of
 //! `shared/fixtures/traces/README.md`. The replay follows its rule: each `Iterate()`
 //! call opens with an `OUT IVPHELM_CPU` line at time s_n; IN/ECHO/ECHO_INIT events with
-//! `t < s_n − 4 ms` are fed before ticking at s_n; the reference posts of that call are
+//! `t < s_n − 4 ms` are fed before ticking at s_n (relayed and batched mail, whose
+//! arrival the trace cannot time, by the rules of [`replay_events`]: NODE_REPORTs as the
+//! reference's ledger summary counts them); the reference posts of that call are
 //! the OUT events in `[s_n, s_{n+1})`. The [`ReplayReport`] gives match rates for the
 //! event sequences (IVPHELM_STATE changes, IVPHELM_ALLSTOP, WPT_INDEX, WPT_STAT,
 //! endflag variables, IVPHELM_LIFE_EVENT without `time=`, and the others of
@@ -42,6 +44,55 @@ pub const DELIVERY_MARGIN: f64 = 0.004;
 /// their arrival: one MOOS comms batching window at warp 10 (README: 4 ms wall =
 /// 40 ms MOOS).
 pub const LATE_MARGIN: f64 = 0.040;
+
+/// Margin for inputs relayed from another community by pShare (m2_berta's shoreside
+/// pokes): the README finds relayed mail read best with δ = 50–75 ms.
+pub const RELAY_MARGIN: f64 = 0.075;
+
+/// The variables a trace header says were relayed to the vehicle from elsewhere:
+/// the `# poke schedule:` line's `(relayed by ... to each vehicle as A, B, C)`.
+pub fn relayed_vars(text: &str) -> Vec<String> {
+    let Some(line) = text
+        .lines()
+        .take_while(|l| l.starts_with('#'))
+        .find_map(|l| l.strip_prefix("# poke schedule:"))
+    else {
+        return Vec::new();
+    };
+    let Some((_, rest)) = line.split_once("relayed by") else {
+        return Vec::new();
+    };
+    let Some((_, list)) = rest.split_once(" as ") else {
+        return Vec::new();
+    };
+    let list = list.split(')').next().unwrap_or("");
+    list.split(',')
+        .map(str::trim)
+        .filter(|v| !v.is_empty() && v.chars().all(|c| c.is_ascii_uppercase() || c == '_'))
+        .map(str::to_string)
+        .collect()
+}
+
+/// The `updates` variables of a mission's spawn templates (m2_berta's
+/// `CONTACT_INFO`): the contact manager's spawn requests.
+pub fn spawn_update_vars(mission: &MissionSpec) -> Vec<String> {
+    let mut v: Vec<String> = mission
+        .behaviors
+        .iter()
+        .filter(|b| b.templating != crate::mission::bhv::Templating::Disallow)
+        .filter_map(|b| b.generic.updates.clone())
+        .collect();
+    v.sort();
+    v.dedup();
+    v
+}
+
+/// The `reps:N` of an `IVPHELM_LEDGER_SUMMARY` (`now:1, reps:278, who:ben`).
+fn ledger_reps(v: &Value) -> Option<usize> {
+    let Value::Str(s) = v else { return None };
+    let rest = s.split("reps:").nth(1)?;
+    rest.split(',').next()?.trim().parse().ok()
+}
 
 /// The `(var, t)` of every re-timed IN event listed in a trace header
 /// (`# late: VAR=value from APP: ... IN event placed at T ...`).
@@ -599,10 +650,22 @@ fn unlogged_first_call(events: &[TraceEvent], first_open: Option<usize>) -> Opti
 ///
 /// `time_origin` is the MOOS time of trace time 0 (see [`time_origin`]): the reference's
 /// IVPHELM_SUMMARY reports absolute times, ours the trace's.
+///
+/// Relayed inputs, whose arrival the trace cannot time (README "How ambiguous the
+/// inputs are"): the `relayed` variables are fed with [`RELAY_MARGIN`] instead of
+/// [`DELIVERY_MARGIN`]; `NODE_REPORT`s are fed, in order, as many as the reference's
+/// `IVPHELM_LEDGER_SUMMARY` of the call says it had processed (`reps:N`, the README's
+/// observable of which reports an iteration read), and by the ordinary rule in calls
+/// without one. The `batched` variables (the contact manager's spawn requests, see
+/// [`spawn_update_vars`]) are fed with [`LATE_MARGIN`], one comms batching window:
+/// in m2_berta a `CONTACT_INFO` posted 34.8 ms before a call was not read by it and
+/// one posted 40.2 ms before was (all 12 spawns of both traces fit this window).
 pub fn replay_events(
     helm: &mut Helm,
     events: &[TraceEvent],
     late: &[(String, f64)],
+    relayed: &[String],
+    batched: &[String],
     event_vars: &[String],
     time_origin: f64,
 ) -> ReplayReport {
@@ -639,11 +702,27 @@ pub fn replay_events(
     let mut last_state = [String::new(), String::new()];
     let mut fed = 0;
     let mut pending: Vec<&TraceEvent> = Vec::new();
+    let is_report = |e: &TraceEvent| e.kind == TraceKind::In && e.var == "NODE_REPORT";
+    let reports: Vec<usize> = (0..events.len())
+        .filter(|&i| is_report(&events[i]))
+        .collect();
+    let calibrate = events
+        .iter()
+        .any(|e| e.kind == TraceKind::Out && e.var == "IVPHELM_LEDGER_SUMMARY");
+    let mut reports_fed = 0;
+    let mut relay_pending: Vec<&TraceEvent> = Vec::new();
     for (ci, &oi) in opens.iter().enumerate() {
         let s_n = events[oi].t;
         let end_i = opens.get(ci + 1).copied().unwrap_or(events.len());
         let mut mail = Vec::new();
         let mut held: Vec<&TraceEvent> = Vec::new();
+        for e in std::mem::take(&mut relay_pending) {
+            if e.t < s_n - RELAY_MARGIN {
+                held.push(e);
+            } else {
+                relay_pending.push(e);
+            }
+        }
         // Re-timed events not yet due are held back, keeping their order.
         for e in std::mem::take(&mut pending) {
             if e.t < s_n - LATE_MARGIN {
@@ -655,6 +734,17 @@ pub fn replay_events(
         while fed < events.len() && events[fed].t < s_n - DELIVERY_MARGIN {
             let e = &events[fed];
             fed += 1;
+            if calibrate && is_report(e) {
+                continue;
+            }
+            if e.kind == TraceKind::In && relayed.contains(&e.var) && e.t >= s_n - RELAY_MARGIN {
+                relay_pending.push(e);
+                continue;
+            }
+            if e.kind == TraceKind::In && batched.contains(&e.var) && e.t >= s_n - LATE_MARGIN {
+                pending.push(e);
+                continue;
+            }
             let is_late = e.kind == TraceKind::In
                 && late
                     .iter()
@@ -664,6 +754,22 @@ pub fn replay_events(
                 continue;
             }
             held.push(e);
+        }
+        if calibrate {
+            let target = events[oi..end_i]
+                .iter()
+                .find(|e| e.kind == TraceKind::Out && e.var == "IVPHELM_LEDGER_SUMMARY")
+                .and_then(|e| ledger_reps(&e.value))
+                .unwrap_or_else(|| {
+                    reports
+                        .iter()
+                        .filter(|&&i| events[i].t < s_n - DELIVERY_MARGIN)
+                        .count()
+                });
+            while reports_fed < target.min(reports.len()) && events[reports[reports_fed]].t < s_n {
+                held.push(&events[reports[reports_fed]]);
+                reports_fed += 1;
+            }
         }
         for e in held {
             match e.kind {
@@ -872,11 +978,15 @@ pub fn replay_trace(trace: &Path, moos: &Path) -> Result<ReplayReport, Error> {
         .map_err(|e| Error::Config(format!("{}: {e}", trace.display())))?;
     let (cfg, mission) = load_mission(moos)?;
     let vars = compared_vars(&mission);
+    let batched = spawn_update_vars(&mission);
     let mut helm = Helm::new(cfg, mission)?;
     let (events, _) = parse_trace(&text);
     let late = late_events(&text);
+    let relayed = relayed_vars(&text);
     let origin = time_origin(&text).unwrap_or(0.0);
-    Ok(replay_events(&mut helm, &events, &late, &vars, origin))
+    Ok(replay_events(
+        &mut helm, &events, &late, &relayed, &batched, &vars, origin,
+    ))
 }
 
 /// The `.moos` file a trace was made from, located beside the traces: the header line
@@ -952,6 +1062,8 @@ mod tests {
                 let _ = parse_script(t);
                 let _ = parse_trace(t);
                 let _ = late_events(t);
+                let _ = relayed_vars(t);
+                let _ = ledger_reps(&Value::Str(t.to_string()));
                 let _ = mission_of_trace(Path::new("/a/b/c.trace"), t);
                 let _ = trace_value(t);
             }
@@ -978,6 +1090,21 @@ mod tests {
                 got.into_iter().map(|e| (e.mail.var, e.mail.value, e.t)).collect();
             prop_assert_eq!(got, want);
         }
+    }
+
+    #[test]
+    fn relayed_vars_and_ledger_reps_from_the_header() {
+        let text = "# poke schedule: shoreside uPokeDB DEPLOY_ALL=true after X (relayed by \
+                    uFldShoreBroker/pShare to each vehicle as DEPLOY, MOOS_MANUAL_OVERRIDE, AVOID); run\n\
+                    1.0 IN X 1.00000\n";
+        assert_eq!(
+            relayed_vars(text),
+            ["DEPLOY", "MOOS_MANUAL_OVERRIDE", "AVOID"]
+        );
+        assert!(relayed_vars("# poke schedule: uPokeDB DEPLOY=true\n").is_empty());
+        let v = Value::Str("now:1, reps:278, who:ben".into());
+        assert_eq!(ledger_reps(&v), Some(278));
+        assert_eq!(ledger_reps(&Value::Str("now:1".into())), None);
     }
 
     #[test]
