@@ -13,5 +13,6 @@ pub mod dronecan;
 pub mod moos;
 pub mod msg;
 pub mod nmea0183;
+pub mod pshare;
 pub mod slcan;
 pub mod vesc_can;
