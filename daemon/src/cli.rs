@@ -78,7 +78,15 @@ pub struct ReplayArgs {
 pub struct SimArgs {
     /// The mission's .moos file (nsplug is applied; its .bhv is read from the same
     /// directory). Default: the bundled mission.
+    #[arg(conflicts_with = "launch")]
     pub mission: Option<PathBuf>,
+    /// A launch description (TOML: the meta files, each vehicle's macros, the shoreside,
+    /// the simulated radio) instead of a mission file; see `missions/m2_berta.launch.toml`.
+    #[arg(long, value_name = "FILE.toml")]
+    pub launch: Option<PathBuf>,
+    /// The directory of the launch's meta files, replacing its `dir`.
+    #[arg(long, value_name = "DIR", requires = "launch")]
+    pub fixtures: Option<PathBuf>,
     /// Pace: N simulated seconds per wall second (default: as fast as possible).
     #[arg(long, conflicts_with = "fast")]
     pub warp: Option<f64>,
@@ -333,7 +341,14 @@ pub fn sim_options(args: &SimArgs) -> Result<crate::sim::SimOptions, CliError> {
         Some(p) => MissionSource::File(p.clone()),
         None => MissionSource::Bundled,
     };
-    let mut o = SimOptions::new(src, sim_helm());
+    let mut o = match &args.launch {
+        Some(l) => {
+            let l = crate::sim::launch::Launch::load(l, args.fixtures.as_deref())
+                .map_err(|e| CliError::Usage(e.to_string()))?;
+            SimOptions::from_launch(&l, sim_helm())
+        }
+        None => SimOptions::new(src, sim_helm()),
+    };
     o.pace = match args.warp {
         Some(w) if w.is_finite() && w > 0.0 => Pace::Warp(w),
         Some(w) => return Err(CliError::Usage(format!("--warp {w}: must be > 0"))),
@@ -344,16 +359,17 @@ pub fn sim_options(args: &SimArgs) -> Result<crate::sim::SimOptions, CliError> {
         return Err(CliError::Usage("--duration must be > 0".into()));
     }
     o.duration = Duration::from_secs_f64(args.duration);
-    o.vehicles = args
+    let vehicles: Vec<VehicleSpec> = args
         .vehicles
         .iter()
         .map(|v| VehicleSpec::parse(v))
         .collect::<Result<_, _>>()?;
-    o.macros = args
-        .macros
-        .iter()
-        .map(|m| parse_kv(m))
-        .collect::<Result<_, _>>()?;
+    if !vehicles.is_empty() {
+        o.vehicles = vehicles;
+    }
+    for m in &args.macros {
+        o.macros.push(parse_kv(m)?);
+    }
     if !args.deploy.is_empty() {
         o.deploy = Some(args.deploy.clone());
     }
@@ -369,7 +385,9 @@ pub fn sim_options(args: &SimArgs) -> Result<crate::sim::SimOptions, CliError> {
         o.pokes.push(poke);
     }
     o.seed = args.seed;
-    o.bhv_files.clone_from(&args.bhv);
+    if !args.bhv.is_empty() {
+        o.bhv_files.clone_from(&args.bhv);
+    }
     o.obstacles.clone_from(&args.obstacles);
     o.out_dir = (!args.no_log).then(|| args.out.clone());
     Ok(o)

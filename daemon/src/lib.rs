@@ -11,6 +11,7 @@ pub mod cli;
 pub mod clock;
 pub mod config;
 pub mod control;
+pub mod fleet;
 pub mod geodesy;
 pub mod mission;
 pub mod moos;

@@ -119,6 +119,11 @@ impl AppIo {
         self.period
     }
 
+    /// The bus client.
+    pub fn client(&self) -> &Client {
+        &self.client
+    }
+
     /// Takes the mail queued since the last call, in arrival order.
     pub(crate) fn drain(&mut self) -> &[Arc<Var>] {
         self.mail.clear();

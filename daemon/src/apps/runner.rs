@@ -7,8 +7,10 @@
 //! * After every tick the runner drains each vehicle's logger client (a wildcard
 //!   subscriber, like pLogger): every write goes to the `.alog`, the
 //!   [`VehicleRecord`] and the stop/poke checks, in
-//!   arrival order. `NODE_REPORT_LOCAL` writes are relayed to the other vehicles' buses as
-//!   `NODE_REPORT` (what a shoreside with pShare/uFldNodeBroker does).
+//!   arrival order. Without a shoreside community, `NODE_REPORT_LOCAL` writes are relayed
+//!   to the other vehicles' buses as `NODE_REPORT` (what a shoreside with
+//!   pShare/uFldNodeBroker does); with one ([`VehicleRun::set_shoreside`]), its own
+//!   pShare and brokers do it ([`crate::fleet`]).
 //! * Pokes (as uPokeDB): the deploy pokes go out once every vehicle's helm has reported a
 //!   state and nav is flowing (and at least `deploy_after` has passed); further pokes at
 //!   a delay after deploy or after a condition first holds.
@@ -151,6 +153,7 @@ pub struct VehicleRun {
     state: String,
     mode: String,
     mail: Vec<Arc<Var>>,
+    shoreside: bool,
 }
 
 impl VehicleRun {
@@ -188,6 +191,7 @@ impl VehicleRun {
             state: String::new(),
             mode: String::new(),
             mail: Vec::new(),
+            shoreside: false,
         })
     }
 
@@ -226,6 +230,18 @@ impl VehicleRun {
     /// Treat a failing log as a fault to report, not as the end of the run (`run`).
     pub fn set_log_errors_fatal(&mut self, fatal: bool) {
         self.fatal_log_errors = fatal;
+    }
+
+    /// Make this community a shoreside: it is not waited for before the deploy, not
+    /// counted for the mission's end, and its presence turns off the runner's own
+    /// node-report relay (the shoreside's brokers carry the reports).
+    pub fn set_shoreside(&mut self) {
+        self.shoreside = true;
+    }
+
+    /// True for a shoreside community.
+    pub fn is_shoreside(&self) -> bool {
+        self.shoreside
     }
 
     /// The names of the apps, in tick-tie order.
@@ -415,7 +431,7 @@ impl Runner {
     pub fn run(&mut self, mut progress: impl FnMut(&Progress<'_>)) -> Result<RunOutcome, RunError> {
         let wall0 = self.wall_origin.unwrap_or_else(Instant::now);
         let n = self.vehicles.len();
-        if n > 1 {
+        if n > 1 && !self.vehicles.iter().any(|v| v.shoreside) {
             for v in &mut self.vehicles {
                 let relay = v.bus.connect("pShare", Default::default())?;
                 relay.subscribe("NODE_REPORT_LOCAL", Duration::ZERO);
@@ -637,6 +653,7 @@ impl Runner {
                 && self
                     .vehicles
                     .iter()
+                    .filter(|v| !v.shoreside)
                     .all(|v| v.nav_seen && (v.helm_seen || !v.has_helm))
             {
                 deploy_at = Some(now);
@@ -678,7 +695,11 @@ impl Runner {
             }
             if self.stop.on_mission_end
                 && ended_all_at.is_none()
-                && self.vehicles.iter().all(|v| v.record.ended.is_some())
+                && self
+                    .vehicles
+                    .iter()
+                    .filter(|v| !v.shoreside)
+                    .all(|v| v.record.ended.is_some())
             {
                 ended_all_at = Some(now);
             }
@@ -695,6 +716,7 @@ impl Runner {
                     vehicles: self
                         .vehicles
                         .iter()
+                        .filter(|v| !v.shoreside)
                         .map(|v| VehicleProgress {
                             name: v.name.as_str(),
                             position: v.record.position,

@@ -54,6 +54,8 @@ pub struct AppSetup<'a> {
     pub helm_tick: Option<f64>,
     /// Decision domain lines replacing the helm block's (`[helm] domain`).
     pub helm_domain: &'a [String],
+    /// How the fleet apps (pShare, the brokers, ...) run; `None`: they are not started.
+    pub fleet: Option<crate::fleet::FleetSetup>,
 }
 
 impl<'a> AppSetup<'a> {
@@ -72,6 +74,7 @@ impl<'a> AppSetup<'a> {
             helm_domain: &[],
             obstacle_file: None,
             mission_dir: None,
+            fleet: None,
         }
     }
 }
@@ -149,6 +152,7 @@ pub fn add_apps(
     let mut skipped = Vec::new();
     let mut started = 0;
     let mut field_started = false;
+    let mut fleet_started: Vec<String> = Vec::new();
     for (i, app) in runs.iter().enumerate() {
         let offset = Duration::from_millis(gap.saturating_mul(i as u64));
         let empty = ProcessConfig {
@@ -347,6 +351,28 @@ pub fn add_apps(
                     .map_err(err)?;
                 field_started = true;
             }
+            app if opts.fleet.is_some() && crate::fleet::APPS.contains(&app) => {
+                if let Some(f) = &opts.fleet {
+                    let period = if app == "pShare" {
+                        crate::fleet::share::SHARE_PERIOD
+                    } else {
+                        period
+                    };
+                    let make = crate::fleet::build_app(
+                        app,
+                        Some(p),
+                        period,
+                        &bus,
+                        f,
+                        &l.moos,
+                        geodesy,
+                        notes,
+                    )
+                    .map_err(|e| app_err(vname, app, e))?;
+                    v.add_supervised(make, false, offset).map_err(err)?;
+                    fleet_started.push(app.to_string());
+                }
+            }
             "MOOSDB" => {
                 if opts.db_app {
                     let a = DbApp::new(bus.clone(), Duration::from_secs(1));
@@ -377,6 +403,23 @@ pub fn add_apps(
                 .map(|w| format!("{}: {name}: {w}", l.name)),
         );
         v.add_app(Box::new(a), false, Duration::ZERO);
+    }
+    if let Some(f) = &opts.fleet {
+        for app in &f.ensure {
+            if fleet_started.contains(app) {
+                continue;
+            }
+            let period = if app == "pShare" {
+                crate::fleet::share::SHARE_PERIOD
+            } else {
+                app_period(Some(1.0))
+            };
+            let make =
+                crate::fleet::build_app(app, None, period, bus, f, &l.moos, geodesy, notes)
+                    .map_err(|e| app_err(&l.name, app, e))?;
+            v.add_supervised(make, false, Duration::ZERO)
+                .map_err(|e| app_err(&l.name, app, e))?;
+        }
     }
     if !skipped.is_empty() {
         notes.push(format!("{}: not simulated: {}", l.name, skipped.join(", ")));

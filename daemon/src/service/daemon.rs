@@ -259,6 +259,7 @@ fn app_setup<'a>(
         helm_domain: &config.helm.domain,
         obstacle_file: None,
         mission_dir: crate::apps::setup::mission_dir(&config.mission.source),
+        fleet: None,
     }
 }
 

@@ -16,10 +16,11 @@
 //! instead at MOOSDB's clock, Unix time × warp ([`use_moos_time`]), so those apps see
 //! the skew they would see against a MOOSDB; its logs then depend on when it ran.
 
+pub mod launch;
 pub mod plot;
 pub mod summary;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use backseat_helm::logic::Condition;
@@ -29,6 +30,9 @@ use crate::apps::runner::{self, VehicleRun};
 use crate::apps::setup::{add_apps, AppSetup};
 use crate::bus::{Bus, BusConfig};
 use crate::clock::{moos_time_now, Clock, Timestamp};
+use crate::fleet::link::{LinkFaults, SimNet};
+use crate::fleet::share::ShareOptions;
+use crate::fleet::FleetSetup;
 use crate::mission::{load_vehicle, mission_name, LoadOptions};
 
 pub use crate::apps::helm::{no_helm, scripted_helm};
@@ -85,6 +89,12 @@ pub struct SimOptions {
     pub pokes: Vec<Poke>,
     /// Seed.
     pub seed: u64,
+    /// A shoreside community (a launch file's): its pShare and brokers connect the
+    /// vehicles over a simulated radio ([`crate::fleet`]) and the deploy pokes are made
+    /// on it. `None`: the runner relays node reports between vehicles itself.
+    pub shoreside: Option<launch::Shoreside>,
+    /// The simulated radio (with a shoreside).
+    pub comms: launch::Comms,
     /// Where to write the `.alog` files and the plot (`None` = write nothing).
     pub out_dir: Option<PathBuf>,
     /// How helms are made.
@@ -131,6 +141,8 @@ impl SimOptions {
             deploy: None,
             pokes: Vec::new(),
             seed: 1,
+            shoreside: None,
+            comms: launch::Comms::default(),
             out_dir: None,
             helm,
             start_epoch: 1_750_000_000.0,
@@ -138,6 +150,20 @@ impl SimOptions {
             obstacles: None,
             wall_origin: None,
         }
+    }
+}
+
+impl SimOptions {
+    /// The options of a launch: its vehicles and shoreside, with helms from `helm`.
+    pub fn from_launch(l: &launch::Launch, helm: HelmFactory) -> Self {
+        let mut o = SimOptions::new(MissionSource::File(l.vehicle_moos.clone()), helm);
+        o.bhv_files.clone_from(&l.vehicle_bhv);
+        o.macros.clone_from(&l.macros);
+        o.vehicles.clone_from(&l.vehicles);
+        o.shoreside.clone_from(&l.shoreside);
+        o.deploy.clone_from(&l.deploy);
+        o.comms = l.comms;
+        o
     }
 }
 
@@ -217,6 +243,31 @@ pub fn build(opts: &SimOptions) -> Result<(Runner, Summary), SimError> {
         bhv_files: &opts.bhv_files,
     };
     let mut setup = AppSetup::mission_as_is(&opts.helm, opts.seed, opts.start_epoch);
+    if opts.shoreside.is_some() {
+        let c = &opts.comms;
+        let net = SimNet::new(
+            clock.clone(),
+            LinkFaults {
+                loss: c.loss,
+                duplicate: c.duplicate,
+                delay: c.delay,
+                jitter: c.jitter,
+                seed: c.seed.unwrap_or(opts.seed ^ 0x5eed_0f_7ad10),
+            },
+        );
+        setup.fleet = Some(FleetSetup {
+            link: net.factory(),
+            share: ShareOptions {
+                ignore_white_list: c.ignore_white_list,
+                listen: None,
+            },
+            shore: Vec::new(),
+            port_db: None,
+            warp: None,
+            comms_range: c.range,
+            ensure: Vec::new(),
+        });
+    }
     setup.obstacle_file = opts.obstacles.clone();
     setup.mission_dir = crate::apps::setup::mission_dir(&opts.mission);
     for spec in specs {
@@ -252,16 +303,65 @@ pub fn build(opts: &SimOptions) -> Result<(Runner, Summary), SimError> {
         add_apps(&setup, &l, &bus, &mut v, &mut summary.notes)?;
         runner.add_vehicle(v);
     }
+    if let Some(sh) = &opts.shoreside {
+        let shore_src = MissionSource::File(sh.moos.clone());
+        let load = LoadOptions {
+            source: &shore_src,
+            macros: &opts.macros,
+            bhv_files: &[],
+        };
+        let spec = VehicleSpec {
+            name: sh.name.clone(),
+            macros: sh.macros.clone(),
+        };
+        let l = load_vehicle(&load, Some(&spec))?;
+        if names.contains(&l.name) {
+            return Err(SimError::Usage(format!(
+                "the shoreside is named {} like a vehicle",
+                l.name
+            )));
+        }
+        let bus = Bus::new(
+            clock.clone(),
+            BusConfig {
+                community: l.name.clone(),
+            },
+        );
+        let alog = match &opts.out_dir {
+            Some(d) => {
+                let fname = format!("{name}_{}.alog", l.name);
+                let path = d.join(&fname);
+                let f = std::fs::File::create(&path).map_err(|source| SimError::Io {
+                    path: path.clone(),
+                    source,
+                })?;
+                let w: Box<dyn std::io::Write + Send> =
+                    Box::new(std::io::BufWriter::with_capacity(1 << 16, f));
+                summary.files.push(path.clone());
+                let a = AlogWriter::new(w, &fname, opts.start_epoch)
+                    .map_err(|source| SimError::Io { path, source })?;
+                Some(Box::new(a) as Box<dyn crate::apps::logger::LogSink>)
+            }
+            None => None,
+        };
+        let mut v = VehicleRun::new(&l.name, bus.clone(), alog)?;
+        v.set_shoreside();
+        let mut shore_setup = setup.clone();
+        shore_setup.mission_dir = Some(sh.moos.parent().map(Path::to_path_buf).unwrap_or_default());
+        add_apps(&shore_setup, &l, &bus, &mut v, &mut summary.notes)?;
+        runner.add_vehicle(v);
+    }
     let deploy: Vec<String> = opts
         .deploy
         .clone()
         .unwrap_or_else(|| vec!["DEPLOY=true".into(), "MOOS_MANUAL_OVERRIDE=false".into()]);
     let mut dp = Vec::new();
     for d in &deploy {
-        dp.push(
-            Poke::parse(d, PokeWhen::Deploy)
-                .ok_or_else(|| SimError::Usage(format!("deploy poke `{d}` is not VAR=VALUE")))?,
-        );
+        let mut p = Poke::parse(d, PokeWhen::Deploy)
+            .ok_or_else(|| SimError::Usage(format!("deploy poke `{d}` is not VAR=VALUE")))?;
+        // With a shoreside, deploying is the shore's job (its brokers relay the pokes).
+        p.vehicle = opts.shoreside.as_ref().map(|s| s.name.clone());
+        dp.push(p);
     }
     runner.set_deploy(dp, Duration::from_secs(2));
     for p in &opts.pokes {
