@@ -59,6 +59,35 @@ pub trait HelmCore: Send {
     fn tick(&mut self, now: f64, mail: &[Arc<Var>]) -> Vec<HelmPost>;
 }
 
+/// A `NODE_REPORT` with LAT/LON and no X/Y gets `X=`, `Y=` in front (others unchanged).
+fn cross_fill(g: &crate::geodesy::Geodesy, m: &Arc<Var>) -> Arc<Var> {
+    if m.name != "NODE_REPORT" {
+        return m.clone();
+    }
+    let Some(s) = m.value.as_str() else {
+        return m.clone();
+    };
+    let field = |k: &str| {
+        s.split(',').find_map(|f| {
+            let (a, b) = f.split_once('=')?;
+            a.trim().eq_ignore_ascii_case(k).then(|| b.trim())
+        })
+    };
+    if field("X").is_some() || field("Y").is_some() {
+        return m.clone();
+    }
+    let (Some(lat), Some(lon)) = (
+        field("LAT").and_then(|v| v.parse::<f64>().ok()),
+        field("LON").and_then(|v| v.parse::<f64>().ok()),
+    ) else {
+        return m.clone();
+    };
+    let (x, y) = g.latlon_to_local(lat, lon);
+    let mut v = (**m).clone();
+    v.value = Value::String(format!("X={x:.2},Y={y:.2},{s}"));
+    Arc::new(v)
+}
+
 /// A bus value as the helm sees it (`None` for binary values, which it ignores).
 pub fn helm_value(v: &Value) -> Option<HValue> {
     match v {
@@ -74,6 +103,8 @@ pub struct HelmApp {
     core: Box<dyn HelmCore>,
     subscribed: BTreeSet<String>,
     ticks: u64,
+    geodesy: Option<crate::geodesy::Geodesy>,
+    filled: Vec<Arc<Var>>,
 }
 
 impl HelmApp {
@@ -84,9 +115,19 @@ impl HelmApp {
             core,
             subscribed: BTreeSet::new(),
             ticks: 0,
+            geodesy: None,
+            filled: Vec::new(),
         };
         app.update_subscriptions();
         app
+    }
+
+    /// Cross-fill X/Y of node reports that carry only LAT/LON (pNodeReporter's
+    /// `coord_policy_global`, as m2_berta's vehicles send), with the mission's datum, as
+    /// the reference's contact ledger does with its geodesy (spec §4.13).
+    pub fn with_geodesy(mut self, g: Option<crate::geodesy::Geodesy>) -> Self {
+        self.geodesy = g;
+        self
     }
 
     fn update_subscriptions(&mut self) {
@@ -109,7 +150,17 @@ impl App for HelmApp {
         self.io.period()
     }
     fn tick(&mut self, now: Timestamp) {
-        let posts = self.core.tick(now.as_secs_f64(), self.io.drain());
+        let posts = match self.geodesy {
+            None => self.core.tick(now.as_secs_f64(), self.io.drain()),
+            Some(g) => {
+                let mut filled = std::mem::take(&mut self.filled);
+                filled.clear();
+                filled.extend(self.io.drain().iter().map(|m| cross_fill(&g, m)));
+                let posts = self.core.tick(now.as_secs_f64(), &filled);
+                self.filled = filled;
+                posts
+            }
+        };
         let batch = posts.into_iter().map(|p| {
             let value = match p.value {
                 HValue::Double(d) => Value::Double(d),

@@ -257,12 +257,10 @@ pub fn add_apps(
                         mission: mission.clone(),
                         seed,
                     })?;
-                    Ok(Box::new(HelmApp::new(
-                        &name,
-                        connect(&bus, &name)?,
-                        core,
-                        period,
-                    )))
+                    Ok(Box::new(
+                        HelmApp::new(&name, connect(&bus, &name)?, core, period)
+                            .with_geodesy(geodesy),
+                    ))
                 };
                 v.add_supervised(Box::new(make), true, offset)
                     .map_err(err)?;
