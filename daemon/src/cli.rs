@@ -185,6 +185,11 @@ pub struct RunArgs {
     /// MOOS_MANUAL_OVERRIDE=false`.
     #[arg(short = 'c', long = "config")]
     pub config: Option<PathBuf>,
+    /// Run as a fleet's shoreside: no platform, the mission's uFldShoreBroker and
+    /// uFldNodeComms find the vehicles over pShare (`[share]` role = "shoreside",
+    /// enabled).
+    #[arg(long)]
+    pub shoreside: bool,
     /// MOOS options (override the file).
     #[command(flatten)]
     pub moos: MoosArgs,
@@ -603,6 +608,10 @@ async fn run_daemon(args: RunArgs, shutdown: impl Future<Output = ()>) -> Result
         None => ConfigFile::embedded(),
     };
     args.moos.apply_raw(&mut file.raw);
+    if args.shoreside {
+        file.raw.share.enabled = true;
+        file.raw.share.role = Some("shoreside".into());
+    }
     let config = file.validate()?;
     let clock = Clock::wall_warped(config.moos.time_warp);
     let spec = DaemonSpec {

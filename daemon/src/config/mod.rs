@@ -12,6 +12,7 @@
 //!   vehicle side, the safety thresholds, the drivers and their links.
 //! * [`moos`]: `[moos]`: the MOOS server or the bridge to a MOOSDB.
 //! * [`logging`]: `[logging]`, `[faults]`: logs, their rotation, test-only fault hooks.
+//! * [`share`]: `[share]`: pShare and the uField brokers (fleets).
 //!
 //! With no file at all, [`RawConfig::default`] is the embedded default: the bundled
 //! mission on the simulated vehicle, MOOS served on 127.0.0.1:9000.
@@ -19,6 +20,7 @@
 pub mod logging;
 pub mod moos;
 pub mod platform;
+pub mod share;
 pub mod vehicle;
 
 use std::path::{Path, PathBuf};
@@ -125,6 +127,9 @@ pub struct RawConfig {
     /// `[faults]`.
     #[serde(default)]
     pub faults: RawFaults,
+    /// `[share]`.
+    #[serde(default)]
+    pub share: share::RawShare,
 }
 
 /// The validated configuration.
@@ -144,6 +149,8 @@ pub struct Config {
     pub logging: LoggingConfig,
     /// `[faults]`.
     pub faults: FaultsConfig,
+    /// `[share]`.
+    pub share: share::ShareConfig,
 }
 
 /// A configuration file as read: its text (for locating errors) and where it is.
@@ -185,6 +192,7 @@ impl RawConfig {
             moos: self.moos.validate()?,
             logging: self.logging.validate(base)?,
             faults: self.faults.validate(),
+            share: self.share.validate()?,
         })
     }
 

@@ -27,6 +27,7 @@ use crate::apps::setup::{add_apps, AppSetup};
 use crate::apps::HelmFactory;
 use crate::bus::{Bus, BusConfig};
 use crate::clock::Clock;
+use crate::config::share::Role as ShareRole;
 use crate::config::{Config, MoosMode, PlatformKind};
 use crate::geodesy::Geodesy;
 use crate::mission::{
@@ -227,9 +228,12 @@ pub fn check(config: &Config, helm: &HelmFactory) -> Result<Vec<String>, DaemonE
     );
     let mut v = VehicleRun::new(&m.name, bus.clone(), None)?;
     let nodes = node_overrides(config);
-    let setup = app_setup(config, helm, 1, 1e9, &nodes);
+    // The fleet apps are built on an in-memory network: check opens no socket.
+    let net = crate::fleet::link::SimNet::new(bus.clock().clone(), Default::default());
+    let fleet = fleet_setup(config, net.factory(), None, 1.0);
+    let setup = app_setup(config, helm, 1, 1e9, &nodes, fleet);
     add_apps(&setup, &m, &bus, &mut v, &mut notes)?;
-    if config.platform.kind == PlatformKind::Sim {
+    if config.platform.kind == PlatformKind::Sim && config.share.role != ShareRole::Shoreside {
         sim_config(config, &m)?;
     }
     for d in &config.platform.drivers {
@@ -239,12 +243,47 @@ pub fn check(config: &Config, helm: &HelmFactory) -> Result<Vec<String>, DaemonE
     Ok(notes)
 }
 
+/// The fleet setup of `[share]` (`None` when it is not enabled).
+fn fleet_setup(
+    config: &Config,
+    link: crate::fleet::link::LinkFactory,
+    port_db: Option<u16>,
+    warp: f64,
+) -> Option<crate::fleet::FleetSetup> {
+    let s = &config.share;
+    if !s.enabled {
+        return None;
+    }
+    let ensure: Vec<String> = match s.role {
+        ShareRole::Vehicle => vec!["pShare".into(), "pHostInfo".into(), "uFldNodeBroker".into()],
+        ShareRole::Shoreside => vec![
+            "pShare".into(),
+            "pHostInfo".into(),
+            "uFldShoreBroker".into(),
+            "uFldNodeComms".into(),
+        ],
+    };
+    Some(crate::fleet::FleetSetup {
+        link,
+        share: crate::fleet::share::ShareOptions {
+            ignore_white_list: s.ignore_white_list,
+            listen: s.listen.clone(),
+        },
+        shore: s.shore.clone(),
+        port_db,
+        warp: Some(warp),
+        comms_range: s.comms_range,
+        ensure,
+    })
+}
+
 fn app_setup<'a>(
     config: &'a Config,
     helm: &'a HelmFactory,
     seed: u64,
     start_epoch: f64,
     nodes: &'a [(String, String)],
+    fleet: Option<crate::fleet::FleetSetup>,
 ) -> AppSetup<'a> {
     AppSetup {
         helm,
@@ -259,7 +298,7 @@ fn app_setup<'a>(
         helm_domain: &config.helm.domain,
         obstacle_file: None,
         mission_dir: crate::apps::setup::mission_dir(&config.mission.source),
-        fleet: None,
+        fleet,
     }
 }
 
@@ -293,6 +332,7 @@ pub async fn run(
     let (stop_tx, stop_rx) = watch::channel(false);
 
     // MOOS: bind before anything else, so a taken port stops start-up.
+    let mut moos_port: Option<u16> = None;
     let moos_task = match &config.moos.mode {
         MoosMode::Serve(addr) => {
             let listener = tokio::net::TcpListener::bind(addr)
@@ -306,6 +346,7 @@ pub async fn run(
                 source,
             })?;
             tracing::info!(addr = %local, "serving the bus over MOOS");
+            moos_port = Some(local.port());
             if let Some(f) = spec.on_bound.take() {
                 f(local);
             }
@@ -340,7 +381,9 @@ pub async fn run(
     let mut drivers: Vec<(String, Arc<dyn Driver>)> = Vec::new();
     let start_s = clock.now().as_secs_f64();
     let mut twins_used = false;
-    let needs_world = spec.twins.is_some() || config.platform.kind == PlatformKind::Sim;
+    let shoreside = config.share.enabled && config.share.role == ShareRole::Shoreside;
+    let needs_world =
+        !shoreside && (spec.twins.is_some() || config.platform.kind == PlatformKind::Sim);
     if needs_world {
         let sim_cfg = sim_config(&config, &mission)?;
         let pid_cfg = mission
@@ -401,7 +444,7 @@ pub async fn run(
                 }),
             )),
         }
-    } else if config.platform.kind == PlatformKind::Drivers {
+    } else if config.platform.kind == PlatformKind::Drivers && !shoreside {
         for d in &config.platform.drivers {
             drivers.push((d.name.clone(), registry::build(d)?));
         }
@@ -459,17 +502,23 @@ pub async fn run(
     };
     let notifier = spec.notifier.clone();
     let sink: StatusSink = Arc::new(move |s: &str| notifier.status(s));
-    let adapter_task = tokio::spawn(adapter::run(
-        bus.clone(),
-        adapter_cfg,
-        AdapterIo {
-            readings: readings_rx,
-            setpoints,
-            requests: request_txs,
-            shutdown: stop_rx.clone(),
-        },
-        Some(sink),
-    ));
+    // A shoreside has no platform: no adapter, no safety core.
+    let adapter_task = if shoreside {
+        drop((readings_rx, setpoints, request_txs, sink, adapter_cfg));
+        tokio::spawn(async { Ok::<(), crate::bus::BusError>(()) })
+    } else {
+        tokio::spawn(adapter::run(
+            bus.clone(),
+            adapter_cfg,
+            AdapterIo {
+                readings: readings_rx,
+                setpoints,
+                requests: request_txs,
+                shutdown: stop_rx.clone(),
+            },
+            Some(sink),
+        ))
+    };
 
     // Test hook for drivers: `BACKSEAT_TEST_FAULT=panic:driver:NAME`.
     let fault_task = if config.faults.test_hooks {
@@ -519,9 +568,17 @@ pub async fn run(
     };
     let mut v = VehicleRun::new(&vname, bus.clone(), alog)?;
     v.set_log_errors_fatal(false);
+    if shoreside {
+        v.set_shoreside();
+    }
     let nodes = node_overrides(&config);
     let mut notes = Vec::new();
-    let setup = app_setup(&config, &spec.helm, spec.seed, start_s, &nodes);
+    let faults = config.share.faults;
+    let link: crate::fleet::link::LinkFactory = std::sync::Arc::new(move || {
+        Box::new(crate::fleet::link::UdpLink::new(faults)) as Box<dyn crate::fleet::link::Link>
+    });
+    let fleet = fleet_setup(&config, link, moos_port, warp);
+    let setup = app_setup(&config, &spec.helm, spec.seed, start_s, &nodes, fleet);
     add_apps(&setup, &mission, &bus, &mut v, &mut notes)?;
     for n in &notes {
         tracing::info!("{n}");
