@@ -21,10 +21,15 @@ fn shared_dir() -> Option<PathBuf> {
     let d = std::env::var_os("BACKSEAT_SHARED")
         .map(PathBuf::from)
         .unwrap_or_else(|| root.join("../shared"));
-    if d.join("fixtures/missions/m2_berta/meta_vehicle.moos").exists() {
+    if d.join("fixtures/missions/m2_berta/meta_vehicle.moos")
+        .exists()
+    {
         Some(d)
     } else {
-        eprintln!("m2_berta fleet test skipped: no shared fixtures at {}", d.display());
+        eprintln!(
+            "m2_berta fleet test skipped: no shared fixtures at {}",
+            d.display()
+        );
         None
     }
 }
@@ -116,13 +121,22 @@ fn check_vehicle(me: &str, other: &str, mine: &Log, theirs: &Log, strict: bool) 
             .iter()
             .filter(|(s, e, _)| *a >= s - 1.0 && *a <= *e)
             .count();
-        assert_eq!(n, 1, "{me}: alert at {a:.1} s outside an approach: {approaches:?}");
+        assert_eq!(
+            n, 1,
+            "{me}: alert at {a:.1} s outside an approach: {approaches:?}"
+        );
     }
     for (s, e, m) in &approaches {
-        let n = alerts.iter().filter(|a| **a >= s - 1.0 && **a <= *e).count();
+        let n = alerts
+            .iter()
+            .filter(|a| **a >= s - 1.0 && **a <= *e)
+            .count();
         assert!(n <= 1, "{me}: {n} alerts in the approach {s:.1}..{e:.1}");
         if *m < 75.0 {
-            assert_eq!(n, 1, "{me}: no alert in the approach {s:.1}..{e:.1} (min {m:.1} m)");
+            assert_eq!(
+                n, 1,
+                "{me}: no alert in the approach {s:.1}..{e:.1} (min {m:.1} m)"
+            );
         }
     }
     // Life events of avdcol_<other>: spawn after an alert, death at > 93.5 m.
@@ -152,7 +166,10 @@ fn check_vehicle(me: &str, other: &str, mine: &Log, theirs: &Log, strict: bool) 
     assert!(!events.is_empty(), "{me}: avdcol_{other} never spawned");
     for (i, (t, kind)) in events.iter().enumerate() {
         let expect = if i % 2 == 0 { "spawn" } else { "death" };
-        assert_eq!(*kind, expect, "{me}: life events out of order at {t:.1} s: {events:?}");
+        assert_eq!(
+            *kind, expect,
+            "{me}: life events out of order at {t:.1} s: {events:?}"
+        );
         if *kind == "spawn" {
             assert!(
                 alerts.iter().any(|a| *a <= *t && t - a < 1.0),
@@ -168,7 +185,11 @@ fn check_vehicle(me: &str, other: &str, mine: &Log, theirs: &Log, strict: bool) 
         "{me}: avdcol_{other} never active"
     );
     // No errors, no malconfig.
-    assert!(!mine.contains_key("BHV_ERROR"), "{me}: {:?}", mine.get("BHV_ERROR"));
+    assert!(
+        !mine.contains_key("BHV_ERROR"),
+        "{me}: {:?}",
+        mine.get("BHV_ERROR")
+    );
     for (_, v) in &mine["IVPHELM_STATE"] {
         assert!(!v.contains("MALCONFIG"), "{me}: IVPHELM_STATE={v}");
     }
@@ -193,7 +214,9 @@ fn check_vehicle(me: &str, other: &str, mine: &Log, theirs: &Log, strict: bool) 
         .iter()
         .filter(|u| {
             alerts.iter().any(|a| *a > u.0 && *a < u.0 + 150.0)
-                && approaches.iter().any(|(s, _, m)| *s > u.0 && *s < u.0 + 150.0 && *m < 75.0)
+                && approaches
+                    .iter()
+                    .any(|(s, _, m)| *s > u.0 && *s < u.0 + 150.0 && *m < 75.0)
         })
         .count();
     if !strict {
@@ -202,11 +225,18 @@ fn check_vehicle(me: &str, other: &str, mine: &Log, theirs: &Log, strict: bool) 
     }
     let tr = track(mine);
     for (k, w) in ups.windows(2).enumerate() {
-        assert!((w[0].1 < 60.0) != (w[1].1 < 60.0), "{me}: swap {k} does not alternate");
+        assert!(
+            (w[0].1 < 60.0) != (w[1].1 < 60.0),
+            "{me}: swap {k} does not alternate"
+        );
         let reached = tr.iter().any(|&(t, x, y)| {
             t > w[0].0 && t < w[1].0 && ((x - w[0].1).powi(2) + (y - w[0].2).powi(2)).sqrt() < 30.0
         });
-        assert!(reached, "{me}: never reached the loiter at ({:.0},{:.0})", w[0].1, w[0].2);
+        assert!(
+            reached,
+            "{me}: never reached the loiter at ({:.0},{:.0})",
+            w[0].1, w[0].2
+        );
     }
     Outcome { closest, crossings }
 }
@@ -241,7 +271,9 @@ fn run(tag: &str, strict: bool, tweak: impl FnOnce(&mut SimOptions)) {
     let abe = read_alog(&out.join("meta_vehicle_abe.alog"));
     let ben = read_alog(&out.join("meta_vehicle_ben.alog"));
     let shore = read_alog(&out.join("meta_vehicle_shoreside.alog"));
-    assert!(shore["UFSB_NODE_COUNT"].iter().any(|(_, v)| v.starts_with('2')));
+    assert!(shore["UFSB_NODE_COUNT"]
+        .iter()
+        .any(|(_, v)| v.starts_with('2')));
     assert!(abe["NODE_BROKER_ACK"].len() > 10);
     let a = check_vehicle("abe", "ben", &abe, &ben, strict);
     let b = check_vehicle("ben", "abe", &ben, &abe, strict);

@@ -412,9 +412,8 @@ pub fn add_apps(
             } else {
                 app_period(Some(1.0))
             };
-            let make =
-                crate::fleet::build_app(app, None, period, bus, f, &l.moos, geodesy, notes)
-                    .map_err(|e| app_err(&l.name, app, e))?;
+            let make = crate::fleet::build_app(app, None, period, bus, f, &l.moos, geodesy, notes)
+                .map_err(|e| app_err(&l.name, app, e))?;
             v.add_supervised(make, false, Duration::ZERO)
                 .map_err(|e| app_err(&l.name, app, e))?;
         }

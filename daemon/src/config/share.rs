@@ -117,7 +117,11 @@ impl RawShare {
         }
         if let Some(r) = self.comms_range {
             if !(r.is_finite() && r > 0.0) {
-                return Err(ConfigError::invalid("share.comms_range", r, "must be > 0 m"));
+                return Err(ConfigError::invalid(
+                    "share.comms_range",
+                    r,
+                    "must be > 0 m",
+                ));
             }
         }
         for (k, p) in [
@@ -166,10 +170,21 @@ test_loss = 0.05
         assert_eq!(c.listen.unwrap().port, 0);
         assert_eq!(c.shore, ["localhost:9200"]);
         assert_eq!(c.faults.loss, 0.05);
-        let bad = |t: &str| toml::from_str::<RawShare>(t).unwrap().validate().unwrap_err();
+        let bad = |t: &str| {
+            toml::from_str::<RawShare>(t)
+                .unwrap()
+                .validate()
+                .unwrap_err()
+        };
         assert_eq!(bad("listen = \"nowhere\"").key(), Some("share.listen"));
-        assert_eq!(bad("listen = \"example.org:9\"").key(), Some("share.listen"));
-        assert_eq!(bad("shore = [\"127.0.0.1:0\"]").key(), Some("share.shore[0]"));
+        assert_eq!(
+            bad("listen = \"example.org:9\"").key(),
+            Some("share.listen")
+        );
+        assert_eq!(
+            bad("shore = [\"127.0.0.1:0\"]").key(),
+            Some("share.shore[0]")
+        );
         assert_eq!(bad("role = \"boat\"").key(), Some("share.role"));
         assert_eq!(bad("test_loss = 1.5").key(), Some("share.test_loss"));
         assert!(toml::from_str::<RawShare>("bogus = 1").is_err());

@@ -210,7 +210,8 @@ impl NodeBrokerApp {
                         };
                         if let Some(p) = policy {
                             if messaging.is_some_and(|m| m != p) {
-                                warnings.push(format!("bridge `{v}`: messaging policy already set"));
+                                warnings
+                                    .push(format!("bridge `{v}`: messaging policy already set"));
                                 continue;
                             }
                             messaging = Some(p);
@@ -291,7 +292,13 @@ impl App for NodeBrokerApp {
         let client = self.io.client();
         if !self.started {
             self.started = true;
-            post(client, "UFLDNODEBROKER_PID", Value::Double(f64::from(std::process::id())), "", now);
+            post(
+                client,
+                "UFLDNODEBROKER_PID",
+                Value::Double(f64::from(std::process::id())),
+                "",
+                now,
+            );
             for k in 0..self.try_hosts.len() {
                 self.ping_bridge(k, now);
             }
@@ -316,7 +323,11 @@ impl App for NodeBrokerApp {
                         tracing::warn!(ack = s, "uFldNodeBroker: bad ack");
                         continue;
                     };
-                    let Some(k) = r.key.parse::<usize>().ok().filter(|k| *k < self.try_hosts.len())
+                    let Some(k) = r
+                        .key
+                        .parse::<usize>()
+                        .ok()
+                        .filter(|k| *k < self.try_hosts.len())
                     else {
                         tracing::warn!(ack = s, "uFldNodeBroker: bad ack key");
                         continue;
@@ -612,7 +623,13 @@ impl App for ShoreBrokerApp {
             .is_none_or(|(c, at)| c != count || t - at > 30.0)
         {
             self.last_count = Some((count, t));
-            post(client, "UFSB_NODE_COUNT", Value::Double(count as f64), "", now);
+            post(
+                client,
+                "UFSB_NODE_COUNT",
+                Value::Double(count as f64),
+                "",
+                now,
+            );
         }
     }
 }
@@ -633,7 +650,10 @@ mod tests {
         );
         assert_eq!(parse_bridge("src=A,other=B"), None);
         assert_eq!(ShoreBrokerApp::expand("DEPLOY_$V", "abe", 1), "DEPLOY_ABE");
-        assert_eq!(ShoreBrokerApp::expand("UP_LOITER_$N", "ben", 2), "UP_LOITER_2");
+        assert_eq!(
+            ShoreBrokerApp::expand("UP_LOITER_$N", "ben", 2),
+            "UP_LOITER_2"
+        );
         assert_eq!(warp_text(10.0), "10");
         assert_eq!(warp_text(1.25), "1.2");
         assert_eq!(warp_text(2.5), "2.5");

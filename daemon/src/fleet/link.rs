@@ -70,10 +70,7 @@ pub struct LinkFaults {
 impl LinkFaults {
     /// True when no fault is injected.
     pub fn is_none(&self) -> bool {
-        self.loss <= 0.0
-            && self.duplicate <= 0.0
-            && self.delay.is_zero()
-            && self.jitter.is_zero()
+        self.loss <= 0.0 && self.duplicate <= 0.0 && self.delay.is_zero() && self.jitter.is_zero()
     }
 
     /// How many copies of a datagram go out (0, 1 or 2) and after what delay each.
@@ -150,8 +147,9 @@ impl UdpLink {
         }
         let now = Instant::now();
         let due: Vec<_> = {
-            let (due, keep): (Vec<_>, Vec<_>) =
-                std::mem::take(&mut self.held).into_iter().partition(|h| h.0 <= now);
+            let (due, keep): (Vec<_>, Vec<_>) = std::mem::take(&mut self.held)
+                .into_iter()
+                .partition(|h| h.0 <= now);
             self.held = keep;
             due
         };
@@ -366,7 +364,10 @@ mod tests {
         let mut a = net.link();
         let mut b = net.link();
         assert_eq!(b.listen("localhost", 9201).unwrap(), 9201);
-        assert!(matches!(a.listen("localhost", 9201), Err(LinkError::InUse(9201))));
+        assert!(matches!(
+            a.listen("localhost", 9201),
+            Err(LinkError::InUse(9201))
+        ));
         let to = SocketAddrV4::new(Ipv4Addr::LOCALHOST, 9201);
         for i in 0..200u8 {
             a.send(to, &[i]);
@@ -398,6 +399,9 @@ mod tests {
             std::thread::yield_now();
         }
         assert_eq!(got, vec![(port, b"hello".to_vec())]);
-        assert!(matches!(resolve_host("example.org"), Err(LinkError::Host(_))));
+        assert!(matches!(
+            resolve_host("example.org"),
+            Err(LinkError::Host(_))
+        ));
     }
 }

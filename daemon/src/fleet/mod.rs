@@ -83,8 +83,7 @@ fn default_pairs(app: &str) -> Vec<(String, String)> {
         ],
         "uFldShoreBroker" => vec![(
             "qbridge".into(),
-            "DEPLOY,RETURN,STATION_KEEP,NODE_REPORT,NODE_MESSAGE,MOOS_MANUAL_OVERRIDE,AVOID"
-                .into(),
+            "DEPLOY,RETURN,STATION_KEEP,NODE_REPORT,NODE_MESSAGE,MOOS_MANUAL_OVERRIDE,AVOID".into(),
         )],
         "uFldNodeComms" => vec![("comms_range".into(), "1000".into())],
         _ => Vec::new(),

@@ -115,12 +115,14 @@ impl App for NodeCommsApp {
     fn tick(&mut self, now: Timestamp) {
         let t = now.as_secs_f64();
         let mail: Vec<Arc<Var>> = self.io.drain().to_vec();
-                let mut out = Vec::new();
+        let mut out = Vec::new();
         for m in &mail {
             let Some(s) = m.value.as_str() else { continue };
             match m.name.as_str() {
                 "NODE_REPORT" => {
-                    let Ok(r) = NodeReport::parse(s) else { continue };
+                    let Ok(r) = NodeReport::parse(s) else {
+                        continue;
+                    };
                     if r.name.is_empty() {
                         continue;
                     }
@@ -135,7 +137,9 @@ impl App for NodeCommsApp {
                     }
                 }
                 "NODE_MESSAGE" => {
-                    let Some(src) = message_field(s, "src_node") else { continue };
+                    let Some(src) = message_field(s, "src_node") else {
+                        continue;
+                    };
                     let src = src.to_ascii_uppercase();
                     if self
                         .last_msg

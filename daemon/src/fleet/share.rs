@@ -165,7 +165,10 @@ pub fn parse_output_short(s: &str) -> Result<Vec<Output>, String> {
         let parts: Vec<&str> = r.split(':').collect();
         let (dest, route) = match parts.len() {
             2 => (src.clone(), Route::parse(r)?),
-            3 => (parts[0].trim().to_string(), Route::parse(&parts[1..].join(":"))?),
+            3 => (
+                parts[0].trim().to_string(),
+                Route::parse(&parts[1..].join(":"))?,
+            ),
             _ => return Err(format!("output `{s}`: bad route `{r}`")),
         };
         out.push(Output {
@@ -232,7 +235,8 @@ impl ShareConfig {
                 match parse_output_long(&v) {
                     Ok(o) => c.outputs.push(o),
                     Err(e) => {
-                        c.warnings.push(format!("{e}; the rest of the block is skipped"));
+                        c.warnings
+                            .push(format!("{e}; the rest of the block is skipped"));
                         return c;
                     }
                 }
@@ -247,7 +251,8 @@ impl ShareConfig {
             match parse_input(&v) {
                 Ok(i) => c.inputs.push(i),
                 Err(e) => {
-                    c.warnings.push(format!("{e}; the rest of the block is skipped"));
+                    c.warnings
+                        .push(format!("{e}; the rest of the block is skipped"));
                     return c;
                 }
             }
@@ -331,7 +336,10 @@ impl ShareApp {
         let mut inputs = Vec::new();
         for i in &inputs_cfg {
             for r in &i.routes {
-                if inputs.iter().any(|l: &Listen| l.host == r.host && l.port == r.port) {
+                if inputs
+                    .iter()
+                    .any(|l: &Listen| l.host == r.host && l.port == r.port)
+                {
                     break;
                 }
                 let port = link.listen(&r.host, r.port).map_err(|e| e.to_string())?;
@@ -375,9 +383,7 @@ impl ShareApp {
                 }
             };
             let list = self.routes.entry(o.src.clone()).or_default();
-            let restated = list
-                .iter_mut()
-                .find(|x| x.dest == o.dest && x.route == *r);
+            let restated = list.iter_mut().find(|x| x.dest == o.dest && x.route == *r);
             match restated {
                 Some(x) => {
                     x.frequency = o.frequency;
@@ -428,7 +434,11 @@ impl ShareApp {
             Some("input") => match parse_input(&rest) {
                 Ok(i) => {
                     for r in &i.routes {
-                        if self.inputs.iter().any(|l| l.host == r.host && l.port == r.port) {
+                        if self
+                            .inputs
+                            .iter()
+                            .any(|l| l.host == r.host && l.port == r.port)
+                        {
                             break;
                         }
                         match self.link.listen(&r.host, r.port) {
@@ -573,8 +583,11 @@ impl ShareApp {
                 format!("{src}->{}", r.join(" & "))
             })
             .collect();
-        let mut ins: Vec<(&str, u16)> =
-            self.inputs.iter().map(|l| (l.host.as_str(), l.port)).collect();
+        let mut ins: Vec<(&str, u16)> = self
+            .inputs
+            .iter()
+            .map(|l| (l.host.as_str(), l.port))
+            .collect();
         ins.sort();
         let ins: Vec<String> = ins.iter().map(|(h, p)| format!("{h}:{p}")).collect();
         crate::apps::post(
@@ -659,7 +672,10 @@ mod tests {
         )
         .unwrap();
         assert_eq!(i.routes[0].port, 9201);
-        assert_eq!(i.white_list, ["DEPLOY", "MOOS_MANUAL_OVERRIDE", "NODE_BROKER_ACK"]);
+        assert_eq!(
+            i.white_list,
+            ["DEPLOY", "MOOS_MANUAL_OVERRIDE", "NODE_BROKER_ACK"]
+        );
         // A long-form error stops the rest of the block.
         let c = ShareConfig::from_pairs(&[
             ("output".into(), "src_name=A,route=localhost:1".into()),

@@ -220,7 +220,9 @@ impl Launch {
         }
         let mut vehicles = Vec::new();
         for (i, v) in raw.vehicle.iter().enumerate() {
-            if v.name.is_empty() || v.name.contains(|c: char| !c.is_ascii_alphanumeric() && c != '_' && c != '-')
+            if v.name.is_empty()
+                || v.name
+                    .contains(|c: char| !c.is_ascii_alphanumeric() && c != '_' && c != '-')
             {
                 return Err(invalid(
                     &format!("vehicle[{i}].name"),
@@ -261,7 +263,10 @@ impl Launch {
         let c = &raw.comms;
         if let Some(r) = c.range {
             if !(r.is_finite() && r > 0.0) {
-                return Err(invalid("comms.range", format!("{r} is not a range in metres")));
+                return Err(invalid(
+                    "comms.range",
+                    format!("{r} is not a range in metres"),
+                ));
             }
         }
         let comms = Comms {
@@ -329,7 +334,10 @@ range = 500
     fn parses_and_resolves_paths() {
         let l = Launch::parse(EXAMPLE, Path::new("missions/x.toml"), None).unwrap();
         assert_eq!(l.vehicle_moos, Path::new("missions/fx/meta_vehicle.moos"));
-        assert_eq!(l.vehicle_bhv, [PathBuf::from("missions/fx/meta_vehicle.bhv")]);
+        assert_eq!(
+            l.vehicle_bhv,
+            [PathBuf::from("missions/fx/meta_vehicle.bhv")]
+        );
         assert!(l.macros.contains(&("WARP".into(), "10".into())));
         assert_eq!(l.vehicles[0].name, "abe");
         assert!(l.vehicles[0]
@@ -342,7 +350,8 @@ range = 500
         assert_eq!(l.comms.delay, Duration::from_millis(500));
         assert_eq!(l.comms.range, Some(500.0));
         assert!(l.comms.ignore_white_list);
-        let f = Launch::parse(EXAMPLE, Path::new("missions/x.toml"), Some(Path::new("/f"))).unwrap();
+        let f =
+            Launch::parse(EXAMPLE, Path::new("missions/x.toml"), Some(Path::new("/f"))).unwrap();
         assert_eq!(f.vehicle_moos, Path::new("/f/meta_vehicle.moos"));
     }
 
