@@ -45,6 +45,8 @@ impl Cli {
 }
 
 /// Subcommands.
+// Parsed once per process: the size of the larger variants costs nothing worth a Box.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Run the daemon: the bus, served to MOOS tools (or bridged to a MOOSDB).
@@ -565,6 +567,25 @@ fn run_check(args: CheckArgs) -> Result<(), CliError> {
                 MoosMode::Serve(a) => println!("moos: serving on {a}"),
                 MoosMode::Connect(b) => println!("moos: joining {}", b.addr),
                 MoosMode::Off => println!("moos: off"),
+            }
+            if cfg.share.enabled {
+                let sh = &cfg.share;
+                println!(
+                    "share: {} listening on {}{}",
+                    match sh.role {
+                        crate::config::share::Role::Vehicle => "vehicle",
+                        crate::config::share::Role::Shoreside => "shoreside",
+                    },
+                    sh.listen
+                        .as_ref()
+                        .map(|r| format!("{}:{}", r.host, r.port))
+                        .unwrap_or_else(|| "the mission's pShare input".into()),
+                    if sh.shore.is_empty() {
+                        String::new()
+                    } else {
+                        format!(", shoreside {}", sh.shore.join(" & "))
+                    }
+                );
             }
             for n in notes {
                 println!("  {n}");

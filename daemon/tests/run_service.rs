@@ -353,6 +353,7 @@ fn the_example_config_is_valid_and_is_the_embedded_default() {
     assert_eq!(c.moos.time_warp, d.moos.time_warp);
     assert_eq!(c.logging.max_files, d.logging.max_files);
     assert_eq!(c.faults, d.faults);
+    assert_eq!(c.share, d.share);
     // Every key the loader accepts is written out (commented where it has no default).
     let text = std::fs::read_to_string(&p).unwrap();
     for key in [
@@ -406,6 +407,16 @@ fn the_example_config_is_valid_and_is_the_embedded_default() {
         "max_files =",
         "level =",
         "test_hooks =",
+        "[share]",
+        "enabled =",
+        "role =",
+        "listen =",
+        "shore =",
+        "ignore_white_list =",
+        "comms_range =",
+        "test_loss =",
+        "test_duplicate =",
+        "test_seed =",
     ] {
         assert!(
             text.contains(key),

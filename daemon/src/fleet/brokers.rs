@@ -341,7 +341,7 @@ impl App for NodeBrokerApp {
                             self.bridged[h] = true;
                             for (src, alias) in &self.bridges {
                                 post_str(
-                                    &client,
+                                    client,
                                     "PSHARE_CMD",
                                     format!(
                                         "cmd=output,src_name={src},dest_name={alias},route={}",
@@ -584,7 +584,7 @@ impl App for ShoreBrokerApp {
                     }
                     if !have {
                         post_str(
-                            &client,
+                            client,
                             "PSHARE_CMD",
                             format!(
                                 "cmd=output,src_name={src},dest_name={alias},route={}",
@@ -607,7 +607,7 @@ impl App for ShoreBrokerApp {
                 r.key.clone_from(&n.key);
                 r.id = self.ack_id.to_string();
                 post_str(
-                    &client,
+                    client,
                     &format!("NODE_BROKER_ACK_{}", n.community.to_ascii_uppercase()),
                     r.to_spec(),
                     now,

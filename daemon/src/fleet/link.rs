@@ -331,7 +331,7 @@ impl Link for SimLink {
             }
         }
         s.queue = keep;
-        due.sort_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)));
+        due.sort_by_key(|a| (a.0, a.1));
         out.extend(due.into_iter().map(|(_, _, p, d)| (p, d)));
     }
 }

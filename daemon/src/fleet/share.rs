@@ -485,11 +485,11 @@ impl ShareApp {
             }
         }
         for r in list.iter_mut() {
+            // §12.9.3's rules, in order.
+            let expired = r.duration >= 0.0 && now - r.created > r.duration;
             let ok = if r.duration == 0.0 && r.shares < r.max_shares {
                 true
-            } else if r.duration >= 0.0 && now - r.created > r.duration {
-                false
-            } else if r.shares >= r.max_shares {
+            } else if expired || r.shares >= r.max_shares {
                 false
             } else {
                 !(r.frequency > 0.0 && now - r.last_sent < 1.0 / r.frequency)

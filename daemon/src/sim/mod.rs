@@ -252,7 +252,7 @@ pub fn build(opts: &SimOptions) -> Result<(Runner, Summary), SimError> {
                 duplicate: c.duplicate,
                 delay: c.delay,
                 jitter: c.jitter,
-                seed: c.seed.unwrap_or(opts.seed ^ 0x5eed_0f_7ad10),
+                seed: c.seed.unwrap_or(opts.seed ^ 0x05EE_D0F7_AD10),
             },
         );
         setup.fleet = Some(FleetSetup {
