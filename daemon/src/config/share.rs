@@ -79,7 +79,7 @@ pub struct ShareConfig {
 }
 
 fn route(key: &str, s: &str) -> Result<Route, ConfigError> {
-    let r = Route::parse(s).map_err(|e| ConfigError::invalid(key, s, e))?;
+    let r = Route::parse(s).map_err(|e| ConfigError::invalid(key, s, e.to_string()))?;
     resolve_host(&r.host).map_err(|e| ConfigError::invalid(key, s, e.to_string()))?;
     Ok(r)
 }

@@ -119,19 +119,17 @@ pub fn build_app(
             let opts = fleet.share.clone();
             let link = fleet.link.clone();
             // The first instance binds now, so a port in use stops start-up.
-            let first = share::ShareApp::new(&name, connect(&bus, &name)?, link(), &cfg, &opts)?;
+            let first = share::ShareApp::new(&name, connect(&bus, &name)?, link(), &cfg, &opts)
+                .map_err(|e| e.to_string())?;
             let mut first = Some(first);
             Box::new(move || -> Result<Box<dyn App>, String> {
                 if let Some(a) = first.take() {
                     return Ok(Box::new(a));
                 }
-                Ok(Box::new(share::ShareApp::new(
-                    &name,
-                    connect(&bus, &name)?,
-                    link(),
-                    &cfg,
-                    &opts,
-                )?))
+                Ok(Box::new(
+                    share::ShareApp::new(&name, connect(&bus, &name)?, link(), &cfg, &opts)
+                        .map_err(|e| e.to_string())?,
+                ))
             })
         }
         "pHostInfo" => {

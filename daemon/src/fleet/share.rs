@@ -23,10 +23,51 @@ use std::time::Duration;
 use backseat_protocols::moos::{glob_match, DataType, Message, MsgType};
 use backseat_protocols::pshare::{decode_datagram, encode_datagram};
 
-use super::link::{resolve_host, Link};
+use super::link::{resolve_host, Link, LinkError};
 use crate::apps::App;
 use crate::bus::{Client, Value, Var};
 use crate::clock::Timestamp;
+
+/// Errors of pShare's configuration and start-up.
+#[derive(Debug, thiserror::Error)]
+pub enum ShareError {
+    /// A route that is not `host:port`.
+    #[error("route `{route}`: {reason}")]
+    Route {
+        /// The route as written.
+        route: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A directive that cannot work.
+    #[error("{kind} `{directive}`: {reason}")]
+    Directive {
+        /// `output` or `input`.
+        kind: &'static str,
+        /// The directive as written.
+        directive: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// An input cannot be listened on.
+    #[error(transparent)]
+    Listen(#[from] LinkError),
+}
+
+fn route_err(route: &str, reason: impl Into<String>) -> ShareError {
+    ShareError::Route {
+        route: route.to_string(),
+        reason: reason.into(),
+    }
+}
+
+fn dir_err(kind: &'static str, directive: &str, reason: impl Into<String>) -> ShareError {
+    ShareError::Directive {
+        kind,
+        directive: directive.to_string(),
+        reason: reason.into(),
+    }
+}
 
 /// pShare's fixed tick.
 pub const SHARE_PERIOD: Duration = Duration::from_millis(25);
@@ -42,20 +83,20 @@ pub struct Route {
 
 impl Route {
     /// Parse `host:port` (multicast routes are refused).
-    pub fn parse(s: &str) -> Result<Route, String> {
+    pub fn parse(s: &str) -> Result<Route, ShareError> {
         let s = s.trim();
         if s.starts_with("multicast_") {
-            return Err(format!("route `{s}`: multicast routes are not supported"));
+            return Err(route_err(s, "multicast routes are not supported"));
         }
         let (h, p) = s
             .rsplit_once(':')
-            .ok_or_else(|| format!("route `{s}` is not host:port"))?;
+            .ok_or_else(|| route_err(s, "not host:port"))?;
         let port = p
             .trim()
             .parse::<u16>()
-            .map_err(|_| format!("route `{s}`: bad port"))?;
+            .map_err(|_| route_err(s, "bad port"))?;
         if h.trim().is_empty() {
-            return Err(format!("route `{s}`: no host"));
+            return Err(route_err(s, "no host"));
         }
         Ok(Route {
             host: h.trim().to_string(),
@@ -63,10 +104,8 @@ impl Route {
         })
     }
 
-    fn addr(&self) -> Result<SocketAddrV4, String> {
-        resolve_host(&self.host)
-            .map(|ip| SocketAddrV4::new(ip, self.port))
-            .map_err(|e| e.to_string())
+    fn addr(&self) -> Result<SocketAddrV4, LinkError> {
+        resolve_host(&self.host).map(|ip| SocketAddrV4::new(ip, self.port))
     }
 }
 
@@ -107,30 +146,30 @@ fn tokens(s: &str) -> BTreeMap<String, String> {
     t
 }
 
-fn routes(s: &str) -> Result<Vec<Route>, String> {
+fn routes(s: &str) -> Result<Vec<Route>, ShareError> {
     s.split('&').map(Route::parse).collect()
 }
 
 /// Parse a long-form output directive.
-pub fn parse_output_long(s: &str) -> Result<Output, String> {
+pub fn parse_output_long(s: &str) -> Result<Output, ShareError> {
     let t = tokens(s);
     let src = t
         .get("src_name")
         .filter(|v| !v.is_empty())
-        .ok_or_else(|| format!("output `{s}`: no src_name"))?
+        .ok_or_else(|| dir_err("output", s, "no src_name"))?
         .clone();
     if src.contains(['*', '?', ':']) {
-        return Err(format!("output `{s}`: wildcard outputs are not supported"));
+        return Err(dir_err("output", s, "wildcard outputs are not supported"));
     }
     let route = t
         .get("route")
         .filter(|v| !v.is_empty())
-        .ok_or_else(|| format!("output `{s}`: no route"))?;
-    let num = |k: &str, d: f64| -> Result<f64, String> {
+        .ok_or_else(|| dir_err("output", s, "no route"))?;
+    let num = |k: &str, d: f64| -> Result<f64, ShareError> {
         match t.get(k) {
             Some(v) => v
                 .parse::<f64>()
-                .map_err(|_| format!("output `{s}`: {k} `{v}` is not a number")),
+                .map_err(|_| dir_err("output", s, format!("{k} `{v}` is not a number"))),
             None => Ok(d),
         }
     };
@@ -150,10 +189,10 @@ pub fn parse_output_long(s: &str) -> Result<Output, String> {
 }
 
 /// Parse a short-form output directive: `SRC->R1 & R2`, each `[DEST:]host:port[@FREQ]`.
-pub fn parse_output_short(s: &str) -> Result<Vec<Output>, String> {
+pub fn parse_output_short(s: &str) -> Result<Vec<Output>, ShareError> {
     let (src, rest) = s
         .split_once("->")
-        .ok_or_else(|| format!("output `{s}`: no `->`"))?;
+        .ok_or_else(|| dir_err("output", s, "no `->`"))?;
     let src = src.trim().to_string();
     let mut out = Vec::new();
     for r in rest.split('&') {
@@ -169,7 +208,7 @@ pub fn parse_output_short(s: &str) -> Result<Vec<Output>, String> {
                 parts[0].trim().to_string(),
                 Route::parse(&parts[1..].join(":"))?,
             ),
-            _ => return Err(format!("output `{s}`: bad route `{r}`")),
+            _ => return Err(dir_err("output", s, format!("bad route `{r}`"))),
         };
         out.push(Output {
             src: src.clone(),
@@ -184,12 +223,12 @@ pub fn parse_output_short(s: &str) -> Result<Vec<Output>, String> {
 }
 
 /// Parse a long-form input directive.
-pub fn parse_input(s: &str) -> Result<Input, String> {
+pub fn parse_input(s: &str) -> Result<Input, ShareError> {
     let t = tokens(s);
     let route = t
         .get("route")
         .filter(|v| !v.is_empty())
-        .ok_or_else(|| format!("input `{s}`: no route"))?;
+        .ok_or_else(|| dir_err("input", s, "no route"))?;
     let white_list = t
         .get("white_list")
         .map(|w| {
@@ -243,7 +282,7 @@ impl ShareConfig {
             } else {
                 match parse_output_short(&v) {
                     Ok(o) => c.outputs.extend(o),
-                    Err(e) => c.warnings.push(e),
+                    Err(e) => c.warnings.push(e.to_string()),
                 }
             }
         }
@@ -316,7 +355,7 @@ impl ShareApp {
         mut link: Box<dyn Link>,
         cfg: &ShareConfig,
         opts: &ShareOptions,
-    ) -> Result<ShareApp, String> {
+    ) -> Result<ShareApp, ShareError> {
         let community = client.bus().community().to_string();
         let cmd_var = format!("{}_CMD", name.to_ascii_uppercase());
         let io = crate::apps::AppIo::new(name, client, SHARE_PERIOD, [cmd_var.as_str()]);
@@ -342,7 +381,7 @@ impl ShareApp {
                 {
                     break;
                 }
-                let port = link.listen(&r.host, r.port).map_err(|e| e.to_string())?;
+                let port = link.listen(&r.host, r.port)?;
                 tracing::info!(community = %community, host = %r.host, port, "pShare listening");
                 inputs.push(Listen {
                     host: r.host.clone(),
