@@ -687,6 +687,130 @@ impl App for ShareApp {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::bus::{Bus, BusConfig};
+    use crate::clock::Clock;
+    use crate::fleet::link::{LinkFaults, SimNet};
+
+    fn community(name: &str, clock: &Clock) -> Bus {
+        Bus::new(
+            clock.clone(),
+            BusConfig {
+                community: name.into(),
+            },
+        )
+    }
+
+    #[test]
+    fn routes_white_lists_loop_guard_and_commands() {
+        let (clock, mock) = Clock::mock(Timestamp::from_secs_f64(1000.0));
+        let net = SimNet::new(clock.clone(), LinkFaults::default());
+        let abe = community("abe", &clock);
+        let shore = community("shoreside", &clock);
+        let cfg_abe = ShareConfig::from_pairs(&[(
+            "input".into(),
+            "route=localhost:9201,white_list=DEPLOY".into(),
+        )]);
+        let cfg_shore = ShareConfig::from_pairs(&[
+            ("input".into(), "route=localhost:9200".into()),
+            (
+                "output".into(),
+                "src_name=DEPLOY_ALL,dest_name=DEPLOY,route=localhost:9201".into(),
+            ),
+            ("output".into(), "UP_LOITER->localhost:9201".into()),
+        ]);
+        let mut a = ShareApp::new(
+            "pShare",
+            abe.connect("pShare", Default::default()).unwrap(),
+            Box::new(net.link()),
+            &cfg_abe,
+            &ShareOptions::default(),
+        )
+        .unwrap();
+        let mut s = ShareApp::new(
+            "pShare",
+            shore.connect("pShare", Default::default()).unwrap(),
+            Box::new(net.link()),
+            &cfg_shore,
+            &ShareOptions::default(),
+        )
+        .unwrap();
+        let watch = abe.connect("watch", Default::default()).unwrap();
+        watch.subscribe("DEPLOY", Duration::ZERO);
+        watch.subscribe("UP_LOITER", Duration::ZERO);
+        let shore_watch = shore.connect("watch", Default::default()).unwrap();
+        shore_watch.subscribe("NODE_REPORT", Duration::ZERO);
+        let poker = shore.connect("uPokeDB", Default::default()).unwrap();
+        let abe_poker = abe.connect("pNodeReporter", Default::default()).unwrap();
+        let mut t = 1000.0;
+        let mut step = |a: &mut ShareApp, s: &mut ShareApp| {
+            t += 0.025;
+            mock.set(Timestamp::from_secs_f64(t));
+            s.tick(Timestamp::from_secs_f64(t));
+            a.tick(Timestamp::from_secs_f64(t));
+        };
+        step(&mut a, &mut s);
+        poker.publish_string("DEPLOY_ALL", "true").unwrap();
+        poker.publish_string("UP_LOITER", "speed=2").unwrap();
+        // abe asks, by command, to share its reports with the shore.
+        abe_poker
+            .publish_string(
+                "PSHARE_CMD",
+                "cmd=output,src_name=NODE_REPORT_LOCAL,dest_name=NODE_REPORT,route=localhost:9200",
+            )
+            .unwrap();
+        step(&mut a, &mut s);
+        abe_poker
+            .publish_string("NODE_REPORT_LOCAL", "NAME=abe,X=1,Y=2")
+            .unwrap();
+        for _ in 0..4 {
+            step(&mut a, &mut s);
+        }
+        let mut got = Vec::new();
+        watch.try_recv_many(&mut got, usize::MAX);
+        let names: Vec<&str> = got.iter().map(|m| m.name.as_str()).collect();
+        // DEPLOY passes abe's white list, UP_LOITER does not.
+        assert_eq!(names, ["DEPLOY"], "{got:?}");
+        assert_eq!(got[0].community, "shoreside");
+        assert_eq!(got[0].source, "uPokeDB");
+        let mut rep = Vec::new();
+        shore_watch.try_recv_many(&mut rep, usize::MAX);
+        assert_eq!(rep.len(), 1, "{rep:?}");
+        assert_eq!(rep[0].community, "abe");
+        assert_eq!(rep[0].value.as_str(), Some("NAME=abe,X=1,Y=2"));
+        // The loop guard: a datagram named like a variable the shore exports is dropped.
+        let mut m = Message::notify_string("DEPLOY_ALL", "false", 1.0);
+        m.community = "abe".into();
+        let mut l = net.link();
+        l.send(
+            SocketAddrV4::new(std::net::Ipv4Addr::LOCALHOST, 9200),
+            &encode_datagram(&m).unwrap(),
+        );
+        step(&mut a, &mut s);
+        assert_eq!(
+            shore.get("DEPLOY_ALL").unwrap().value.as_str(),
+            Some("true")
+        );
+        // Garbage is counted and dropped.
+        l.send(
+            SocketAddrV4::new(std::net::Ipv4Addr::LOCALHOST, 9200),
+            b"junk",
+        );
+        step(&mut a, &mut s);
+        assert!(s.counts.2 >= 1);
+        // Summaries after a second.
+        for _ in 0..50 {
+            step(&mut a, &mut s);
+        }
+        let out = shore.get("PSHARE_OUTPUT_SUMMARY").unwrap();
+        assert_eq!(
+            out.value.as_str(),
+            Some("DEPLOY_ALL->DEPLOY:localhost:9201, UP_LOITER->UP_LOITER:localhost:9201")
+        );
+        assert_eq!(
+            abe.get("PSHARE_INPUT_SUMMARY").unwrap().value.as_str(),
+            Some("localhost:9201")
+        );
+    }
 
     #[test]
     fn directives() {
