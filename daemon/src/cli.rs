@@ -47,6 +47,8 @@ impl Cli {
 }
 
 /// Subcommands.
+// Parsed once per process: the size of the larger variants costs nothing worth a Box.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Run the daemon: the bus, served to MOOS tools (or bridged to a MOOSDB).
@@ -96,7 +98,15 @@ pub struct ReplayArgs {
 pub struct SimArgs {
     /// The mission's .moos file (nsplug is applied; its .bhv is read from the same
     /// directory). Default: the bundled mission.
+    #[arg(conflicts_with = "launch")]
     pub mission: Option<PathBuf>,
+    /// A launch description (TOML: the meta files, each vehicle's macros, the shoreside,
+    /// the simulated radio) instead of a mission file; see `missions/m2_berta.launch.toml`.
+    #[arg(long, value_name = "FILE.toml")]
+    pub launch: Option<PathBuf>,
+    /// The directory of the launch's meta files, replacing its `dir`.
+    #[arg(long, value_name = "DIR", requires = "launch")]
+    pub fixtures: Option<PathBuf>,
     /// Pace: N simulated seconds per wall second (default: as fast as possible).
     #[arg(long, conflicts_with = "fast")]
     pub warp: Option<f64>,
@@ -199,6 +209,11 @@ pub struct RunArgs {
     /// MOOS_MANUAL_OVERRIDE=false`.
     #[arg(short = 'c', long = "config")]
     pub config: Option<PathBuf>,
+    /// Run as a fleet's shoreside: no platform, the mission's uFldShoreBroker and
+    /// uFldNodeComms find the vehicles over pShare (`[share]` role = "shoreside",
+    /// enabled).
+    #[arg(long)]
+    pub shoreside: bool,
     /// MOOS options (override the file).
     #[command(flatten)]
     pub moos: MoosArgs,
@@ -361,7 +376,14 @@ pub fn sim_options(args: &SimArgs) -> Result<crate::sim::SimOptions, CliError> {
         Some(p) => MissionSource::File(p.clone()),
         None => MissionSource::Bundled,
     };
-    let mut o = SimOptions::new(src, sim_helm());
+    let mut o = match &args.launch {
+        Some(l) => {
+            let l = crate::sim::launch::Launch::load(l, args.fixtures.as_deref())
+                .map_err(|e| CliError::Usage(e.to_string()))?;
+            SimOptions::from_launch(&l, sim_helm())
+        }
+        None => SimOptions::new(src, sim_helm()),
+    };
     o.pace = match args.warp {
         Some(w) if w.is_finite() && w > 0.0 => Pace::Warp(w),
         Some(w) => return Err(CliError::Usage(format!("--warp {w}: must be > 0"))),
@@ -372,16 +394,17 @@ pub fn sim_options(args: &SimArgs) -> Result<crate::sim::SimOptions, CliError> {
         return Err(CliError::Usage("--duration must be > 0".into()));
     }
     o.duration = Duration::from_secs_f64(args.duration);
-    o.vehicles = args
+    let vehicles: Vec<VehicleSpec> = args
         .vehicles
         .iter()
         .map(|v| VehicleSpec::parse(v))
         .collect::<Result<_, _>>()?;
-    o.macros = args
-        .macros
-        .iter()
-        .map(|m| parse_kv(m))
-        .collect::<Result<_, _>>()?;
+    if !vehicles.is_empty() {
+        o.vehicles = vehicles;
+    }
+    for m in &args.macros {
+        o.macros.push(parse_kv(m)?);
+    }
     if !args.deploy.is_empty() {
         o.deploy = Some(args.deploy.clone());
     }
@@ -397,7 +420,9 @@ pub fn sim_options(args: &SimArgs) -> Result<crate::sim::SimOptions, CliError> {
         o.pokes.push(poke);
     }
     o.seed = args.seed;
-    o.bhv_files.clone_from(&args.bhv);
+    if !args.bhv.is_empty() {
+        o.bhv_files.clone_from(&args.bhv);
+    }
     o.obstacles.clone_from(&args.obstacles);
     o.out_dir = (!args.no_log).then(|| args.out.clone());
     Ok(o)
@@ -592,6 +617,25 @@ fn run_check(args: CheckArgs) -> Result<(), CliError> {
                 MoosMode::Connect(b) => println!("moos: joining {}", b.addr),
                 MoosMode::Off => println!("moos: off"),
             }
+            if cfg.share.enabled {
+                let sh = &cfg.share;
+                println!(
+                    "share: {} listening on {}{}",
+                    match sh.role {
+                        crate::config::share::Role::Vehicle => "vehicle",
+                        crate::config::share::Role::Shoreside => "shoreside",
+                    },
+                    sh.listen
+                        .as_ref()
+                        .map(|r| format!("{}:{}", r.host, r.port))
+                        .unwrap_or_else(|| "the mission's pShare input".into()),
+                    if sh.shore.is_empty() {
+                        String::new()
+                    } else {
+                        format!(", shoreside {}", sh.shore.join(" & "))
+                    }
+                );
+            }
             for n in notes {
                 println!("  {n}");
             }
@@ -635,6 +679,10 @@ async fn run_daemon(args: RunArgs, shutdown: impl Future<Output = ()>) -> Result
     };
     args.moos.apply_raw(&mut file.raw);
     args.web.apply_raw(&mut file.raw);
+    if args.shoreside {
+        file.raw.share.enabled = true;
+        file.raw.share.role = Some("shoreside".into());
+    }
     let config = file.validate()?;
     let clock = Clock::wall_warped(config.moos.time_warp);
     let spec = DaemonSpec {

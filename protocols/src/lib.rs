@@ -16,5 +16,6 @@ pub mod mavlink;
 pub mod moos;
 pub mod msg;
 pub mod nmea0183;
+pub mod pshare;
 pub mod slcan;
 pub mod vesc_can;

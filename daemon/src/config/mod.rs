@@ -13,6 +13,7 @@
 //! * [`moos`]: `[moos]`: the MOOS server or the bridge to a MOOSDB.
 //! * [`logging`]: `[logging]`, `[faults]`: logs, their rotation, test-only fault hooks.
 //! * [`web`]: `[web]`: the live map in the browser (off by default).
+//! * [`share`]: `[share]`: pShare and the uField brokers (fleets).
 //!
 //! With no file at all, [`RawConfig::default`] is the embedded default: the bundled
 //! mission on the simulated vehicle, MOOS served on 127.0.0.1:9000.
@@ -20,6 +21,7 @@
 pub mod logging;
 pub mod moos;
 pub mod platform;
+pub mod share;
 pub mod vehicle;
 pub mod web;
 
@@ -131,6 +133,9 @@ pub struct RawConfig {
     /// `[web]`.
     #[serde(default)]
     pub web: RawWeb,
+    /// `[share]`.
+    #[serde(default)]
+    pub share: share::RawShare,
 }
 
 /// The validated configuration.
@@ -152,6 +157,8 @@ pub struct Config {
     pub faults: FaultsConfig,
     /// `[web]`.
     pub web: WebConfig,
+    /// `[share]`.
+    pub share: share::ShareConfig,
 }
 
 /// A configuration file as read: its text (for locating errors) and where it is.
@@ -194,6 +201,7 @@ impl RawConfig {
             logging: self.logging.validate(base)?,
             faults: self.faults.validate(),
             web: self.web.validate(base)?,
+            share: self.share.validate()?,
         })
     }
 
