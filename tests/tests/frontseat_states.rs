@@ -581,13 +581,13 @@ fn blueboat_stops_on_rc_mixing_nav_loss_and_link_loss_and_recovers() {
             tokio::time::sleep(Duration::from_millis(500)).await;
             c.set_link(true);
             let m = c.mark();
-            // The first frames after the gap are stops (the state machine starts again
-            // from STANDBY), then thrust.
-            let lines = c
-                .wait_for(m, WAIT, |l| l.iter().any(|s| frame_moving(s)))
+            // Thrust comes back once the state machine has gone round to COMMAND again
+            // (the order of states is checked below). Whether a stop frame reaches the
+            // twin first depends on how the driver's 10 ms tick falls against that
+            // round trip, so it is not asserted.
+            c.wait_for(m, WAIT, |l| l.iter().any(|s| frame_moving(s)))
                 .await
                 .expect("thrust after the link came back");
-            assert!(frame_stop(&lines[0]), "{:?}", &lines[..3.min(lines.len())]);
         },
     );
     assert_in_order(
