@@ -1,7 +1,9 @@
 //! Fuzz target for pShare datagrams and host records (spec §12.9.6, §12.10.1):
 //! arbitrary bytes through the datagram decoder and, as text, the host-record parser.
-//! Neither may panic; a datagram that decodes re-encodes to the same bytes, and a
-//! record that parses re-parses from its written form.
+//! Neither may panic; a datagram that decodes re-encodes to a canonical form that decodes
+//! and re-encodes to the same bytes (the decoder, like libMOOS, accepts slack bytes inside
+//! a message's declared length, which the encoder does not write), and a record that
+//! parses re-parses from its written form.
 #![no_main]
 
 use backseat_protocols::pshare::{decode_datagram, encode_datagram, HostRecord};
@@ -9,8 +11,10 @@ use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
     if let Ok(m) = decode_datagram(data) {
-        if let Ok(again) = encode_datagram(&m) {
-            assert_eq!(&again[..], data);
+        if let Ok(canonical) = encode_datagram(&m) {
+            let m2 = decode_datagram(&canonical).expect("a re-encoded datagram decodes");
+            let again = encode_datagram(&m2).expect("and encodes again");
+            assert_eq!(again, canonical);
         }
     }
     if let Ok(s) = std::str::from_utf8(data) {
