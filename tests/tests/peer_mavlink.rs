@@ -341,16 +341,13 @@ async fn a_refused_arm_is_posted() {
         matches!(r, Reading::FrontSeat(f) if f.state == FrontSeatState::Idle && f.detail.contains("arm refused"))
     })
     .await;
-    assert!(
-        peer.drain().iter().any(|l| l == "CMD 176 0"),
-        "{:?}",
-        peer.all
-    );
-    assert!(
-        peer.drain().iter().any(|l| l == "CMD 400 2"),
-        "{:?}",
-        peer.all
-    );
+    // The peer prints each command as it handles it; its lines can reach us after the
+    // driver has seen the refusal, so wait for them (the peer panics the test if not).
+    for want in ["CMD 176 0", "CMD 400 2"] {
+        if !peer.drain().iter().any(|l| l == want) {
+            peer.until(10.0, want);
+        }
+    }
     d.finish().await;
 }
 
