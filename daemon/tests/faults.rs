@@ -74,26 +74,14 @@ async fn a_driver_task_panics() {
     );
     assert_eq!(rig.watch.last("BACKSEAT_STATE").as_deref(), Some("COMMAND"));
     assert_eq!(rig.watch.last("IVPHELM_STATE").as_deref(), Some("DRIVE"));
-    let left: Vec<String> = rig
-        .watch
-        .values_since(t, "BACKSEAT_STATE")
-        .into_iter()
-        .collect();
-    let recovery = if left.iter().any(|s| s != "COMMAND") {
-        rig.watch
-            .until_is(t, Duration::ZERO, "BACKSEAT_STATE", "COMMAND")
-            .await
-            .map(|at| at - t)
-    } else {
-        Some(Duration::ZERO)
-    };
+    let left = rig.watch.values_since(t, "BACKSEAT_STATE");
+    let recovery = rig.watch.command_recovery(t);
     // Nothing else restarted: only the driver's own fault posts.
     let others: Vec<String> = restarts_since(&rig, t)
         .into_iter()
         .filter(|v| !v.contains("task=driver:sim"))
         .collect();
     assert!(others.is_empty(), "{others:?}");
-    drop(rig.watch.clone());
     report(
         "a driver task panics",
         &format!("reported, restarted by its supervisor; states after: {left:?}"),

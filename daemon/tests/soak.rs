@@ -125,20 +125,7 @@ async fn soak_with_a_fault_every_minute() {
                 .values_since(Instant::now() - Duration::from_millis(500), "NAV_X");
             if state.as_deref() == Some("COMMAND") && !nav.is_empty() {
                 // Recovery time: when COMMAND came back, or zero if it was never left.
-                let left = rig
-                    .watch
-                    .values_since(t, "BACKSEAT_STATE")
-                    .iter()
-                    .any(|s| s != "COMMAND");
-                let at = if left {
-                    rig.watch
-                        .until_is(t, Duration::ZERO, "BACKSEAT_STATE", "COMMAND")
-                        .await
-                        .map_or(t.elapsed(), |a| a - t)
-                } else {
-                    Duration::ZERO
-                };
-                break Some(at);
+                break Some(rig.watch.command_recovery(t).unwrap_or_else(|| t.elapsed()));
             }
             if t.elapsed() > minute * 5 / 6 {
                 break None;

@@ -228,6 +228,19 @@ impl Watch {
             .await
     }
 
+    /// How long after `t` the platform was back in COMMAND: zero if `BACKSEAT_STATE` never
+    /// left COMMAND since `t`, `None` if it left and has not come back (yet).
+    pub fn command_recovery(&self, t: Instant) -> Option<Duration> {
+        let log = self.0.lock().unwrap();
+        let mut states = log
+            .iter()
+            .filter(|s| s.at >= t && s.key == "BACKSEAT_STATE");
+        if !states.by_ref().any(|s| s.value != "COMMAND") {
+            return Some(Duration::ZERO);
+        }
+        states.find(|s| s.value == "COMMAND").map(|s| s.at - t)
+    }
+
     /// The mails of `key` since `t`.
     pub fn values_since(&self, t: Instant, key: &str) -> Vec<String> {
         self.0
