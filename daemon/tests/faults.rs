@@ -13,33 +13,7 @@ mod rig;
 
 use std::time::{Duration, Instant};
 
-use rig::{report, thrust_outside_command, Rig, RigSpec};
-
-/// One control period of the adapter (mission seconds), the bound of the invariant.
-const CONTROL_PERIOD: f64 = 0.1;
-
-/// The invariant, over every log of the rig.
-fn assert_no_thrust_outside_command(rig: &Rig) {
-    let logs = rig.records();
-    assert!(!logs.is_empty(), "no .alog in {}", rig.logs.display());
-    for recs in &logs {
-        let w = thrust_outside_command(recs);
-        assert!(
-            w <= CONTROL_PERIOD + 1e-6,
-            "thrust non-zero outside COMMAND for {w:.3} s"
-        );
-    }
-}
-
-/// The app and driver restarts reported since `t` (`task=NAME,event=restarted` or a
-/// driver's `task=driver:NAME,event=...`).
-fn restarts_since(rig: &Rig, t: Instant) -> Vec<String> {
-    rig.watch
-        .values_since(t, "BACKSEAT_FAULT")
-        .into_iter()
-        .filter(|v| v.contains("restarted") || v.contains("restarts="))
-        .collect()
-}
+use rig::{assert_no_thrust_outside_command, report, restarts_since, Rig, RigSpec};
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_driver_task_panics() {

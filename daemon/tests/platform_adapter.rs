@@ -55,6 +55,7 @@ impl Rig {
             drivers: vec![DriverInfo {
                 name: "esc".into(),
                 accepts: Accepts::Thrust,
+                navigation: true,
             }],
         };
         let states = bus.connect("watcher", Default::default()).unwrap();

@@ -121,10 +121,12 @@ async fn main() {
             DriverInfo {
                 name: "escs".into(),
                 accepts: Accepts::Thrust,
+                navigation: true,
             },
             DriverInfo {
                 name: "nav".into(),
                 accepts: Accepts::Nothing,
+                navigation: true,
             },
         ],
     };

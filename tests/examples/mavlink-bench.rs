@@ -331,6 +331,7 @@ async fn latency_bench(samples: usize) {
         drivers: vec![DriverInfo {
             name: "autopilot".into(),
             accepts: Accepts::Course,
+            navigation: true,
         }],
     };
     let adapter_task = tokio::spawn(adapter::run(

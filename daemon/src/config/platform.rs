@@ -120,7 +120,11 @@ pub struct DriverSpec {
     pub name: String,
     /// Driver kind (`nmea`, `dronecan`, `mavlink`, ...).
     pub kind: String,
-    /// The table without `name` and `kind`.
+    /// Whether its position, heading, speed, depth and attitude are navigation
+    /// (`navigation = false` leaves them out, e.g. an autopilot's estimate on a boat whose
+    /// GPS is to be the only source; default true).
+    pub navigation: bool,
+    /// The table without `name`, `kind` and `navigation`.
     pub table: toml::Table,
 }
 
@@ -373,10 +377,22 @@ fn driver_spec(index: usize, mut table: toml::Table) -> Result<DriverSpec, Confi
         ));
     }
     let kind = take(&mut table, "kind")?;
+    let navigation = match table.remove("navigation") {
+        None => true,
+        Some(toml::Value::Boolean(b)) => b,
+        Some(other) => {
+            return Err(ConfigError::invalid(
+                &key("navigation"),
+                other,
+                "must be true or false",
+            ))
+        }
+    };
     Ok(DriverSpec {
         index,
         name,
         kind,
+        navigation,
         table,
     })
 }
@@ -471,7 +487,7 @@ mod tests {
         let c = RawConfig::from_toml(
             "[platform]\ntype = \"drivers\"\nnav_stale_after = 1.5\n\
              [[driver]]\nname = \"gps\"\nkind = \"nmea\"\nlink = \"serial:/dev/ttyUSB0:4800\"\n\
-             [[driver]]\nname = \"escs\"\nkind = \"dronecan\"\nrate_hz = 50\n\
+             [[driver]]\nname = \"escs\"\nkind = \"dronecan\"\nrate_hz = 50\nnavigation = false\n\
              [mixer]\nkind = \"differential\"\nmode = \"aggressive\"\n[[mixer.thruster]]\nreverse = true\n\
              [controller]\nyaw_pid_kp = 1.2\nactive_start = true\n",
         )
@@ -491,6 +507,9 @@ mod tests {
             Some(50)
         );
         assert!(!p.drivers[0].table.contains_key("name"));
+        assert!(p.drivers[0].navigation);
+        assert!(!p.drivers[1].navigation);
+        assert!(!p.drivers[1].table.contains_key("navigation"));
         assert_eq!(
             p.mixer.kind,
             MixerKind::Differential(DifferentialMode::Aggressive)
@@ -511,6 +530,7 @@ mod tests {
             ("[platform]\ncontrol_rate_hz = 1000\n", "platform.control_rate_hz"),
             ("[platform]\ntype = \"drivers\"\n[[driver]]\nkind = \"nmea\"\n", "driver[0].name"),
             ("[platform]\ntype = \"drivers\"\n[[driver]]\nname = \"g\"\n", "driver[0].kind"),
+            ("[platform]\ntype = \"drivers\"\n[[driver]]\nname = \"g\"\nkind = \"nmea\"\nnavigation = \"no\"\n", "driver[0].navigation"),
             ("[platform]\ntype = \"drivers\"\n[[driver]]\nname = \"a b\"\nkind = \"x\"\n", "driver[0].name"),
             (
                 "[platform]\ntype = \"drivers\"\n[[driver]]\nname = \"g\"\nkind = \"x\"\n[[driver]]\nname = \"g\"\nkind = \"y\"\n",

@@ -9,7 +9,8 @@
 //!   attitude `NAV_ROLL/PITCH`; batteries `BATTERY_*`; thrusters `THRUSTER_<i>_*`; each
 //!   driver's link `<NAME>_HEALTH` (state, messages/s, errors, reconnects, age of its
 //!   last fix). Where several drivers give the same quantity, the first in the config
-//!   whose data is fresh wins. A fix of quality 0 is not navigation.
+//!   whose data is fresh wins. A fix of quality 0 is not navigation, and neither is
+//!   anything from a driver configured with `navigation = false`.
 //! * **Bus → setpoints.** In COMMAND, `DESIRED_THRUST`/`DESIRED_RUDDER` (from the
 //!   controller) go through the [`Mixer`] to every driver that takes thrust, and
 //!   `DESIRED_HEADING/SPEED/DEPTH` (from the helm) to every driver that takes a course.
@@ -17,8 +18,8 @@
 //!   `IVPHELM_ALLSTOP` other than `clear`, or commands older than `command_stale_after`.
 //!   Setpoints are re-issued at `control_rate_hz` (drivers treat an old one as a stop).
 //! * **The safety core** ([`SafetyCore`]) is evaluated on every event and on each tick; it
-//!   sees the front seat's state (reported by a driver, or derived from the command
-//!   drivers' links), nav freshness (`nav_stale_after`) and `IVPHELM_STATE`. Every state
+//!   sees the front seat's state (the least permissive of those the drivers report, or
+//!   derived from the command drivers' links), nav freshness (`nav_stale_after`) and `IVPHELM_STATE`. Every state
 //!   change is posted (`BACKSEAT_STATE`), with `BACKSEAT_STATUS` every `status_period`
 //!   and `BACKSEAT_SETPOINT` whenever what is commanded changes (so the log shows every
 //!   stop). A driver that stops reporting nav posts `<NAME>_STALE`.
@@ -51,6 +52,11 @@ pub struct DriverInfo {
     pub name: String,
     /// Which setpoints it takes.
     pub accepts: Accepts,
+    /// Whether its position, course, speed, heading, depth and attitude are navigation
+    /// (`navigation = false` in its `[[driver]]` table: e.g. an autopilot's own estimate
+    /// on a boat whose GPS should be the only source). Its link, front-seat state,
+    /// battery and thruster readings are used either way.
+    pub navigation: bool,
 }
 
 /// The adapter's settings.
@@ -127,6 +133,17 @@ struct DriverState {
     reports_depth: bool,
 }
 
+/// How far a front-seat state lets the back seat command: the lowest wins when several
+/// drivers report one.
+fn permissiveness(s: FrontSeatState) -> u8 {
+    match s {
+        FrontSeatState::NotConnected => 0,
+        FrontSeatState::InControl => 1,
+        FrontSeatState::Idle => 2,
+        FrontSeatState::AcceptingCommands => 3,
+    }
+}
+
 fn fresh(t: Option<Timestamp>, now: Timestamp, within: Duration) -> bool {
     t.is_some_and(|t| now.saturating_since(t) <= within)
 }
@@ -198,6 +215,17 @@ impl Adapter {
             self.drivers.resize_with(i + 1, DriverState::default);
         }
         let now = self.now();
+        let nav = matches!(
+            t.reading,
+            Reading::Fix(_)
+                | Reading::CourseSpeed(_)
+                | Reading::Heading(_)
+                | Reading::Depth(_)
+                | Reading::Attitude(_)
+        );
+        if nav && self.cfg.drivers.get(i).is_some_and(|d| !d.navigation) {
+            return;
+        }
         match t.reading {
             Reading::Fix(f) => {
                 let mut out: Vec<(String, Value)> = vec![(
@@ -445,9 +473,14 @@ impl Adapter {
                 false,
             );
         }
-        // A driver that reports its front seat's state speaks for the vehicle.
-        if let Some((s, ignoring, _)) = self.drivers.iter().find_map(|d| d.frontseat.clone()) {
-            return (s, ignoring);
+        // The drivers that report a front seat's state speak for the vehicle, the least
+        // permissive of them first: with an autopilot, a vendor front seat and ESCs on one
+        // boat, any of them not accepting commands means no commands (zero thrust when in
+        // doubt). Ignoring commands anywhere counts.
+        let reported = self.drivers.iter().filter_map(|d| d.frontseat.as_ref());
+        let worst = reported.clone().min_by_key(|(s, _, _)| permissiveness(*s));
+        if let Some((s, _, _)) = worst {
+            return (*s, reported.clone().any(|(_, ignoring, _)| *ignoring));
         }
         let cmd: Vec<usize> = self
             .cfg
@@ -820,6 +853,7 @@ pub fn driver_infos<'a>(drivers: impl IntoIterator<Item = (&'a str, Accepts)>) -
         .map(|(name, accepts)| DriverInfo {
             name: name.to_string(),
             accepts,
+            navigation: true,
         })
         .collect()
 }

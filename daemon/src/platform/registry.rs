@@ -120,6 +120,7 @@ mod tests {
             index: 1,
             name: "escs".into(),
             kind: kind.into(),
+            navigation: true,
             table: toml::from_str(t).unwrap(),
         };
         let d = build(&spec(
@@ -153,6 +154,7 @@ mod tests {
             index: 2,
             name: "gps".into(),
             kind: "nmae".into(),
+            navigation: true,
             table: toml::Table::new(),
         };
         let e = build(&spec).err().unwrap();
@@ -166,6 +168,7 @@ mod tests {
             index: 1,
             name: "gps".into(),
             kind: kind.into(),
+            navigation: true,
             table: toml::from_str(t).unwrap(),
         };
         let d = build(&spec("nmea", "link = \"serial:/dev/does-not-exist:4800\"")).unwrap();

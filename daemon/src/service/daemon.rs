@@ -397,6 +397,8 @@ pub async fn run(
     let mut drivers: Vec<(String, Arc<dyn Driver>)> = Vec::new();
     let start_s = clock.now().as_secs_f64();
     let mut twins_used = false;
+    // Drivers configured with `navigation = false`.
+    let mut no_nav: Vec<String> = Vec::new();
     let shoreside = config.share.enabled && config.share.role == ShareRole::Shoreside;
     let needs_world =
         !shoreside && (spec.twins.is_some() || config.platform.kind == PlatformKind::Sim);
@@ -465,6 +467,9 @@ pub async fn run(
     } else if config.platform.kind == PlatformKind::Drivers && !shoreside {
         for d in &config.platform.drivers {
             drivers.push((d.name.clone(), registry::build(d)?));
+            if !d.navigation {
+                no_nav.push(d.name.clone());
+            }
         }
     }
 
@@ -539,6 +544,7 @@ pub async fn run(
             .map(|(n, d)| DriverInfo {
                 name: n.clone(),
                 accepts: d.accepts(),
+                navigation: !no_nav.contains(n),
             })
             .collect(),
     };

@@ -130,6 +130,8 @@ pub const WATCHED: &[&str] = &[
     "MISSION",
     "NAV_X",
     "NAV_Y",
+    "GPS_HEALTH",
+    "GPS_STALE",
 ];
 
 impl Watch {
@@ -552,6 +554,32 @@ pub fn thrust_outside_command(recs: &[AlogRecord]) -> f64 {
         worst = worst.max(last.time - t0);
     }
     worst
+}
+
+/// One control period of the adapter (mission seconds), the bound of the invariant.
+pub const CONTROL_PERIOD: f64 = 0.1;
+
+/// The invariant, over every log of the rig.
+pub fn assert_no_thrust_outside_command(rig: &Rig) {
+    let logs = rig.records();
+    assert!(!logs.is_empty(), "no .alog in {}", rig.logs.display());
+    for recs in &logs {
+        let w = thrust_outside_command(recs);
+        assert!(
+            w <= CONTROL_PERIOD + 1e-6,
+            "thrust non-zero outside COMMAND for {w:.3} s"
+        );
+    }
+}
+
+/// The app and driver restarts reported since `t` (`task=NAME,event=restarted` or a
+/// driver's `task=driver:NAME,event=...`).
+pub fn restarts_since(rig: &Rig, t: Instant) -> Vec<String> {
+    rig.watch
+        .values_since(t, "BACKSEAT_FAULT")
+        .into_iter()
+        .filter(|v| v.contains("restarted") || v.contains("restarts="))
+        .collect()
 }
 
 /// One FAULTS.md row as the tests print it: `FAULT-ROW | fault | outcome | recovery`.

@@ -171,6 +171,7 @@ impl Rig {
                 .map(|(n, d)| DriverInfo {
                     name: n.clone(),
                     accepts: d.accepts(),
+                    navigation: true,
                 })
                 .collect(),
         };
