@@ -233,10 +233,15 @@ async fn main() {
             client::connect(&moos, "e2e_latency_watch", 0.0, Duration::from_secs(10))
                 .await
                 .expect("the watcher connects");
-        let mut regs: Vec<_> = ["NAV_X", "DESIRED_HEADING", "DESIRED_RUDDER", "BACKSEAT_STATE"]
-            .iter()
-            .map(|v| register(v, 0.0))
-            .collect();
+        let mut regs: Vec<_> = [
+            "NAV_X",
+            "DESIRED_HEADING",
+            "DESIRED_RUDDER",
+            "BACKSEAT_STATE",
+        ]
+        .iter()
+        .map(|v| register(v, 0.0))
+        .collect();
         tx.send(&mut regs).await.expect("the watcher registers");
         let log = log.clone();
         tokio::spawn(async move {

@@ -9,14 +9,24 @@
 //! CI runs the short form (`BACKSEAT_SOAK_MINUTES`, default 4 minutes of mission time at
 //! MOOS warp 20); the full form is
 //! `BACKSEAT_SOAK_MINUTES=30 cargo test -p backseat --test soak -- --nocapture`.
-//! The vehicle is the sim platform, so the soak exercises the daemon (apps, adapter,
+//! The vehicle is the sim platform, so this soak exercises the daemon (apps, adapter,
 //! safety core, supervision, MOOS server, logger) rather than a device transport.
+//!
+//! The second soak ([`soak_on_every_twin`]) runs the daemon on the twins of every driver
+//! kind over their real transports ([`twin_host`]), in real time (devices keep wall-clock
+//! rates), with a device fault every period cycling through the device rows of
+//! FAULTS.md. CI runs 2 minutes with a fault every 20 s
+//! (`BACKSEAT_DEVICE_SOAK_MINUTES`, `BACKSEAT_DEVICE_SOAK_PERIOD_S`); the full form is
+//! `BACKSEAT_DEVICE_SOAK_MINUTES=30 BACKSEAT_DEVICE_SOAK_PERIOD_S=60 cargo test -p backseat
+//! --test soak soak_on_every_twin -- --nocapture`.
 
 mod rig;
+mod twin_host;
 
 use std::time::{Duration, Instant};
 
-use rig::{Rig, RigSpec};
+use rig::{assert_every_log_line_parses, bus_dropped, rss_kib, Rig, RigSpec};
+use twin_host::{GpsMode, TwinHost};
 
 /// A loiter that never completes, so the helm drives for the whole soak.
 const SOAK_BHV: &str = "initialize DEPLOY = false
@@ -32,23 +42,6 @@ Behavior = BHV_Loiter
   polygon   = radial:: x=0,y=-60,radius=40,pts=8
 }
 ";
-
-/// Resident set size of `pid` in KiB.
-fn rss_kib(pid: u32) -> Option<u64> {
-    let s = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
-    s.lines()
-        .find_map(|l| l.strip_prefix("VmRSS:"))
-        .and_then(|v| v.split_whitespace().next())
-        .and_then(|v| v.parse().ok())
-}
-
-/// `dropped=N` of a `BUS_STATUS` value.
-fn bus_dropped(status: &str) -> Option<u64> {
-    status
-        .split(',')
-        .find_map(|kv| kv.strip_prefix("dropped="))
-        .and_then(|v| v.parse().ok())
-}
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn soak_with_a_fault_every_minute() {
@@ -159,20 +152,7 @@ async fn soak_with_a_fault_every_minute() {
     assert!(growth < 0.10, "memory grew {:.1} %", growth * 100.0);
     // Nothing lost on the bus.
     assert_eq!(bus_dropped(&status), Some(0), "BUS_STATUS {status}");
-    // Every log line parses (a header line or a record).
-    let mut lines = 0usize;
-    for p in rig::alogs(&rig.logs) {
-        let text = std::fs::read_to_string(&p).unwrap();
-        for l in text.lines() {
-            lines += 1;
-            assert!(
-                l.starts_with('%') || backseat::alog::parse_record(l).is_some(),
-                "{}: unparseable line {l:?}",
-                p.display()
-            );
-        }
-    }
-    assert!(lines > 1000, "{lines} log lines");
+    let lines = assert_every_log_line_parses(&rig);
     eprintln!("SOAK | {lines} log lines, all parseable; BUS_STATUS {status}");
     // The invariant of the fault matrix holds over the whole soak.
     for recs in rig.records() {
@@ -182,4 +162,144 @@ async fn soak_with_a_fault_every_minute() {
             "thrust non-zero outside COMMAND for {w:.3} s"
         );
     }
+}
+
+/// The device faults the twin soak cycles through.
+const DEVICE_FAULTS: &[&str] = &[
+    "GPS unplugged",
+    "CAN ESC silent",
+    "MAVLink heartbeat loss",
+    "GPS garbage burst",
+    "SLCAN adapter unplugged",
+    "pilot switches to HOLD",
+    "stale nav",
+    "CAN bus down",
+    "Heron revokes control",
+    "Bluefin ignores commands",
+    "BlueBoat RC takes over",
+];
+
+/// Inject (`on`) or clear one of [`DEVICE_FAULTS`].
+fn device_fault(twins: &mut TwinHost, which: &str, on: bool) {
+    use backseat_protocols::mavlink::mode;
+    match which {
+        "GPS unplugged" if on => twins.unplug_gps(),
+        "GPS unplugged" => twins.plug_gps(),
+        "CAN ESC silent" => twins.esc.silence(0, on),
+        "MAVLink heartbeat loss" => twins.rover.silence(on),
+        "GPS garbage burst" => twins.gps_mode(if on {
+            GpsMode::Garbage
+        } else {
+            GpsMode::Normal
+        }),
+        "SLCAN adapter unplugged" if on => twins.unplug_slcan(),
+        "SLCAN adapter unplugged" => twins.plug_slcan(),
+        "pilot switches to HOLD" => twins.pilot_mode(if on { mode::HOLD } else { mode::GUIDED }),
+        "stale nav" => twins.gps_mode(if on { GpsMode::Silent } else { GpsMode::Normal }),
+        "CAN bus down" => twins.can.set_down(on),
+        "Heron revokes control" => twins.heron.set_control(!on),
+        "Bluefin ignores commands" => twins.bluefin.set_acting(!on),
+        "BlueBoat RC takes over" => twins.blueboat.set_control(!on),
+        other => panic!("unknown device fault {other}"),
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn soak_on_every_twin() {
+    let env = |k: &str, d: u32| -> u32 {
+        std::env::var(k)
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(d)
+    };
+    let minutes = env("BACKSEAT_DEVICE_SOAK_MINUTES", 2);
+    let period = Duration::from_secs(u64::from(env("BACKSEAT_DEVICE_SOAK_PERIOD_S", 20).max(15)));
+    let mut twins = TwinHost::start(&rig::scratch("twin-soak-devices")).await;
+    let mut rig = Rig::start(RigSpec {
+        name: "twin-soak".into(),
+        config: twins.config(),
+        faults: String::new(),
+        log_tmpfs_kib: None,
+    })
+    .await;
+    let status_watch = rig::Watch::start(&rig.moos, &["BUS_STATUS"]).await;
+    let deployed = rig.deploy().await;
+    let pid = rig.child.as_ref().unwrap().id();
+    let end = deployed + Duration::from_secs(u64::from(minutes) * 60);
+    // Memory is compared from the end of the first period (every buffer warmed up).
+    tokio::time::sleep(period).await;
+    let rss_first = rss_kib(pid);
+    let mut recoveries = Vec::new();
+    let mut n = 0usize;
+    while Instant::now() + period <= end + Duration::from_secs(1) {
+        let which = DEVICE_FAULTS[n % DEVICE_FAULTS.len()];
+        n += 1;
+        let started = Instant::now();
+        device_fault(&mut twins, which, true);
+        // Held past every detection threshold (nav 2 s, the ESC's and the Bluefin's).
+        tokio::time::sleep(Duration::from_secs(if which.starts_with("GPS garbage") {
+            1
+        } else {
+            5
+        }))
+        .await;
+        let cleared = Instant::now();
+        device_fault(&mut twins, which, false);
+        let left = rig.watch.command_recovery(started) != Some(Duration::ZERO);
+        let back = rig
+            .watch
+            .until_is(
+                cleared,
+                period - Duration::from_secs(6),
+                "BACKSEAT_STATE",
+                "COMMAND",
+            )
+            .await;
+        let rec = if left {
+            back.map(|at| at - cleared)
+        } else {
+            Some(Duration::ZERO)
+        };
+        let rec = rec.unwrap_or_else(|| {
+            panic!(
+                "{which}: not back in COMMAND: {:?}",
+                rig.watch.values_since(started, "BACKSEAT_STATE")
+            )
+        });
+        recoveries.push((which, left, rec));
+        let next = started + period;
+        tokio::time::sleep(next.saturating_duration_since(Instant::now())).await;
+    }
+    let rss_end = rss_kib(pid);
+    let status = status_watch.last("BUS_STATUS").unwrap_or_default();
+    let restarts = rig::restarts_since(&rig, deployed);
+    rig.signal("TERM");
+    let exit = rig.wait_exit(Duration::from_secs(10)).expect("exits");
+    assert!(exit.success(), "{exit:?}");
+    twins.stop();
+    let (a, b) = (rss_first.unwrap(), rss_end.unwrap());
+    let growth = (b as f64 - a as f64) / a as f64;
+    eprintln!(
+        "TWIN-SOAK | {minutes} min real time, a device fault every {} s | RSS {a} KiB after the first period, {b} KiB at the end ({:+.1} %)",
+        period.as_secs(),
+        growth * 100.0
+    );
+    for (f, left, d) in &recoveries {
+        eprintln!(
+            "TWIN-SOAK | {f} | {} | back in COMMAND {:.0} ms after the fault cleared",
+            if *left {
+                "left COMMAND"
+            } else {
+                "stayed in COMMAND"
+            },
+            d.as_secs_f64() * 1e3
+        );
+    }
+    assert!(!recoveries.is_empty(), "no fault injected");
+    assert!(restarts.is_empty(), "restarted: {restarts:?}");
+    assert!(growth < 0.10, "memory grew {:.1} %", growth * 100.0);
+    assert_eq!(bus_dropped(&status), Some(0), "BUS_STATUS {status}");
+    let lines = assert_every_log_line_parses(&rig);
+    eprintln!("TWIN-SOAK | {lines} log lines, all parseable; BUS_STATUS {status}");
+    rig::assert_no_thrust_outside_command(&rig);
 }

@@ -582,6 +582,41 @@ pub fn restarts_since(rig: &Rig, t: Instant) -> Vec<String> {
         .collect()
 }
 
+/// Resident set size of `pid` in KiB.
+pub fn rss_kib(pid: u32) -> Option<u64> {
+    let s = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    s.lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .and_then(|v| v.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+}
+
+/// `dropped=N` of a `BUS_STATUS` value.
+pub fn bus_dropped(status: &str) -> Option<u64> {
+    status
+        .split(',')
+        .find_map(|kv| kv.strip_prefix("dropped="))
+        .and_then(|v| v.parse().ok())
+}
+
+/// Every line of every `.alog` of the rig parses (a header line or a record); how many.
+pub fn assert_every_log_line_parses(rig: &Rig) -> usize {
+    let mut lines = 0usize;
+    for p in alogs(&rig.logs) {
+        let text = std::fs::read_to_string(&p).unwrap();
+        for l in text.lines() {
+            lines += 1;
+            assert!(
+                l.starts_with('%') || parse_record(l).is_some(),
+                "{}: unparseable line {l:?}",
+                p.display()
+            );
+        }
+    }
+    assert!(lines > 1000, "{lines} log lines");
+    lines
+}
+
 /// One FAULTS.md row as the tests print it: `FAULT-ROW | fault | outcome | recovery`.
 pub fn report(fault: &str, outcome: &str, recovery: Option<Duration>) {
     let r = recovery.map_or("n/a".to_string(), |d| {
