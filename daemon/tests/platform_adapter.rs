@@ -35,11 +35,28 @@ struct Rig {
 
 impl Rig {
     async fn new() -> Rig {
+        Rig::with_drivers(vec![DriverInfo {
+            name: "esc".into(),
+            accepts: Accepts::Thrust,
+            navigation: true,
+        }])
+        .await
+    }
+
+    /// A rig whose driver 0 is `drivers[0]` (its setpoint is the one read) and its
+    /// link up and front seat accepting; the others report nothing until told.
+    async fn with_drivers(drivers: Vec<DriverInfo>) -> Rig {
         let (clock, mock) = Clock::mock(Timestamp::from_secs_f64(1_000_000.0));
         let bus = Bus::new(clock, BusConfig::default());
         let (tx, rx) = readings_channel(64);
         let (sp_tx, sp) = setpoint_channel();
+        let mut setpoints = vec![Arc::new(sp_tx)];
         let (rq_tx, _rq_rx) = mpsc::channel(4);
+        let mut requests = vec![rq_tx];
+        for _ in 1..drivers.len() {
+            setpoints.push(Arc::new(setpoint_channel().0));
+            requests.push(mpsc::channel(4).0);
+        }
         let (stop_tx, stop_rx) = watch::channel(false);
         let cfg = AdapterConfig {
             kind: PlatformKind::Drivers,
@@ -52,11 +69,7 @@ impl Rig {
             geodesy: backseat::geodesy::Geodesy::new(43.8253, -70.3304).ok(),
             takeover_on_deploy: false,
             release_on_stop: false,
-            drivers: vec![DriverInfo {
-                name: "esc".into(),
-                accepts: Accepts::Thrust,
-                navigation: true,
-            }],
+            drivers,
         };
         let states = bus.connect("watcher", Default::default()).unwrap();
         states.subscribe("BACKSEAT_STATE", Duration::ZERO);
@@ -65,8 +78,8 @@ impl Rig {
             cfg,
             AdapterIo {
                 readings: rx,
-                setpoints: vec![Arc::new(sp_tx)],
-                requests: vec![rq_tx],
+                setpoints,
+                requests,
                 shutdown: stop_rx,
             },
             None,
@@ -88,9 +101,13 @@ impl Rig {
     }
 
     async fn reading(&self, r: Reading) {
+        self.reading_from(0, r).await;
+    }
+
+    async fn reading_from(&self, driver: u16, r: Reading) {
         self.tx
             .send(Tagged {
-                driver: DriverId(0),
+                driver: DriverId(driver),
                 reading: r,
             })
             .await
@@ -241,4 +258,98 @@ async fn revoked_control_override_allstop_and_stale_commands_stop() {
     r.command(40.0).await;
     assert_eq!(r.last_state(), "COMMAND");
     assert!(!r.setpoint().is_stop());
+}
+
+fn fix_at(lat: f64) -> Reading {
+    Reading::Fix(NavFix {
+        lat_deg: lat,
+        lon_deg: -70.3304,
+        quality: FixQuality::Gps,
+        ..Default::default()
+    })
+}
+
+fn frontseat_state(state: FrontSeatState) -> Reading {
+    Reading::FrontSeat(FrontSeatStatus {
+        state,
+        ignoring_commands: false,
+        detail: String::new(),
+    })
+}
+
+/// With several drivers reporting a front seat, the least permissive decides: ESCs that
+/// accept commands do not outvote an autopilot whose pilot has the boat.
+#[tokio::test(start_paused = true)]
+async fn the_least_permissive_front_seat_decides() {
+    let r = Rig::with_drivers(vec![
+        DriverInfo {
+            name: "esc".into(),
+            accepts: Accepts::Thrust,
+            navigation: true,
+        },
+        DriverInfo {
+            name: "autopilot".into(),
+            accepts: Accepts::Course,
+            navigation: true,
+        },
+    ])
+    .await;
+    r.reading_from(1, Reading::Link(LinkHealth::new(LinkState::Up)))
+        .await;
+    r.reading_from(1, frontseat_state(FrontSeatState::InControl))
+        .await;
+    r.fix().await;
+    r.command(40.0).await;
+    assert_eq!(r.setpoint(), Setpoint::Stop);
+    assert_eq!(r.last_state(), "LISTEN");
+    r.reading_from(1, frontseat_state(FrontSeatState::AcceptingCommands))
+        .await;
+    r.command(40.0).await;
+    assert!(!r.setpoint().is_stop());
+    assert_eq!(r.last_state(), "COMMAND");
+    // One of them ignoring commands is an error for the vehicle.
+    r.reading_from(
+        1,
+        Reading::FrontSeat(FrontSeatStatus {
+            state: FrontSeatState::AcceptingCommands,
+            ignoring_commands: true,
+            detail: String::new(),
+        }),
+    )
+    .await;
+    assert_eq!(r.setpoint(), Setpoint::Stop);
+    assert_eq!(r.last_state(), "FS_ERROR:FS_IGNORING_COMMANDS");
+}
+
+/// `navigation = false`: the driver's fixes are neither posted nor count as data.
+#[tokio::test(start_paused = true)]
+async fn a_driver_without_navigation_is_not_a_nav_source() {
+    let r = Rig::with_drivers(vec![
+        DriverInfo {
+            name: "esc".into(),
+            accepts: Accepts::Thrust,
+            navigation: true,
+        },
+        DriverInfo {
+            name: "autopilot".into(),
+            accepts: Accepts::Nothing,
+            navigation: false,
+        },
+    ])
+    .await;
+    let nav = r.bus.connect("nav_watch", Default::default()).unwrap();
+    nav.subscribe("NAV_LAT", Duration::ZERO);
+    r.reading_from(1, fix_at(43.9)).await;
+    r.command(40.0).await;
+    assert_eq!(r.setpoint(), Setpoint::Stop, "commanded on a non-nav fix");
+    let mut m = Vec::new();
+    nav.try_recv_many(&mut m, usize::MAX);
+    assert!(m.is_empty(), "NAV_LAT posted from a non-nav driver: {m:?}");
+    // The nav driver's fix is navigation.
+    r.reading_from(0, fix_at(43.8253)).await;
+    r.command(40.0).await;
+    assert!(!r.setpoint().is_stop());
+    assert_eq!(r.last_state(), "COMMAND");
+    nav.try_recv_many(&mut m, usize::MAX);
+    assert!(m.iter().all(|v| v.value.as_f64() == Some(43.8253)), "{m:?}");
 }
