@@ -422,3 +422,66 @@ async fn blueboat_pilot_takes_over() {
     );
     b.finish("blueboat rc");
 }
+
+/// SIGKILL mid-mission, then a restart as systemd would: the ESC hears nothing while the
+/// daemon is dead, and from the new incarnation only zero setpoints (on the wire, at the
+/// CAN bus) until a new deploy; every twin's link comes back without help.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sigkill_and_restart_on_every_twin() {
+    let mut b = Bench::start("dev-sigkill").await;
+    let moving = b.twins.raw_commands_since(b.deployed);
+    assert!(
+        moving.iter().any(|(_, v)| *v != 0),
+        "no thrust on the wire while in COMMAND"
+    );
+    b.rig.signal("KILL");
+    let _ = b.rig.wait_exit(Duration::from_secs(5)).expect("killed");
+    let killed = Instant::now();
+    tokio::time::sleep(Duration::from_secs(1)).await;
+    assert!(
+        b.twins.raw_commands_since(killed).is_empty(),
+        "frames on the bus with the daemon dead"
+    );
+    let restarted = Instant::now();
+    b.rig.launch().await;
+    let up = b.rig.started;
+    // Not deployed: every driver reconnects, nothing commands thrust.
+    tokio::time::sleep(Duration::from_secs(4)).await;
+    let first = b.rig.watch.values_since(up, "BACKSEAT_STATE");
+    assert!(
+        !first.iter().any(|s| s == "COMMAND"),
+        "COMMAND without a deploy: {first:?}"
+    );
+    let wire = b.twins.raw_commands_since(restarted);
+    assert!(!wire.is_empty(), "the new daemon sends no setpoints");
+    assert!(
+        wire.iter().all(|(_, v)| *v == 0),
+        "thrust on the wire before a deploy: {:?}",
+        wire.iter().find(|(_, v)| *v != 0)
+    );
+    let ready = b
+        .rig
+        .notes
+        .until(up, Duration::from_secs(1), |n| n.contains("READY=1"))
+        .await
+        .expect("READY=1 from the new incarnation");
+    let t = Instant::now();
+    let back = b.rig.deploy().await;
+    let rec = ready - restarted;
+    tokio::time::sleep(Duration::from_secs(1)).await;
+    assert!(
+        b.twins.raw_commands_since(t).iter().any(|(_, v)| *v != 0),
+        "no thrust after the new deploy"
+    );
+    report(
+        "SIGKILL mid-mission and restart, every twin",
+        &format!(
+            "no frames while dead; READY, then {} zero setpoints and no COMMAND until the new deploy; COMMAND {:.1} s after it (every link back without help)",
+            wire.len(),
+            (back - t).as_secs_f64()
+        ),
+        Some(rec),
+    );
+    b.deployed = back;
+    b.finish("sigkill");
+}

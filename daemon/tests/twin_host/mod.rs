@@ -28,14 +28,14 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, AtomicU8, Ordering};
-use std::sync::Arc;
-use std::time::Duration;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
 use backseat::clock::Clock;
 use backseat::platform::sim::{run_physics, SimWorld};
 use backseat_drivers::can::bus::CanBus;
 use backseat_drivers::can::dronecan_twin::{self, EscTwinConfig, EscTwinControl};
-use backseat_drivers::can::slcan_twin;
+use backseat_drivers::can::{slcan_twin, CanLink};
 use backseat_drivers::frontseat::blueboat_twin::{BlueBoatTwin, BlueBoatTwinConfig};
 use backseat_drivers::frontseat::bluefin_twin::{BluefinTwin, BluefinTwinConfig};
 use backseat_drivers::frontseat::control::TwinControl;
@@ -44,6 +44,8 @@ use backseat_drivers::gps::{NmeaTwin, NmeaTwinConfig};
 use backseat_drivers::mavlink::{RoverTwin, TwinConfig, TwinHandle};
 use backseat_drivers::pty::{PtyPair, SlaveGuard};
 use backseat_drivers::twin::{SimVehicle, VehicleState};
+use backseat_protocols::dronecan::types::esc::RawCommand;
+use backseat_protocols::dronecan::DataType;
 use backseat_protocols::mavlink::mode;
 use backseat_protocols::msg::{CourseCommand, ThrustCommand};
 use tokio::io::AsyncWriteExt;
@@ -110,6 +112,8 @@ pub struct TwinHost {
     pub can: CanBus,
     /// The ESC twin's faults.
     pub esc: EscTwinControl,
+    /// Every `esc.RawCommand` seen on the CAN bus: when, and ESC 0's setpoint.
+    pub raw_commands: Arc<Mutex<Vec<(Instant, i16)>>>,
     /// The Rover twin.
     pub rover: TwinHandle,
     /// The Heron twin's flags.
@@ -168,6 +172,31 @@ impl TwinHost {
         // CAN: the ESC and servo nodes on a bus of this host's own.
         let can = CanBus::named(&format!("twin-host:{}", dir.display()));
         let esc = EscTwinControl::default();
+        let raw_commands: Arc<Mutex<Vec<(Instant, i16)>>> = Arc::default();
+        {
+            let mut node = can.node();
+            let log = raw_commands.clone();
+            let mut stop = stop_rx.clone();
+            tasks.push(tokio::spawn(async move {
+                let id = u32::from(RawCommand::TYPE_ID) << 8;
+                loop {
+                    let f = tokio::select! {
+                        _ = stop.changed() => return,
+                        f = node.receive() => f,
+                    };
+                    let Ok(f) = f else { continue };
+                    let d = f.data();
+                    if f.id().as_raw() & 0x00FF_FF80 != id || d.is_empty() {
+                        continue;
+                    }
+                    if let Ok(c) = RawCommand::decode(&d[..d.len() - 1]) {
+                        if let Some(v) = c.cmd.first() {
+                            log.lock().unwrap().push((Instant::now(), *v));
+                        }
+                    }
+                }
+            }));
+        }
         tasks.push(tokio::spawn(dronecan_twin::run(
             can.node(),
             EscTwinConfig::new(&[0], &[0]),
@@ -214,6 +243,7 @@ impl TwinHost {
             slcan: None,
             can,
             esc,
+            raw_commands,
             rover,
             heron,
             blueboat,
@@ -355,6 +385,17 @@ impl TwinHost {
             self.observer.thrust.load(Ordering::Relaxed),
             self.observer.course.load(Ordering::Relaxed),
         )
+    }
+
+    /// ESC 0's setpoints on the bus since `t`.
+    pub fn raw_commands_since(&self, t: Instant) -> Vec<(Instant, i16)> {
+        self.raw_commands
+            .lock()
+            .unwrap()
+            .iter()
+            .filter(|(at, _)| *at >= t)
+            .copied()
+            .collect()
     }
 
     /// Stop every twin.
