@@ -122,30 +122,70 @@ impl Bench {
     }
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn gps_unplugged_and_back() {
-    let mut b = Bench::start("dev-gps-unplug").await;
+/// One fault row: what it is and what it must lead to.
+struct Row {
+    /// Scratch name.
+    name: &'static str,
+    /// The FAULTS.md label.
+    label: &'static str,
+    /// The `BACKSEAT_STATE` the fault must lead to.
+    state: &'static str,
+    /// How long the fault may take to show.
+    detect_within: Duration,
+    /// How long the fault is held once it showed.
+    held: Duration,
+    /// How long the return to COMMAND may take once it cleared.
+    recover_within: Duration,
+}
+
+/// Deploy, inject, see the expected state and a stop, hold, clear, see COMMAND again;
+/// report the row and hand the bench back for the row's own checks and [`Bench::finish`].
+async fn fault_row(
+    row: &Row,
+    inject: impl FnOnce(&mut TwinHost),
+    clear: impl FnOnce(&mut TwinHost),
+) -> (Bench, Instant) {
+    let mut b = Bench::start(row.name).await;
     let t = Instant::now();
-    b.twins.unplug_gps();
-    let (left, state) = b.left_command(t, Duration::from_secs(8)).await;
-    assert_eq!(state, "FS_ERROR:FS_NOT_PROVIDING_DATA");
-    assert!(b.stopped_since(t), "no stop commanded");
-    let detect = left - t;
-    // Navigation is stale after 2 s; the adapter checks every control period.
-    assert!(detect <= Duration::from_millis(3500), "{detect:?}");
-    tokio::time::sleep(Duration::from_secs(2)).await;
-    let t2 = Instant::now();
-    b.twins.plug_gps();
-    let rec = b.back_in_command(t2, Duration::from_secs(30)).await;
+    inject(&mut b.twins);
+    let (left, state) = b.left_command(t, row.detect_within).await;
+    assert_eq!(state, row.state, "{}", row.label);
+    assert!(b.stopped_since(t), "{}: no stop commanded", row.label);
+    tokio::time::sleep(row.held).await;
+    let cleared = Instant::now();
+    clear(&mut b.twins);
+    let rec = b.back_in_command(cleared, row.recover_within).await;
     report(
-        "GPS unplugged and back (pty closed, path gone)",
+        row.label,
         &format!(
-            "FS_ERROR after {:.1} s (nav stale), stop; back in COMMAND once plugged in",
-            detect.as_secs_f64()
+            "{state} after {:.2} s, stop; back in COMMAND once it cleared",
+            (left - t).as_secs_f64()
         ),
         Some(rec),
     );
-    b.finish("gps unplugged");
+    (b, t)
+}
+
+const NO_DATA: &str = "FS_ERROR:FS_NOT_PROVIDING_DATA";
+const NOT_CONNECTED: &str = "FS_ERROR:FS_NOT_CONNECTED";
+
+fn secs(s: u64) -> Duration {
+    Duration::from_secs(s)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn gps_unplugged_and_back() {
+    let row = Row {
+        name: "dev-gps-unplug",
+        label: "GPS unplugged and back (pty closed, path gone)",
+        state: NO_DATA,
+        // Navigation is stale after 2 s; the adapter checks every control period.
+        detect_within: Duration::from_millis(3500),
+        held: secs(2),
+        recover_within: secs(30),
+    };
+    let (b, _) = fault_row(&row, TwinHost::unplug_gps, TwinHost::plug_gps).await;
+    b.finish(row.label);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -205,173 +245,126 @@ async fn gps_garbage_burst() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn stale_nav() {
-    let b = Bench::start("dev-stale-nav").await;
-    let t = Instant::now();
-    b.twins.gps_mode(GpsMode::Silent);
-    let (left, state) = b.left_command(t, Duration::from_secs(8)).await;
-    assert_eq!(state, "FS_ERROR:FS_NOT_PROVIDING_DATA");
-    let detect = left - t;
-    assert!(detect <= Duration::from_millis(3500), "{detect:?}");
-    let stale = b
-        .rig
-        .watch
-        .until_is(t, Duration::from_secs(5), "GPS_STALE", "true")
-        .await;
-    assert!(stale.is_some(), "no GPS_STALE=true");
-    tokio::time::sleep(Duration::from_secs(1)).await;
-    let t2 = Instant::now();
-    b.twins.gps_mode(GpsMode::Normal);
-    let rec = b.back_in_command(t2, Duration::from_secs(20)).await;
-    report(
-        "stale nav (GPS silent, port open)",
-        &format!(
-            "FS_ERROR after {:.1} s, GPS_STALE=true, stop; back in COMMAND when fixes resume",
-            detect.as_secs_f64()
-        ),
-        Some(rec),
+    let row = Row {
+        name: "dev-stale-nav",
+        label: "stale nav (GPS silent, port open)",
+        state: NO_DATA,
+        detect_within: Duration::from_millis(3500),
+        held: secs(1),
+        recover_within: secs(20),
+    };
+    let (b, t) = fault_row(
+        &row,
+        |h| h.gps_mode(GpsMode::Silent),
+        |h| h.gps_mode(GpsMode::Normal),
+    )
+    .await;
+    let stale = b.rig.watch.values_since(t, "GPS_STALE");
+    assert!(
+        stale.iter().any(|v| v == "true"),
+        "no GPS_STALE=true: {stale:?}"
     );
-    b.finish("stale nav");
+    b.finish(row.label);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn can_esc_silent() {
-    let b = Bench::start("dev-esc-silent").await;
-    let t = Instant::now();
-    b.twins.esc.silence(0, true);
-    let (left, state) = b.left_command(t, Duration::from_secs(10)).await;
-    assert_eq!(state, "FS_ERROR:FS_NOT_CONNECTED");
-    assert!(b.stopped_since(t), "no stop commanded");
-    tokio::time::sleep(Duration::from_secs(1)).await;
-    let t2 = Instant::now();
-    b.twins.esc.silence(0, false);
-    let rec = b.back_in_command(t2, Duration::from_secs(20)).await;
-    report(
-        "CAN ESC silent (esc.Status stops)",
-        &format!(
-            "{state} after {:.1} s, stop; back in COMMAND when it reports again",
-            (left - t).as_secs_f64()
-        ),
-        Some(rec),
-    );
-    b.finish("esc silent");
+    let row = Row {
+        name: "dev-esc-silent",
+        label: "CAN ESC silent (esc.Status stops)",
+        state: NOT_CONNECTED,
+        detect_within: secs(10),
+        held: secs(1),
+        recover_within: secs(20),
+    };
+    let (b, _) = fault_row(
+        &row,
+        |h| h.esc.silence(0, true),
+        |h| h.esc.silence(0, false),
+    )
+    .await;
+    b.finish(row.label);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn can_bus_off() {
-    let b = Bench::start("dev-bus-off").await;
-    let t = Instant::now();
-    b.twins.can.set_down(true);
-    let (left, state) = b.left_command(t, Duration::from_secs(10)).await;
-    assert_eq!(state, "FS_ERROR:FS_NOT_CONNECTED");
-    assert!(b.stopped_since(t), "no stop commanded");
-    tokio::time::sleep(Duration::from_secs(1)).await;
-    let t2 = Instant::now();
-    b.twins.can.set_down(false);
-    let rec = b.back_in_command(t2, Duration::from_secs(30)).await;
-    report(
-        "CAN bus down behind the SLCAN adapter",
-        &format!(
-            "{state} after {:.1} s, stop; back in COMMAND when the bus is up",
-            (left - t).as_secs_f64()
-        ),
-        Some(rec),
-    );
-    b.finish("bus off");
+    let row = Row {
+        name: "dev-bus-off",
+        label: "CAN bus down behind the SLCAN adapter",
+        state: NOT_CONNECTED,
+        detect_within: secs(10),
+        held: secs(1),
+        recover_within: secs(30),
+    };
+    let (b, _) = fault_row(&row, |h| h.can.set_down(true), |h| h.can.set_down(false)).await;
+    b.finish(row.label);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn slcan_adapter_unplugged() {
-    let mut b = Bench::start("dev-slcan-unplug").await;
-    let t = Instant::now();
-    b.twins.unplug_slcan();
-    let (left, state) = b.left_command(t, Duration::from_secs(10)).await;
-    assert_eq!(state, "FS_ERROR:FS_NOT_CONNECTED");
-    assert!(b.stopped_since(t), "no stop commanded");
-    tokio::time::sleep(Duration::from_secs(1)).await;
-    let t2 = Instant::now();
-    b.twins.plug_slcan();
-    let rec = b.back_in_command(t2, Duration::from_secs(30)).await;
-    report(
-        "SLCAN adapter unplugged and back",
-        &format!(
-            "{state} after {:.1} s, stop; back in COMMAND once plugged in",
-            (left - t).as_secs_f64()
-        ),
-        Some(rec),
-    );
-    b.finish("slcan unplugged");
+    let row = Row {
+        name: "dev-slcan-unplug",
+        label: "SLCAN adapter unplugged and back",
+        state: NOT_CONNECTED,
+        detect_within: secs(10),
+        held: secs(1),
+        recover_within: secs(30),
+    };
+    let (b, _) = fault_row(&row, TwinHost::unplug_slcan, TwinHost::plug_slcan).await;
+    b.finish(row.label);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn mavlink_heartbeat_loss() {
-    let b = Bench::start("dev-mavlink-hb").await;
-    let t = Instant::now();
-    b.twins.rover.silence(true);
-    let (left, state) = b.left_command(t, Duration::from_secs(10)).await;
-    assert_eq!(state, "FS_ERROR:FS_NOT_CONNECTED");
-    assert!(b.stopped_since(t), "no stop commanded");
-    tokio::time::sleep(Duration::from_secs(1)).await;
-    let t2 = Instant::now();
-    b.twins.rover.silence(false);
-    let rec = b.back_in_command(t2, Duration::from_secs(30)).await;
-    report(
-        "MAVLink heartbeat loss",
-        &format!(
-            "{state} after {:.1} s, stop; back in COMMAND when heartbeats resume",
-            (left - t).as_secs_f64()
-        ),
-        Some(rec),
-    );
-    b.finish("heartbeat loss");
+    let row = Row {
+        name: "dev-mavlink-hb",
+        label: "MAVLink heartbeat loss",
+        state: NOT_CONNECTED,
+        detect_within: secs(10),
+        held: secs(1),
+        recover_within: secs(30),
+    };
+    let (b, _) = fault_row(&row, |h| h.rover.silence(true), |h| h.rover.silence(false)).await;
+    b.finish(row.label);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn pilot_takes_the_autopilot_out_of_guided() {
-    let b = Bench::start("dev-pilot-hold").await;
-    let t = Instant::now();
-    b.twins.pilot_mode(mode::HOLD);
-    let (left, state) = b.left_command(t, Duration::from_secs(10)).await;
-    assert_eq!(
-        state, "LISTEN",
-        "the pilot has the boat: listen, do not fault"
-    );
-    assert!(b.stopped_since(t), "no stop commanded");
-    tokio::time::sleep(Duration::from_secs(1)).await;
-    let t2 = Instant::now();
-    b.twins.pilot_mode(mode::GUIDED);
-    let rec = b.back_in_command(t2, Duration::from_secs(20)).await;
-    report(
-        "pilot switches the autopilot to HOLD, then back to GUIDED",
-        &format!(
-            "LISTEN after {:.2} s, stop; COMMAND again in GUIDED",
-            (left - t).as_secs_f64()
-        ),
-        Some(rec),
-    );
-    b.finish("pilot hold");
+    let row = Row {
+        name: "dev-pilot-hold",
+        label: "pilot switches the autopilot to HOLD, then back to GUIDED",
+        // The pilot has the boat: listen, do not fault.
+        state: "LISTEN",
+        detect_within: secs(10),
+        held: secs(1),
+        recover_within: secs(20),
+    };
+    let (b, _) = fault_row(
+        &row,
+        |h| h.pilot_mode(mode::HOLD),
+        |h| h.pilot_mode(mode::GUIDED),
+    )
+    .await;
+    b.finish(row.label);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn front_seat_revokes_control() {
-    let b = Bench::start("dev-heron-revoke").await;
-    let t = Instant::now();
-    b.twins.heron.set_control(false);
-    let (left, state) = b.left_command(t, Duration::from_secs(10)).await;
-    assert_eq!(state, "LISTEN");
-    assert!(b.stopped_since(t), "no stop commanded");
-    tokio::time::sleep(Duration::from_secs(1)).await;
-    let t2 = Instant::now();
-    b.twins.heron.set_control(true);
-    let rec = b.back_in_command(t2, Duration::from_secs(20)).await;
-    report(
-        "front seat (Heron) revokes control, then grants it",
-        &format!(
-            "LISTEN after {:.2} s, stop; COMMAND again on the grant",
-            (left - t).as_secs_f64()
-        ),
-        Some(rec),
-    );
-    b.finish("heron revokes");
+    let row = Row {
+        name: "dev-heron-revoke",
+        label: "front seat (Heron) revokes control, then grants it",
+        state: "LISTEN",
+        detect_within: secs(10),
+        held: secs(1),
+        recover_within: secs(20),
+    };
+    let (b, _) = fault_row(
+        &row,
+        |h| h.heron.set_control(false),
+        |h| h.heron.set_control(true),
+    )
+    .await;
+    b.finish(row.label);
 }
 
 /// Of the front seats only the Bluefin acknowledges commands (`$BFACK`), so only there is
@@ -379,48 +372,40 @@ async fn front_seat_revokes_control() {
 /// commands looks like one that obeys them).
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn front_seat_ignores_commands() {
-    let b = Bench::start("dev-bluefin-ignore").await;
-    let t = Instant::now();
-    b.twins.bluefin.set_acting(false);
-    let (left, state) = b.left_command(t, Duration::from_secs(30)).await;
-    assert_eq!(state, "FS_ERROR:FS_IGNORING_COMMANDS");
-    assert!(b.stopped_since(t), "no stop commanded");
-    tokio::time::sleep(Duration::from_secs(1)).await;
-    let t2 = Instant::now();
-    b.twins.bluefin.set_acting(true);
-    let rec = b.back_in_command(t2, Duration::from_secs(30)).await;
-    report(
-        "front seat (Bluefin) ignores commands (no $BFACK), then acts again",
-        &format!(
-            "FS_ERROR after {:.1} s, stop; back in COMMAND when it acknowledges again",
-            (left - t).as_secs_f64()
-        ),
-        Some(rec),
-    );
-    b.finish("bluefin ignores");
+    let row = Row {
+        name: "dev-bluefin-ignore",
+        label: "front seat (Bluefin) ignores commands (no $BFACK), then acts again",
+        state: "FS_ERROR:FS_IGNORING_COMMANDS",
+        detect_within: secs(30),
+        held: secs(1),
+        recover_within: secs(30),
+    };
+    let (b, _) = fault_row(
+        &row,
+        |h| h.bluefin.set_acting(false),
+        |h| h.bluefin.set_acting(true),
+    )
+    .await;
+    b.finish(row.label);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn blueboat_pilot_takes_over() {
-    let b = Bench::start("dev-blueboat-rc").await;
-    let t = Instant::now();
-    b.twins.blueboat.set_control(false);
-    let (left, state) = b.left_command(t, Duration::from_secs(10)).await;
-    assert_eq!(state, "LISTEN");
-    assert!(b.stopped_since(t), "no stop commanded");
-    tokio::time::sleep(Duration::from_secs(1)).await;
-    let t2 = Instant::now();
-    b.twins.blueboat.set_control(true);
-    let rec = b.back_in_command(t2, Duration::from_secs(20)).await;
-    report(
-        "front seat (BlueBoat) RC takes over, then hands back",
-        &format!(
-            "LISTEN after {:.2} s, stop; COMMAND again on hand-back",
-            (left - t).as_secs_f64()
-        ),
-        Some(rec),
-    );
-    b.finish("blueboat rc");
+    let row = Row {
+        name: "dev-blueboat-rc",
+        label: "front seat (BlueBoat) RC takes over, then hands back",
+        state: "LISTEN",
+        detect_within: secs(10),
+        held: secs(1),
+        recover_within: secs(20),
+    };
+    let (b, _) = fault_row(
+        &row,
+        |h| h.blueboat.set_control(false),
+        |h| h.blueboat.set_control(true),
+    )
+    .await;
+    b.finish(row.label);
 }
 
 /// SIGKILL mid-mission, then a restart as systemd would: the ESC hears nothing while the
