@@ -627,7 +627,7 @@ fn run_check(args: CheckArgs) -> Result<(), CliError> {
                     },
                     sh.listen
                         .as_ref()
-                        .map(|r| format!("{}:{}", r.host, r.port))
+                        .map(|r| r.to_string())
                         .unwrap_or_else(|| "the mission's pShare input".into()),
                     if sh.shore.is_empty() {
                         String::new()

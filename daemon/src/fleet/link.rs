@@ -9,12 +9,23 @@
 //! delay with jitter (so datagrams arrive late and out of order). On UDP, a delay holds the
 //! datagram in a queue sent from later ticks.
 //!
+//! Multicast (`multicast_N` routes): an input joins the group and binds `group:port` with
+//! `SO_REUSEADDR`, so several communities on one host (or LAN) listen on one channel;
+//! every member gets its own copy of each datagram. Sent datagrams go out with
+//! `IP_MULTICAST_LOOP` on (members on the sending host hear them). The interface is the
+//! system's default, as in the reference, unless [`UdpLink::with_multicast_interface`]
+//! names one: on the loopback interface (127.0.0.1, what the tests use) both the group
+//! membership and the outgoing interface are loopback and the TTL is 0, so no datagram can
+//! leave the host; on any other interface the TTL is pShare's 1 (one LAN hop). On the
+//! simulated network a multicast datagram is delivered to every link that joined the
+//! group and port, each copy lost or delayed on its own draw.
+//!
 //! Deliberate difference: the reference binds an input socket to `0.0.0.0:port` whatever
 //! host the route names; [`UdpLink`] binds to the route's host (`localhost` = 127.0.0.1),
 //! so a daemon listening on loopback is not reachable from other machines unless its
 //! route names an outside address.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::net::{Ipv4Addr, SocketAddrV4, UdpSocket};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -41,7 +52,15 @@ pub enum LinkError {
     /// The port is already listened on (simulated network).
     #[error("port {0} is already listened on")]
     InUse(u16),
+    /// A multicast route whose group is not a multicast address.
+    #[error("{0} is not an IPv4 multicast group address")]
+    NotMulticast(Ipv4Addr),
 }
+
+/// pShare's send buffer (SO_SNDBUF, §12.9.5).
+const SEND_BUF: usize = 262_144;
+/// pShare's receive buffer (SO_RCVBUF, §12.9.5: 28 × 64 KiB).
+const RECV_SOCK_BUF: usize = 1_835_008;
 
 /// Resolve a pShare host: `localhost` (any case) or a dotted quad.
 pub fn resolve_host(host: &str) -> Result<Ipv4Addr, LinkError> {
@@ -93,6 +112,9 @@ impl LinkFaults {
 pub trait Link: Send {
     /// Listen on `host:port` (port 0: any free port); the port listened on.
     fn listen(&mut self, host: &str, port: u16) -> Result<u16, LinkError>;
+    /// Join multicast `group` and listen on its `port` (shared with other members); the
+    /// port listened on.
+    fn listen_multicast(&mut self, group: Ipv4Addr, port: u16) -> Result<u16, LinkError>;
     /// Send one datagram (never blocks; a failure is a lost datagram).
     fn send(&mut self, to: SocketAddrV4, data: &[u8]);
     /// Move the datagrams that have arrived into `out`, with the port each came in on.
@@ -106,6 +128,7 @@ pub type LinkFactory = Arc<dyn Fn() -> Box<dyn Link> + Send + Sync>;
 pub struct UdpLink {
     inputs: Vec<(u16, UdpSocket)>,
     out: Option<UdpSocket>,
+    multicast_if: Ipv4Addr,
     faults: LinkFaults,
     rng: SplitMix64,
     held: Vec<(Instant, SocketAddrV4, Vec<u8>)>,
@@ -118,6 +141,7 @@ impl UdpLink {
         UdpLink {
             inputs: Vec::new(),
             out: None,
+            multicast_if: Ipv4Addr::UNSPECIFIED,
             faults,
             rng: SplitMix64::new(faults.seed),
             held: Vec::new(),
@@ -125,10 +149,36 @@ impl UdpLink {
         }
     }
 
+    /// Join groups and send multicast on the interface with this address (unspecified:
+    /// the system's default); 127.0.0.1 keeps multicast on the host (TTL 0).
+    pub fn with_multicast_interface(mut self, ip: Ipv4Addr) -> Self {
+        self.multicast_if = ip;
+        self
+    }
+
+    /// The multicast TTL: 0 on loopback (never leaves the host), else pShare's 1.
+    fn multicast_ttl(&self) -> u32 {
+        if self.multicast_if.is_loopback() {
+            0
+        } else {
+            1
+        }
+    }
+
     fn socket(&mut self) -> Option<&UdpSocket> {
         if self.out.is_none() {
+            let iface = self.multicast_if;
+            let ttl = self.multicast_ttl();
             match UdpSocket::bind((Ipv4Addr::UNSPECIFIED, 0)).and_then(|s| {
                 s.set_nonblocking(true)?;
+                let r = socket2::SockRef::from(&s);
+                // A smaller buffer than asked for is no reason to fail.
+                let _ = r.set_send_buffer_size(SEND_BUF);
+                r.set_multicast_loop_v4(true)?;
+                r.set_multicast_ttl_v4(ttl)?;
+                if !iface.is_unspecified() {
+                    r.set_multicast_if_v4(&iface)?;
+                }
                 Ok(s)
             }) {
                 Ok(s) => self.out = Some(s),
@@ -178,6 +228,31 @@ impl Link for UdpLink {
         Ok(bound)
     }
 
+    fn listen_multicast(&mut self, group: Ipv4Addr, port: u16) -> Result<u16, LinkError> {
+        if !group.is_multicast() {
+            return Err(LinkError::NotMulticast(group));
+        }
+        let addr = SocketAddrV4::new(group, port);
+        let iface = self.multicast_if;
+        let open = || -> std::io::Result<(u16, UdpSocket)> {
+            use socket2::{Domain, Protocol, Socket, Type};
+            let s = Socket::new(Domain::IPV4, Type::DGRAM, Some(Protocol::UDP))?;
+            s.set_reuse_address(true)?;
+            let _ = s.set_recv_buffer_size(RECV_SOCK_BUF);
+            s.bind(&addr.into())?;
+            s.join_multicast_v4(&group, &iface)?;
+            s.set_nonblocking(true)?;
+            let s: UdpSocket = s.into();
+            Ok((s.local_addr()?.port(), s))
+        };
+        let (bound, s) = open().map_err(|source| LinkError::Bind {
+            addr: format!("multicast group {addr} on interface {iface}"),
+            source,
+        })?;
+        self.inputs.push((bound, s));
+        Ok(bound)
+    }
+
     fn send(&mut self, to: SocketAddrV4, data: &[u8]) {
         self.flush_held();
         if self.faults.is_none() {
@@ -218,14 +293,20 @@ pub struct SimNet {
     inner: Arc<Mutex<NetState>>,
 }
 
+/// (due, sequence, port, the member a multicast copy is for, bytes).
+type Queued = (Timestamp, u64, u16, Option<u64>, Vec<u8>);
+
 struct NetState {
     clock: Clock,
     faults: LinkFaults,
     rng: SplitMix64,
     bound: BTreeSet<u16>,
     next_port: u16,
-    /// (due, sequence, port, bytes).
-    queue: Vec<(Timestamp, u64, u16, Vec<u8>)>,
+    /// The links that joined each (group, port).
+    groups: BTreeMap<(Ipv4Addr, u16), BTreeSet<u64>>,
+    next_link: u64,
+    /// (due, sequence, port, the member it is for (multicast), bytes).
+    queue: Vec<Queued>,
     seq: u64,
     sent: u64,
     dropped: u64,
@@ -241,6 +322,8 @@ impl SimNet {
                 rng: SplitMix64::new(faults.seed),
                 bound: BTreeSet::new(),
                 next_port: 40_000,
+                groups: BTreeMap::new(),
+                next_link: 0,
                 queue: Vec::new(),
                 seq: 0,
                 sent: 0,
@@ -251,9 +334,16 @@ impl SimNet {
 
     /// A link on this network.
     pub fn link(&self) -> SimLink {
+        let id = {
+            let mut s = self.lock();
+            s.next_link += 1;
+            s.next_link
+        };
         SimLink {
             net: self.clone(),
+            id,
             ports: Vec::new(),
+            groups: Vec::new(),
         }
     }
 
@@ -279,7 +369,9 @@ impl SimNet {
 /// One pShare's view of a [`SimNet`].
 pub struct SimLink {
     net: SimNet,
+    id: u64,
     ports: Vec<u16>,
+    groups: Vec<(Ipv4Addr, u16)>,
 }
 
 impl Link for SimLink {
@@ -301,30 +393,57 @@ impl Link for SimLink {
         Ok(port)
     }
 
+    fn listen_multicast(&mut self, group: Ipv4Addr, port: u16) -> Result<u16, LinkError> {
+        if !group.is_multicast() {
+            return Err(LinkError::NotMulticast(group));
+        }
+        let mut s = self.net.lock();
+        if s.groups.entry((group, port)).or_default().insert(self.id) {
+            self.groups.push((group, port));
+        }
+        Ok(port)
+    }
+
     fn send(&mut self, to: SocketAddrV4, data: &[u8]) {
         let mut s = self.net.lock();
         let now = s.clock.now();
-        s.sent += 1;
         let faults = s.faults;
-        let copies = faults.draw(&mut s.rng);
-        if copies.is_empty() {
-            s.dropped += 1;
-        }
-        for d in copies {
-            s.seq += 1;
-            let seq = s.seq;
-            s.queue.push((now + d, seq, to.port(), data.to_vec()));
+        // A unicast datagram goes to whoever bound the port; a multicast one to every
+        // member of the group, each copy with its own fault draw.
+        let members: Vec<Option<u64>> = if to.ip().is_multicast() {
+            s.groups
+                .get(&(*to.ip(), to.port()))
+                .map(|m| m.iter().copied().map(Some).collect())
+                .unwrap_or_default()
+        } else {
+            vec![None]
+        };
+        for member in members {
+            s.sent += 1;
+            let copies = faults.draw(&mut s.rng);
+            if copies.is_empty() {
+                s.dropped += 1;
+            }
+            for d in copies {
+                s.seq += 1;
+                let seq = s.seq;
+                s.queue
+                    .push((now + d, seq, to.port(), member, data.to_vec()));
+            }
         }
     }
 
     fn recv(&mut self, out: &mut Vec<(u16, Vec<u8>)>) {
         let mut s = self.net.lock();
         let now = s.clock.now();
-        let mut due: Vec<(Timestamp, u64, u16, Vec<u8>)> = Vec::new();
-        let ports = &self.ports;
+        let mut due: Vec<Queued> = Vec::new();
         let mut keep = Vec::with_capacity(s.queue.len());
         for item in std::mem::take(&mut s.queue) {
-            if item.0 <= now && ports.contains(&item.2) {
+            let mine = match item.3 {
+                Some(member) => member == self.id,
+                None => self.ports.contains(&item.2),
+            };
+            if item.0 <= now && mine {
                 due.push(item);
             } else {
                 keep.push(item);
@@ -332,7 +451,7 @@ impl Link for SimLink {
         }
         s.queue = keep;
         due.sort_by_key(|a| (a.0, a.1));
-        out.extend(due.into_iter().map(|(_, _, p, d)| (p, d)));
+        out.extend(due.into_iter().map(|(_, _, p, _, d)| (p, d)));
     }
 }
 
@@ -341,6 +460,11 @@ impl Drop for SimLink {
         let mut s = self.net.lock();
         for p in &self.ports {
             s.bound.remove(p);
+        }
+        for g in &self.groups {
+            if let Some(m) = s.groups.get_mut(g) {
+                m.remove(&self.id);
+            }
         }
     }
 }

@@ -6,7 +6,8 @@
 //!
 //! Start-up: the config is validated and the mission loaded (any error stops start-up
 //! before anything moves), the sockets are bound, the drivers started, and then
-//! `READY=1`. Shutdown (SIGTERM/SIGINT, or the sim's stop rule): `STOPPING=1`, every driver
+//! `READY=1`. The systemd watchdog is kicked from the helm loop on a vehicle and from
+//! pShare's tick on a shoreside (`run --shoreside`, no helm). Shutdown (SIGTERM/SIGINT, or the sim's stop rule): `STOPPING=1`, every driver
 //! gets a stop and the front seats are told, the adapter logs the stop, the runner ends
 //! and the log is flushed, all within a second or two.
 
@@ -233,7 +234,7 @@ pub fn check(config: &Config, helm: &HelmFactory) -> Result<Vec<String>, DaemonE
     let nodes = node_overrides(config);
     // The fleet apps are built on an in-memory network: check opens no socket.
     let net = crate::fleet::link::SimNet::new(bus.clock().clone(), Default::default());
-    let fleet = fleet_setup(config, net.factory(), None, 1.0);
+    let fleet = fleet_setup(config, net.factory(), None, 1.0, None);
     let setup = app_setup(config, helm, 1, 1e9, &nodes, fleet);
     add_apps(&setup, &m, &bus, &mut v, &mut notes)?;
     if config.platform.kind == PlatformKind::Sim && config.share.role != ShareRole::Shoreside {
@@ -252,6 +253,7 @@ fn fleet_setup(
     link: crate::fleet::link::LinkFactory,
     port_db: Option<u16>,
     warp: f64,
+    heartbeat: Option<crate::fleet::share::Heartbeat>,
 ) -> Option<crate::fleet::FleetSetup> {
     let s = &config.share;
     if !s.enabled {
@@ -271,6 +273,9 @@ fn fleet_setup(
         share: crate::fleet::share::ShareOptions {
             ignore_white_list: s.ignore_white_list,
             listen: s.listen.clone(),
+            multicast_address: s.multicast_address,
+            multicast_base_port: s.multicast_base_port,
+            heartbeat,
         },
         shore: s.shore.clone(),
         port_db,
@@ -595,10 +600,21 @@ pub async fn run(
     let nodes = node_overrides(&config);
     let mut notes = Vec::new();
     let faults = config.share.faults;
+    let mc_if = config
+        .share
+        .multicast_interface
+        .unwrap_or(std::net::Ipv4Addr::UNSPECIFIED);
     let link: crate::fleet::link::LinkFactory = std::sync::Arc::new(move || {
-        Box::new(crate::fleet::link::UdpLink::new(faults)) as Box<dyn crate::fleet::link::Link>
+        Box::new(crate::fleet::link::UdpLink::new(faults).with_multicast_interface(mc_if))
+            as Box<dyn crate::fleet::link::Link>
     });
-    let fleet = fleet_setup(&config, link, moos_port, warp);
+    // A shoreside has no helm: its watchdog heartbeat is pShare's tick (the app it runs
+    // for), so a stalled app loop or a pShare that keeps failing trips the watchdog.
+    let heartbeat = shoreside.then(|| {
+        let n = spec.notifier.clone();
+        crate::fleet::share::Heartbeat(Arc::new(move || n.helm_alive()))
+    });
+    let fleet = fleet_setup(&config, link, moos_port, warp, heartbeat);
     let setup = app_setup(&config, &spec.helm, spec.seed, start_s, &nodes, fleet);
     add_apps(&setup, &mission, &bus, &mut v, &mut notes)?;
     for n in &notes {

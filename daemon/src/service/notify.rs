@@ -1,7 +1,8 @@
 //! systemd's notification protocol (platforms spec §6; STYLE §3): `READY=1` once the
 //! configuration is loaded and the sockets are bound, `STATUS=` with the platform state,
 //! the helm state and mode whenever it changes, `WATCHDOG=1` from the helm loop only (so
-//! a stalled helm trips the watchdog, not just a dead process), `STOPPING=1` on shutdown.
+//! a stalled helm trips the watchdog, not just a dead process; a shoreside, which has no
+//! helm, kicks it from pShare's tick), `STOPPING=1` on shutdown.
 //!
 //! Sent with the `sd-notify` crate (plain `KEY=VALUE` datagrams to `$NOTIFY_SOCKET`);
 //! without a notify socket every call does nothing, so the same daemon runs outside

@@ -260,6 +260,7 @@ pub fn build(opts: &SimOptions) -> Result<(Runner, Summary), SimError> {
             share: ShareOptions {
                 ignore_white_list: c.ignore_white_list,
                 listen: None,
+                ..Default::default()
             },
             shore: Vec::new(),
             port_db: None,
