@@ -1,0 +1,243 @@
+//! `backseat run --shoreside` as systemd runs it (issue 16; platforms spec §6, STYLE §3):
+//! a shoreside has no platform and no helm, so the helm loop's watchdog heartbeat never
+//! fires there; a unit with `WatchdogSec=` would be killed. The shoreside kicks the
+//! watchdog from pShare's tick instead. With a notify socket of the test's own standing in
+//! for systemd and a 1 s watchdog, the shoreside must say READY=1, send WATCHDOG=1 about
+//! every 0.5 s, keep kicking after its pShare panicked and was rebuilt (the test hook;
+//! the rebuilt app carries the heartbeat), and on SIGTERM say STOPPING=1 and exit 0. Everything on 127.0.0.1, ports picked by the OS.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::{mpsc, Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use backseat::moos::tools::{poke, Assignment};
+use tokio::net::UnixDatagram;
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("backseat-shore-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+struct Daemon {
+    child: Child,
+    moos: String,
+    /// The daemon's task-fault log lines, with when they were read.
+    faults: Arc<Mutex<Vec<(Instant, String)>>>,
+}
+
+impl Drop for Daemon {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// `backseat run --shoreside -c config` with NOTIFY_SOCKET and a 1 s watchdog; the MOOS
+/// address it reports on stderr.
+fn start(config: &Path, notify: &Path) -> Daemon {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_backseat"))
+        .args(["run", "--shoreside", "-c"])
+        .arg(config)
+        .env("NOTIFY_SOCKET", notify)
+        .env("WATCHDOG_USEC", "1000000")
+        .env_remove("WATCHDOG_PID")
+        .env("RUST_LOG", "info")
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("backseat runs");
+    let err = child.stderr.take().expect("stderr");
+    let (tx, rx) = mpsc::channel();
+    let faults = Arc::new(Mutex::new(Vec::new()));
+    let log = faults.clone();
+    std::thread::spawn(move || {
+        for line in BufReader::new(err).lines().map_while(Result::ok) {
+            if let Some(a) = line.strip_prefix("backseat: serving MOOS on ") {
+                let _ = tx.send(a.trim().to_string());
+            }
+            if line.contains("task fault") {
+                log.lock().unwrap().push((Instant::now(), line));
+            }
+        }
+    });
+    let moos = rx
+        .recv_timeout(Duration::from_secs(30))
+        .expect("the shoreside reports its MOOS address");
+    Daemon {
+        child,
+        moos,
+        faults,
+    }
+}
+
+/// Every notify datagram with its arrival time.
+#[derive(Clone, Default)]
+struct Notes(Arc<Mutex<Vec<(Instant, String)>>>);
+
+impl Notes {
+    fn listen(sock: UnixDatagram) -> Notes {
+        let n = Notes::default();
+        let log = n.0.clone();
+        tokio::spawn(async move {
+            let mut buf = vec![0u8; 4096];
+            while let Ok(k) = sock.recv(&mut buf).await {
+                let s = String::from_utf8_lossy(&buf[..k]).trim().to_string();
+                log.lock().unwrap().push((Instant::now(), s));
+            }
+        });
+        n
+    }
+
+    fn all(&self) -> Vec<(Instant, String)> {
+        self.0.lock().unwrap().clone()
+    }
+
+    fn kicks_since(&self, t: Instant) -> Vec<Instant> {
+        self.all()
+            .into_iter()
+            .filter(|(at, s)| *at >= t && s.contains("WATCHDOG=1"))
+            .map(|(at, _)| at)
+            .collect()
+    }
+
+    async fn until(&self, t: Instant, d: Duration, pred: impl Fn(&str) -> bool) -> bool {
+        let end = Instant::now() + d;
+        loop {
+            if self.all().iter().any(|(at, s)| *at >= t && pred(s)) {
+                return true;
+            }
+            if Instant::now() >= end {
+                return false;
+            }
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+    }
+}
+
+fn max_gap(kicks: &[Instant]) -> Duration {
+    kicks
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .max()
+        .unwrap_or_default()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_shoreside_says_ready_kicks_the_watchdog_from_pshare_and_stops_cleanly() {
+    let dir = scratch("watchdog");
+    let notify = dir.join("notify.sock");
+    let notes = Notes::listen(UnixDatagram::bind(&notify).unwrap());
+    // A shoreside mission with no helm at all: pShare and the brokers only.
+    std::fs::write(
+        dir.join("shore.moos"),
+        "ServerHost = localhost\nServerPort = 9000\nCommunity = shoreside\n\
+         MOOSTimeWarp = 1\n\n\
+         ProcessConfig = ANTLER\n{\n  Run = MOOSDB @ NewConsole = false\n  \
+         Run = pShare @ NewConsole = false\n  Run = pHostInfo @ NewConsole = false\n  \
+         Run = uFldShoreBroker @ NewConsole = false\n}\n\n\
+         ProcessConfig = pShare\n{\n  input = route = localhost:9200\n}\n\n\
+         ProcessConfig = uFldShoreBroker\n{\n  AppTick = 1\n  qbridge = DEPLOY, NODE_REPORT\n}\n",
+    )
+    .unwrap();
+    let cfg = dir.join("shore.toml");
+    std::fs::write(
+        &cfg,
+        format!(
+            "[mission]\nmoos = \"{}\"\n\
+             [moos]\nhost = \"127.0.0.1\"\nport = 0\ntime_warp = 1\n\
+             [share]\nlisten = \"127.0.0.1:0\"\n\
+             [logging]\ndir = \"\"\n\
+             [faults]\ntest_hooks = true\n",
+            dir.join("shore.moos").display()
+        ),
+    )
+    .unwrap();
+    let t0 = Instant::now();
+    let mut d = start(&cfg, &notify);
+    assert!(
+        notes
+            .until(t0, Duration::from_secs(20), |s| s.contains("READY=1"))
+            .await,
+        "no READY=1: {:?}",
+        notes.all()
+    );
+
+    // Running: WATCHDOG=1 about every 0.5 s, never a gap near the 1 s WatchdogSec.
+    let t = Instant::now();
+    tokio::time::sleep(Duration::from_millis(3000)).await;
+    let kicks = notes.kicks_since(t);
+    assert!(
+        (4..=8).contains(&kicks.len()),
+        "{} watchdog kicks in 3 s: {:?}",
+        kicks.len(),
+        notes.all()
+    );
+    assert!(
+        max_gap(&kicks) < Duration::from_millis(900),
+        "a gap of {:?} between kicks",
+        max_gap(&kicks)
+    );
+
+    // pShare panics (the test hook) and is rebuilt from its factory: the rebuilt app
+    // carries the heartbeat, so the kicks go on after the restart.
+    let t = Instant::now();
+    let a = [Assignment::parse("BACKSEAT_TEST_FAULT=panic:pShare").unwrap()];
+    let r = poke(&d.moos, &a, Duration::from_secs(5))
+        .await
+        .expect("poke");
+    assert!(r.iter().all(|r| r.accepted), "{r:?}");
+    let end = Instant::now() + Duration::from_secs(15);
+    let restarted = loop {
+        let f = d.faults.lock().unwrap().clone();
+        if let Some((at, _)) = f
+            .iter()
+            .find(|(_, l)| l.contains("task=pShare,event=restarted"))
+        {
+            break *at;
+        }
+        assert!(Instant::now() < end, "pShare was not restarted: {f:?}");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    };
+    tokio::time::sleep(Duration::from_millis(2000)).await;
+    let after = notes.kicks_since(restarted);
+    assert!(
+        after.len() >= 3,
+        "{} kicks in the 2 s after pShare's restart (poked at {t:?}): {:?}",
+        after.len(),
+        notes.all()
+    );
+    assert!(
+        max_gap(&after) < Duration::from_millis(900),
+        "a gap of {:?} between kicks after the restart",
+        max_gap(&after)
+    );
+
+    // SIGTERM: STOPPING=1, exit 0.
+    let t = Instant::now();
+    let pid = d.child.id().to_string();
+    assert!(Command::new("kill")
+        .args(["-TERM", &pid])
+        .status()
+        .unwrap()
+        .success());
+    assert!(
+        notes
+            .until(t, Duration::from_secs(3), |s| s.contains("STOPPING=1"))
+            .await,
+        "no STOPPING=1: {:?}",
+        notes.all()
+    );
+    let status = loop {
+        if let Some(s) = d.child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(t.elapsed() < Duration::from_secs(3), "did not exit in 3 s");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    };
+    assert!(status.success(), "{status:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
