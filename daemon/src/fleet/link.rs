@@ -510,6 +510,38 @@ mod tests {
     }
 
     #[test]
+    fn sim_net_multicast_reaches_every_member_until_it_leaves() {
+        let (clock, _mock) = Clock::mock(Timestamp::from_secs_f64(100.0));
+        let net = SimNet::new(clock, LinkFaults::default());
+        let g = Ipv4Addr::new(224, 1, 1, 11);
+        let mut a = net.link();
+        let mut b = net.link();
+        let mut c = net.link();
+        let mut tx = net.link();
+        assert_eq!(a.listen_multicast(g, 24460).unwrap(), 24460);
+        assert_eq!(b.listen_multicast(g, 24460).unwrap(), 24460);
+        c.listen_multicast(g, 24461).unwrap();
+        assert!(matches!(
+            a.listen_multicast(Ipv4Addr::LOCALHOST, 1),
+            Err(LinkError::NotMulticast(_))
+        ));
+        tx.send(SocketAddrV4::new(g, 24460), b"x");
+        let (mut ga, mut gb, mut gc) = (Vec::new(), Vec::new(), Vec::new());
+        a.recv(&mut ga);
+        b.recv(&mut gb);
+        c.recv(&mut gc);
+        assert_eq!(ga, vec![(24460, b"x".to_vec())]);
+        assert_eq!(gb, ga);
+        assert!(gc.is_empty(), "another channel");
+        drop(b);
+        tx.send(SocketAddrV4::new(g, 24460), b"y");
+        ga.clear();
+        a.recv(&mut ga);
+        assert_eq!(ga, vec![(24460, b"y".to_vec())]);
+        assert_eq!(net.counts(), (3, 0));
+    }
+
+    #[test]
     fn udp_link_on_loopback() {
         let mut a = UdpLink::new(LinkFaults::default());
         let mut b = UdpLink::new(LinkFaults::default());

@@ -1511,7 +1511,7 @@ mod tests {
         watch.subscribe("NODE_REPORT", Duration::ZERO);
         for (i, b) in buses.iter().enumerate() {
             let c = b.connect("pNodeReporter", Default::default()).unwrap();
-            c.publish_string("NODE_REPORT_LOCAL", &format!("NAME=v{i}"))
+            c.publish_string("NODE_REPORT_LOCAL", format!("NAME=v{i}"))
                 .unwrap();
         }
         step(&mut apps, 4);
