@@ -429,7 +429,13 @@ impl ShareConfig {
                 "multicast_address" => address = Some(v.trim().to_string()),
                 "multicast_base_port" => base = Some(v.trim().to_string()),
                 "verbose" => verbose = Some(v.clone()),
-                _ => {}
+                // CMOOSApp's own keys.
+                "apptick" | "commstick" | "maxapptick" | "iteratemode" | "maxiterateinterval"
+                | "quiet" | "debug" => {}
+                other => c.warnings.push(format!(
+                    "`{other}` is not a pShare key (output, input, multicast_address, \
+                     multicast_base_port, verbose); ignored"
+                )),
             }
         }
         // As the reference: a base port out of range keeps the default and leaves
@@ -1250,6 +1256,64 @@ mod tests {
         .err()
         .expect("a bad multicast_address is an error");
         assert!(e.to_string().contains("multicast_address"), "{e}");
+    }
+
+    /// Frequency per route, max_shares and duration (§12.9.3), over the simulated network.
+    #[test]
+    fn rate_control_per_route() {
+        let mut p = Pair::new(
+            &[
+                // Two routes at 2 Hz each, and a third (short form) at 4 Hz.
+                (
+                    "output",
+                    "src_name=X,route=localhost:9200&localhost:9201,frequency=2",
+                ),
+                ("output", "X->XF:localhost:9200@4"),
+                ("output", "src_name=Y,route=localhost:9200,max_shares=3"),
+                ("output", "src_name=Z,route=localhost:9200,duration=0.5"),
+                ("duplex", "true"),
+            ],
+            &[
+                ("input", "route=localhost:9200"),
+                ("input", "route=localhost:9201"),
+            ],
+        );
+        let w = p.shore.connect("watch", Default::default()).unwrap();
+        for v in ["X", "XF", "Y", "Z"] {
+            w.subscribe(v, Duration::ZERO);
+        }
+        let src = p.abe.connect("uSrc", Default::default()).unwrap();
+        p.step(1);
+        // Every variable written on every tick for 1.5 s (60 ticks).
+        for i in 0..60 {
+            for v in ["X", "Y", "Z"] {
+                src.publish_double(v, f64::from(i)).unwrap();
+            }
+            p.step(1);
+        }
+        p.step(2);
+        let mut got = Vec::new();
+        w.try_recv_many(&mut got, usize::MAX);
+        let count = |n: &str| got.iter().filter(|m| m.name == n).count();
+        // X reaches the shore on two routes at 2 Hz each: 3 or 4 sends in 1.5 s per route.
+        assert!((6..=8).contains(&count("X")), "X {}", count("X"));
+        assert!((6..=7).contains(&count("XF")), "XF {}", count("XF"));
+        assert_eq!(count("Y"), 3);
+        // Z: 0.5 s of a route's life, every notification (about 20 ticks).
+        assert!((18..=22).contains(&count("Z")), "Z {}", count("Z"));
+    }
+
+    #[test]
+    fn unknown_block_keys_are_reported() {
+        let c = ShareConfig::from_pairs(&[
+            ("AppTick".into(), "2".into()),
+            ("CommsTick".into(), "2".into()),
+            ("duplex".into(), "true".into()),
+            ("input".into(), "route=localhost:9200".into()),
+        ]);
+        assert_eq!(c.warnings.len(), 1, "{:?}", c.warnings);
+        assert!(c.warnings[0].contains("`duplex`"));
+        assert_eq!(c.inputs.len(), 1);
     }
 
     /// The spec's renaming examples (§12.9.2).
