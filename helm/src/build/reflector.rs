@@ -238,6 +238,135 @@ impl<'a, A: Aof + ?Sized> Regressor<'a, A> {
         slopes: &mut [f64],
         want_error: bool,
     ) -> (f64, f64) {
+        if lo.len() == 2 {
+            return self.fit2(lo, hi, slopes, want_error);
+        }
+        self.fit_general(lo, hi, slopes, want_error)
+    }
+
+    /// The point `(x0, x1)` in native values, evaluated as [`eval_at`](Self::eval_at)
+    /// does (two-dimensional domains only).
+    #[inline]
+    fn eval2(&self, x0: u32, x1: u32) -> f64 {
+        let (l0, d0) = self.grid[0];
+        let (l1, d1) = self.grid[1];
+        let v = self
+            .aof
+            .eval_point(&[l0 + d0 * f64::from(x0), l1 + d1 * f64::from(x1)]);
+        if v == 0.0 {
+            self.aof.eval_box(&[x0, x1])
+        } else {
+            v
+        }
+    }
+
+    /// [`fit_general`](Self::fit_general) written out for two dimensions, the case of
+    /// every course × speed behaviour and most of the helm's time.
+    ///
+    /// Why it is the same fit bit for bit: it evaluates the same points in the same
+    /// order (corner `i` has bit 0 for course high, bit 1 for speed high; corners that
+    /// coincide on a zero-width side reuse the value), and performs the same floating-point
+    /// operations in the same order — every `Iterator::sum` of the general path becomes
+    /// the same left-to-right chain of additions (its starting `-0.0` is the identity of
+    /// `+`, so it drops out), the loops over corners become the four statements in corner
+    /// order. What it saves is the per-corner index bookkeeping, the copies of corner
+    /// points and the bit-mask loops. `tests::fit2_matches_the_general_fit` checks it
+    /// against the general path on random functions and boxes.
+    fn fit2(&mut self, lo: &[u32], hi: &[u32], slopes: &mut [f64], want_error: bool) -> (f64, f64) {
+        let (lo0, lo1, hi0, hi1) = (lo[0], lo[1], hi[0], hi[1]);
+        let (flat0, flat1) = (lo0 == hi0, lo1 == hi1);
+        let c0 = self.eval2(lo0, lo1);
+        let c1 = if flat0 { c0 } else { self.eval2(hi0, lo1) };
+        let c2 = if flat1 { c0 } else { self.eval2(lo0, hi1) };
+        let c3 = match (flat0, flat1) {
+            (false, false) => self.eval2(hi0, hi1),
+            (true, false) => c2,
+            (_, true) => c1,
+        };
+        let (diff0, diff1) = (hi0 - lo0, hi1 - lo1);
+        let center = diff0 > 1 || diff1 > 1;
+        let (m0, m1) = (lo0 + diff0 / 2, lo1 + diff1 / 2);
+        let center_val = if center { self.eval2(m0, m1) } else { 0.0 };
+
+        let mut low = c0;
+        let mut high = c0;
+        for v in [c1, c2, c3] {
+            low = low.min(v);
+            high = high.max(v);
+        }
+        if center {
+            high = high.max(center_val);
+            low = low.min(center_val);
+        }
+        let run0 = f64::from(diff0);
+        let run1 = f64::from(diff1);
+        let s0 = if run0 == 0.0 {
+            0.0
+        } else {
+            ((c1 - c0) + (c3 - c2)) / 2.0 / run0
+        };
+        let s1 = if run1 == 0.0 {
+            0.0
+        } else {
+            ((c2 - c0) + (c3 - c1)) / 2.0 / run1
+        };
+        slopes[0] = s0;
+        slopes[1] = s1;
+        let plane = |x0: u32, x1: u32| s0 * f64::from(x0) + s1 * f64::from(x1);
+        let pv = [
+            plane(lo0, lo1),
+            plane(hi0, lo1),
+            plane(lo0, hi1),
+            plane(hi0, hi1),
+        ];
+        let cv = [c0, c1, c2, c3];
+        let mut total = 0.0;
+        let mut max_i = f64::INFINITY;
+        let mut min_i = f64::NEG_INFINITY;
+        let center_plane = if center { plane(m0, m1) } else { 0.0 };
+        for k in 0..4 {
+            total += cv[k] - pv[k];
+            max_i = max_i.min(high - pv[k]);
+            min_i = min_i.max(low - pv[k]);
+        }
+        if center {
+            total += center_val - center_plane;
+            max_i = max_i.min(high - center_plane);
+            min_i = min_i.max(low - center_plane);
+        }
+        let count = 4 + usize::from(center);
+        let mut intercept = total / count as f64;
+        if self.strict_range {
+            if intercept > max_i {
+                intercept = max_i;
+            }
+            if intercept < min_i {
+                intercept = min_i;
+            }
+        }
+        if !want_error {
+            return (intercept, 0.0);
+        }
+        let mut err = 0.0;
+        for k in 0..4 {
+            let r = intercept + pv[k] - cv[k];
+            err += r * r;
+        }
+        if center {
+            let r = intercept + center_plane - center_val;
+            err += r * r;
+        }
+        (intercept, err.sqrt() / count as f64)
+    }
+
+    /// The fit for any number of dimensions (see [`fit_with`](Self::fit_with)).
+    pub(crate) fn fit_general(
+        &mut self,
+        lo: &[u32],
+        hi: &[u32],
+        slopes: &mut [f64],
+        want_error: bool,
+    ) -> (f64, f64) {
         let dim = lo.len();
         let corners = 1usize << dim;
         // Dimensions of zero width: corners differing only there share a value.
@@ -492,20 +621,31 @@ fn tile_reversed(outer: &IndexBox, edge: &[u32], out: &mut FlatPieces) {
         tiles.push((e, n));
         count = count.saturating_mul(n as usize);
     }
+    if count == 0 {
+        return;
+    }
     out.reserve(count);
     let mut lo = vec![0u32; dim];
     let mut hi = vec![0u32; dim];
-    // Tile number t (dimension 0 fastest) in reverse: from count-1 down to 0.
-    for t in (0..count).rev() {
-        let mut rest = t;
+    // Tile number t (dimension 0 fastest) in reverse: from count-1 down to 0. Its tile
+    // coordinates `k` (t = k[0] + n[0]·(k[1] + n[1]·…)) are kept as a counter that
+    // steps down one tile at a time, dimension 0 fastest — the same coordinates as
+    // dividing t out, without two integer divisions per dimension and tile.
+    let mut k: Vec<u32> = tiles.iter().map(|&(_, n)| n - 1).collect();
+    for _ in 0..count {
         for d in 0..dim {
-            let (e, n) = tiles[d];
-            let k = (rest % n as usize) as u32;
-            rest /= n as usize;
-            lo[d] = outer.lo[d] + k * e;
+            let e = tiles[d].0;
+            lo[d] = outer.lo[d] + k[d] * e;
             hi[d] = lo[d].saturating_add(e - 1).min(outer.hi[d]);
         }
         out.push_box(&lo, &hi);
+        for d in 0..dim {
+            if k[d] > 0 {
+                k[d] -= 1;
+                break;
+            }
+            k[d] = tiles[d].1 - 1;
+        }
     }
 }
 
@@ -1250,6 +1390,104 @@ mod tests {
         }
         fn min_max_known(&self) -> Option<(f64, f64)> {
             self.known.then_some((0.0, 100.0))
+        }
+    }
+
+    /// A function given by a table of values over a small 2-D domain (zeros send the
+    /// Regressor to `eval_box`, which answers from a second table).
+    struct Table2 {
+        dom: Domain,
+        vals: Vec<f64>,
+        boxed: Vec<f64>,
+    }
+
+    impl Aof for Table2 {
+        fn domain(&self) -> &Domain {
+            &self.dom
+        }
+        fn eval_point(&self, v: &[f64]) -> f64 {
+            // x:0:23:24 (delta 1), y:0:5:11 (delta 0.5): back to indices.
+            let (i, j) = (v[0] as usize, (v[1] * 2.0).round() as usize);
+            self.vals[i * 11 + j]
+        }
+        fn eval_box(&self, ix: &[u32]) -> f64 {
+            self.boxed[ix[0] as usize * 11 + ix[1] as usize]
+        }
+    }
+
+    proptest! {
+        /// The counting tiler yields the boxes of the first version, which divided each
+        /// tile number out (same boxes, same reverse order), in one to three dimensions.
+        #[test]
+        fn tiling_matches_division(
+            dims in proptest::collection::vec((0u32..30, 0u32..30, 1u32..9), 1..4),
+        ) {
+            let outer = IndexBox {
+                lo: dims.iter().map(|&(a, b, _)| a.min(b)).collect(),
+                hi: dims.iter().map(|&(a, b, _)| a.max(b)).collect(),
+            };
+            let edge: Vec<u32> = dims.iter().map(|&(_, _, e)| e).collect();
+            let dim = edge.len();
+            let mut got = FlatPieces::with_capacity(dim, 0);
+            tile_reversed(&outer, &edge, &mut got);
+            let tiles: Vec<(u32, u32)> = (0..dim)
+                .map(|d| (edge[d], (outer.hi[d] - outer.lo[d]) / edge[d] + 1))
+                .collect();
+            let count: usize = tiles.iter().map(|&(_, n)| n as usize).product();
+            let mut want = FlatPieces::with_capacity(dim, 0);
+            let (mut lo, mut hi) = (vec![0u32; dim], vec![0u32; dim]);
+            for t in (0..count).rev() {
+                let mut rest = t;
+                for d in 0..dim {
+                    let (e, n) = tiles[d];
+                    let k = (rest % n as usize) as u32;
+                    rest /= n as usize;
+                    lo[d] = outer.lo[d] + k * e;
+                    hi[d] = lo[d].saturating_add(e - 1).min(outer.hi[d]);
+                }
+                want.push_box(&lo, &hi);
+            }
+            prop_assert_eq!(got.to_pieces(), want.to_pieces());
+        }
+    }
+
+    fn table_value() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            4 => -100.0..100.0f64,
+            1 => Just(0.0),
+            1 => Just(-0.0),
+            1 => Just(100.0),
+            1 => (-3i32..3).prop_map(f64::from),
+        ]
+    }
+
+    proptest! {
+        /// The two-dimensional fast path fits every box exactly as the general fit does
+        /// (bit for bit: slopes, intercept and fit error), with and without the range
+        /// clamp, on random functions with zeros, negative zeros and repeated values.
+        #[test]
+        fn fit2_matches_the_general_fit(
+            vals in proptest::collection::vec(table_value(), 24 * 11),
+            boxed in proptest::collection::vec(table_value(), 24 * 11),
+            boxes in proptest::collection::vec((0u32..24, 0u32..24, 0u32..11, 0u32..11), 1..40),
+            strict in any::<bool>(),
+        ) {
+            let aof = Table2 { dom: "x:0:23:24 y:0:5:11".parse().unwrap(), vals, boxed };
+            let mut reg = Regressor::new(&aof, strict);
+            for (a, b, c, d) in boxes {
+                let lo = [a.min(b), c.min(d)];
+                let hi = [a.max(b), c.max(d)];
+                for want in [false, true] {
+                    let mut s_fast = [f64::NAN; 2];
+                    let mut s_gen = [f64::NAN; 2];
+                    let fast = reg.fit2(&lo, &hi, &mut s_fast, want);
+                    let gen = reg.fit_general(&lo, &hi, &mut s_gen, want);
+                    let bits = |x: [f64; 2]| x.map(f64::to_bits);
+                    prop_assert_eq!(bits(s_fast), bits(s_gen), "slopes of {:?}..{:?}", lo, hi);
+                    prop_assert_eq!(fast.0.to_bits(), gen.0.to_bits(), "intercept of {:?}..{:?}", lo, hi);
+                    prop_assert_eq!(fast.1.to_bits(), gen.1.to_bits(), "error of {:?}..{:?}", lo, hi);
+                }
+            }
         }
     }
 

@@ -225,8 +225,10 @@ impl CpaEngine {
         c * (-2.0 * self.cos_cnh * self.cnv) + s * (-2.0 * self.sin_cnh * self.cnv)
     }
 
-    fn vthresh_val(&self, i: usize) -> f64 {
-        let (beta, s) = if self.closing {
+    /// The heading-independent part of `vthresh`: the bearing β and the speed it is
+    /// divided from.
+    fn vthresh_beta(&self) -> (f64, f64) {
+        if self.closing {
             (
                 rel_ang(self.cnx, self.cny, self.osx, self.osy),
                 self.cn_to_os_spd,
@@ -236,13 +238,20 @@ impl CpaEngine {
                 rel_ang(self.osx, self.osy, self.cnx, self.cny),
                 -self.cn_to_os_spd,
             )
-        };
+        }
+    }
+
+    fn vthresh_with((beta, s): (f64, f64), i: usize) -> f64 {
         let c = deg_to_rad(i as f64 - beta).cos();
         if c > 0.0001 {
             s / c
         } else {
             999.0
         }
+    }
+
+    fn vthresh_val(&self, i: usize) -> f64 {
+        Self::vthresh_with(self.vthresh_beta(), i)
     }
 
     fn relbng_cos_val(&self, i: usize) -> f64 {
@@ -315,7 +324,16 @@ impl CpaEngine {
     pub fn prepare_cpa(&self) {
         self.build(&self.k1_t, Self::k1_val);
         self.build(&self.k2_t, Self::k2_val);
-        self.build(&self.vthresh_t, Self::vthresh_val);
+        // β is the same for every entry: one `atan2` for the table instead of one per
+        // heading (the entries are computed from the same β, so they are unchanged).
+        self.vthresh_t.get_or_init(|| {
+            let beta = self.vthresh_beta();
+            let mut t = Box::new([0.0; 360]);
+            for (i, e) in t.iter_mut().enumerate() {
+                *e = Self::vthresh_with(beta, i);
+            }
+            t
+        });
         self.build(&self.relbng_cos_t, Self::relbng_cos_val);
     }
 

@@ -18,42 +18,126 @@
 use super::IvpFunction;
 use std::fmt::Write;
 
+/// A piece's text, assembled on the stack and appended to the output in one copy.
+///
+/// The helm encodes every function it builds at every iteration (≈6000 numbers for an
+/// 840-piece function), so the numbers are written as bytes here rather than through
+/// `core::fmt`, whose per-call dispatch and padding logic cost several times more, and
+/// each piece is copied out once instead of once per number.
+struct PieceText {
+    buf: [u8; PieceText::CAP],
+    len: usize,
+}
+
+impl PieceText {
+    /// Room for the longest piece the fixed-point path writes in two dimensions: four
+    /// 10-digit bounds and three weights of a sign, 19 digits, a point and 4 decimals,
+    /// each with its comma (4·11 + 3·26 = 122). Longer pieces (more dimensions, or a
+    /// weight past the fixed-point range) are flushed to the output as they go.
+    const CAP: usize = 128;
+    /// The most one number (with its comma) can take on the fixed-point path.
+    const MAX_NUMBER: usize = 27;
+
+    fn new() -> Self {
+        PieceText {
+            buf: [0; Self::CAP],
+            len: 0,
+        }
+    }
+
+    fn flush_into(&mut self, out: &mut Vec<u8>) {
+        out.extend_from_slice(&self.buf[..self.len]);
+        self.len = 0;
+    }
+
+    /// Makes room for one more number.
+    fn room(&mut self, out: &mut Vec<u8>) {
+        if self.len + Self::MAX_NUMBER > Self::CAP {
+            self.flush_into(out);
+        }
+    }
+
+    fn byte(&mut self, b: u8) {
+        self.buf[self.len] = b;
+        self.len += 1;
+    }
+
+    /// The decimal digits of `v` (the text of `v.to_string()`).
+    fn uint(&mut self, mut v: u64) {
+        if v < 10 {
+            self.byte(b'0' + v as u8);
+            return;
+        }
+        // Count the digits, then write them from the last one back, straight into the
+        // buffer (a copy of a run-time length would be a `memmove` call per number).
+        let mut n = 1;
+        let mut rest = v / 10;
+        while rest > 0 {
+            n += 1;
+            rest /= 10;
+        }
+        let mut at = self.len + n;
+        while v > 0 {
+            at -= 1;
+            self.buf[at] = b'0' + (v % 10) as u8;
+            v /= 10;
+        }
+        self.len += n;
+    }
+
+    /// A weight the way `IvPFunctionToString` writes it (see the module doc).
+    fn weight(&mut self, w: f64, out: &mut Vec<u8>) {
+        let mut v = w;
+        if v < 0.0 {
+            self.byte(b'-');
+            v = -v;
+        }
+        if v == 0.0 {
+            self.byte(b'0');
+            return;
+        }
+        // Fixed point with 4 decimals; the digits are then written without the trailing
+        // zeros of the fraction, keeping the point when the fraction is all zeros.
+        let scaled = (v * 10_000.0 + 0.5).floor();
+        if !scaled.is_finite() || scaled > 9.0e18 {
+            self.flush_into(out);
+            out.extend_from_slice(v.to_string().as_bytes());
+            return;
+        }
+        let n = scaled as u64;
+        let int = n / 10_000;
+        let mut frac = n % 10_000;
+        self.uint(int);
+        self.byte(b'.');
+        if n == 0 {
+            // A non-zero weight that rounds to 0: all four decimals are written.
+            self.buf[self.len..self.len + 4].copy_from_slice(b"0000");
+            self.len += 4;
+            return;
+        }
+        if frac == 0 {
+            return;
+        }
+        let mut digits = 4;
+        while frac % 10 == 0 {
+            frac /= 10;
+            digits -= 1;
+        }
+        // `frac` has at most `digits` digits: write them zero-padded to that width.
+        for k in (0..digits).rev() {
+            self.buf[self.len + k] = b'0' + (frac % 10) as u8;
+            frac /= 10;
+        }
+        self.len += digits;
+    }
+}
+
 /// Appends a weight the way `IvPFunctionToString` writes it.
-fn push_weight(out: &mut String, w: f64) {
-    let mut v = w;
-    if v < 0.0 {
-        out.push('-');
-        v = -v;
-    }
-    if v == 0.0 {
-        out.push('0');
-        return;
-    }
-    // Fixed point with 4 decimals; the digits are then written without the trailing
-    // zeros of the fraction, keeping the point when the fraction is all zeros.
-    let scaled = (v * 10_000.0 + 0.5).floor();
-    if !scaled.is_finite() || scaled > 9.0e18 {
-        let _ = write!(out, "{v}");
-        return;
-    }
-    let n = scaled as u64;
-    let int = n / 10_000;
-    let mut frac = n % 10_000;
-    let _ = write!(out, "{int}.");
-    if n == 0 {
-        // A non-zero weight that rounds to 0: all four decimals are written.
-        out.push_str("0000");
-        return;
-    }
-    if frac == 0 {
-        return;
-    }
-    let mut digits = 4;
-    while frac % 10 == 0 {
-        frac /= 10;
-        digits -= 1;
-    }
-    let _ = write!(out, "{frac:0digits$}");
+#[cfg(test)]
+fn push_weight(out: &mut Vec<u8>, w: f64) {
+    let mut t = PieceText::new();
+    t.weight(w, out);
+    t.flush_into(out);
 }
 
 /// The priority weight with up to 5 decimals, trailing zeros (and point) dropped.
@@ -71,7 +155,7 @@ fn push_pwt(out: &mut String, pwt: f64) {
 pub fn encode(f: &IvpFunction, ctx: &str) -> String {
     let d = f.domain();
     let dim = d.len();
-    let mut s = String::with_capacity(64 + f.len() * (dim * 8 + (dim + 1) * 8));
+    let mut s = String::with_capacity(64);
     let _ = write!(s, "H,{},{},{},{},1,", ctx.len(), ctx, dim, f.len());
     push_pwt(&mut s, f.pwt());
     s.push_str(",D,");
@@ -86,10 +170,19 @@ pub fn encode(f: &IvpFunction, ctx: &str) -> String {
         let _ = write!(s, "{},", x.max_index());
     }
     s.push_str("F,");
+    // The pieces (nearly all of the text) are written as bytes; see `PieceText`.
+    let mut b = s.into_bytes();
+    b.reserve(f.len() * (dim * 8 + (dim + 1) * 8));
     let n = f.len();
+    let mut t = PieceText::new();
     for (i, p) in f.pieces().enumerate() {
         for k in 0..dim {
-            let _ = write!(s, "{},{},", p.lo[k], p.hi[k]);
+            t.room(&mut b);
+            t.uint(u64::from(p.lo[k]));
+            t.byte(b',');
+            t.room(&mut b);
+            t.uint(u64::from(p.hi[k]));
+            t.byte(b',');
         }
         for (j, w) in p
             .slopes
@@ -97,13 +190,17 @@ pub fn encode(f: &IvpFunction, ctx: &str) -> String {
             .chain(std::iter::once(&p.intercept))
             .enumerate()
         {
-            push_weight(&mut s, *w);
+            t.room(&mut b);
+            t.weight(*w, &mut b);
             if i + 1 < n || j < dim {
-                s.push(',');
+                t.byte(b',');
             }
         }
+        t.flush_into(&mut b);
     }
-    s
+    // Only the `String` header and ASCII digits, signs and punctuation were written, so
+    // this conversion cannot fail; the fallback keeps the function total all the same.
+    String::from_utf8(b).unwrap_or_else(|e| String::from_utf8_lossy(e.as_bytes()).into_owned())
 }
 
 /// Splits `whole` into the `BHV_IPF` packets for function `id`.
@@ -139,12 +236,123 @@ mod tests {
     use super::*;
     use crate::ivp::{Domain, Piece};
 
+    /// The encoder as first written (`core::fmt` throughout), kept to check the byte
+    /// writer against.
+    fn encode_fmt(f: &IvpFunction, ctx: &str) -> String {
+        fn weight(out: &mut String, w: f64) {
+            let mut v = w;
+            if v < 0.0 {
+                out.push('-');
+                v = -v;
+            }
+            if v == 0.0 {
+                out.push('0');
+                return;
+            }
+            let scaled = (v * 10_000.0 + 0.5).floor();
+            if !scaled.is_finite() || scaled > 9.0e18 {
+                let _ = write!(out, "{v}");
+                return;
+            }
+            let n = scaled as u64;
+            let int = n / 10_000;
+            let mut frac = n % 10_000;
+            let _ = write!(out, "{int}.");
+            if n == 0 {
+                out.push_str("0000");
+                return;
+            }
+            if frac == 0 {
+                return;
+            }
+            let mut digits = 4;
+            while frac % 10 == 0 {
+                frac /= 10;
+                digits -= 1;
+            }
+            let _ = write!(out, "{frac:0digits$}");
+        }
+        let d = f.domain();
+        let dim = d.len();
+        let mut s = String::new();
+        let _ = write!(s, "H,{},{},{},{},1,", ctx.len(), ctx, dim, f.len());
+        push_pwt(&mut s, f.pwt());
+        s.push_str(",D,");
+        for (i, x) in d.dims().iter().enumerate() {
+            if i > 0 {
+                s.push(':');
+            }
+            let _ = write!(s, "{};{};{};{}", x.name(), x.low(), x.high(), x.points());
+        }
+        s.push_str(",G,");
+        for x in d.dims() {
+            let _ = write!(s, "{},", x.max_index());
+        }
+        s.push_str("F,");
+        let n = f.len();
+        for (i, p) in f.pieces().enumerate() {
+            for k in 0..dim {
+                let _ = write!(s, "{},{},", p.lo[k], p.hi[k]);
+            }
+            for (j, w) in p
+                .slopes
+                .iter()
+                .chain(std::iter::once(&p.intercept))
+                .enumerate()
+            {
+                weight(&mut s, *w);
+                if i + 1 < n || j < dim {
+                    s.push(',');
+                }
+            }
+        }
+        s
+    }
+
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The byte writer gives exactly the text of the `core::fmt` one, on weights of
+        /// every magnitude (including ones that round to 0, whole numbers and values too
+        /// large for the fixed-point path).
+        #[test]
+        fn byte_writer_matches_fmt(
+            ws in proptest::collection::vec(
+                prop_oneof![
+                    -1.0e4..1.0e4f64,
+                    -1.0..1.0f64,
+                    (-100i32..100).prop_map(f64::from),
+                    (-100i32..100).prop_map(|k| f64::from(k) * 0.00001),
+                    prop_oneof![Just(1.0e19), Just(-0.0), Just(9.2e18)],
+                    proptest::num::f64::NORMAL,
+                ],
+                3..60,
+            ),
+            pwt in 0.0..500.0f64,
+        ) {
+            let d: Domain = "course:0:359:360 speed:0:4:41".parse().unwrap();
+            let pieces: Vec<Piece> = ws
+                .chunks_exact(3)
+                .enumerate()
+                .map(|(k, w)| Piece {
+                    lo: vec![k as u32, 0],
+                    hi: vec![k as u32, 40],
+                    slopes: vec![w[0], w[1]],
+                    intercept: w[2],
+                })
+                .collect();
+            let mut f = IvpFunction::new(d, pieces).unwrap();
+            f.set_pwt(pwt);
+            prop_assert_eq!(encode(&f, "7:avd_c1"), encode_fmt(&f, "7:avd_c1"));
+        }
+    }
+
     #[test]
     fn weights_print_like_the_reference() {
         let w = |v: f64| {
-            let mut s = String::new();
+            let mut s = Vec::new();
             push_weight(&mut s, v);
-            s
+            String::from_utf8(s).unwrap()
         };
         assert_eq!(w(0.3115), "0.3115");
         assert_eq!(w(2.5), "2.5");

@@ -369,6 +369,18 @@ impl Grid {
             f(0, &[]);
             return;
         }
+        if dim == 2 {
+            // The course × speed case, written out: the same cells in the same order
+            // (last dimension fastest) without the odometer below, whose copy of a
+            // run-time-length slice costs a `memmove` call per piece.
+            let (s0, s1) = (self.stride[0], self.stride[1]);
+            for k0 in lo[0]..=hi[0] {
+                for k1 in lo[1]..=hi[1] {
+                    f(k0 as usize * s0 + k1 as usize * s1, &[k0, k1]);
+                }
+            }
+            return;
+        }
         let mut k = [0u32; MAX_DIMS];
         k[..dim].copy_from_slice(lo);
         loop {
