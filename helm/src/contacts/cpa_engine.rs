@@ -413,6 +413,7 @@ impl CpaEngine {
     /// CPA distance for ownship on heading `osh` at `osv` over `[0, tol]` seconds
     /// (evaluation order of §8.7.2: the "range not decreasing" shortcut, then the closed
     /// form).
+    #[inline]
     pub fn eval_cpa(&self, osh: f64, osv: f64, tol: f64) -> f64 {
         let i = ix(osh);
         let thr = self.vthresh_at(i);

@@ -96,15 +96,18 @@ impl PieceText {
             self.byte(b'0');
             return;
         }
-        // Fixed point with 4 decimals; the digits are then written without the trailing
-        // zeros of the fraction, keeping the point when the fraction is all zeros.
-        let scaled = (v * 10_000.0 + 0.5).floor();
-        if !scaled.is_finite() || scaled > 9.0e18 {
+        // Fixed point with 4 decimals (⌊v·10⁴ + ½⌋); the digits are then written without
+        // the trailing zeros of the fraction, keeping the point when the fraction is all
+        // zeros. `x` is positive here, so truncating it to an integer is its floor; and
+        // above 2⁵² every double is a whole number, so `x > 9·10¹⁸` is `⌊x⌋ > 9·10¹⁸`.
+        // (`f64::floor` is a libm call on the baseline x86-64 target.)
+        let x = v * 10_000.0 + 0.5;
+        if !x.is_finite() || x > 9.0e18 {
             self.flush_into(out);
             out.extend_from_slice(v.to_string().as_bytes());
             return;
         }
-        let n = scaled as u64;
+        let n = x as u64;
         let int = n / 10_000;
         let mut frac = n % 10_000;
         self.uint(int);
