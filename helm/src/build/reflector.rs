@@ -22,6 +22,11 @@
 //!   two non-empty halves. It is off by default.
 //! * `refine_point`, `uniform_grid` and `pcheck_thresh` are parsed and kept but have no
 //!   effect (our IvP functions build their own grids).
+//!
+//! Speed: two-dimensional (course × speed) domains, nearly every function the helm builds
+//! per iteration, are fitted by a written-out copy of the general fit
+//! (`Regressor::fit2`) that performs the same operations in the same order, so the pieces
+//! are the same bit for bit (a proptest compares the two).
 
 use super::flat::FlatPieces;
 use super::rng::SplitMix64;

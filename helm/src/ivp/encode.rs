@@ -12,6 +12,10 @@
 //! written with up to 5 decimals, trailing zeros and point dropped. The function is
 //! encoded before the solver applies its weight.
 //!
+//! The helm encodes every function it builds, every iteration, so the pieces are written
+//! as bytes (`PieceText`) rather than through `core::fmt`; a proptest checks the text
+//! against the `core::fmt` encoder this module first had.
+//!
 //! [`packets`] splits the string for posting: `P,<id>,<count>,<k>,<chunk>` with
 //! `id = <bhvname>^<iter>` and a chunk size of `2000 − (len(id) + 50)` characters.
 
