@@ -214,7 +214,7 @@ impl<L: CanLink> CanLink for TimedLink<L> {
 /// The observer: a node of the in-process bus, or a raw socket with the kernel's
 /// receive timestamps (`SO_TIMESTAMPNS`).
 enum Observer {
-    Bus(AnyCanLink),
+    Bus(Box<AnyCanLink>),
     Socket(socketcan::tokio::CanSocket),
 }
 
@@ -256,7 +256,7 @@ async fn bench(a: Args) {
         let bus = CanBus::named("latency-bench");
         (
             CanLinkConfig::Bus("latency-bench".into()),
-            Observer::Bus(AnyCanLink::Bus(bus.node())),
+            Observer::Bus(Box::new(AnyCanLink::Bus(bus.node()))),
         )
     } else {
         let cfg: CanLinkConfig = link.parse().expect("a CAN link");

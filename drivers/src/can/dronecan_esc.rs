@@ -687,4 +687,83 @@ mod tests {
         }
         assert!(toml::from_str::<RawDroneCanConfig>("link = \"bus:x\"\nfoo = 1\n").is_err());
     }
+    /// The RawCommand of a frame on the test bus (one-frame transfer), if it is one.
+    fn raw_of(f: &CanFrame) -> Option<Vec<i16>> {
+        let d = f.data();
+        let is_raw = f.id().as_raw() & 0x00FF_FF80 == u32::from(RawCommand::TYPE_ID) << 8;
+        (is_raw && !d.is_empty())
+            .then(|| RawCommand::decode(&d[..d.len() - 1]).ok())
+            .flatten()
+            .map(|c| c.cmd.to_vec())
+    }
+
+    /// A changed setpoint goes out at once, not on the next refresh tick: with the
+    /// refresh at 1 Hz and tokio's clock paused, the frame carrying the new value is
+    /// sent with no time passed (issue 12's latency depends on it).
+    #[tokio::test(start_paused = true)]
+    async fn a_changed_setpoint_is_sent_without_waiting_for_the_refresh() {
+        use crate::can::bus::CanBus;
+        use crate::driver::{readings_channel, readings_for, setpoint_channel, DriverId};
+
+        let bus = CanBus::new("on-change");
+        let mut observer = bus.node();
+        let mut cfg = DroneCanConfig::new(CanLinkConfig::Bus("on-change".into()));
+        cfg.esc_indices = vec![0];
+        cfg.period = Duration::from_secs(1);
+        cfg.command_timeout = Duration::from_secs(60);
+        cfg.timeout = Duration::from_secs(60);
+        cfg.stop_on_silent = false;
+        let cfg = Arc::new(cfg);
+        let (stop_tx, stop) = tokio::sync::watch::channel(false);
+        let (rtx, _rrx) = readings_channel(64);
+        let (sp, sp_rx) = setpoint_channel();
+        let (_rq, rq_rx) = tokio::sync::mpsc::channel(1);
+        let mut io = DriverIo {
+            name: "escs".into(),
+            readings: readings_for(&rtx, DriverId(0)),
+            setpoint: sp_rx,
+            requests: rq_rx,
+            shutdown: stop,
+        };
+        let link = bus.node();
+        let task = tokio::spawn(async move {
+            let mut s = EscSession::new(cfg, "escs");
+            let mut health = LinkHealth {
+                state: backseat_protocols::msg::LinkState::Up,
+                rx_ok: 0,
+                rx_errors: 0,
+                tx: 0,
+                reconnects: 0,
+                detail: String::new(),
+            };
+            s.run_on(link, &mut io, &mut health).await
+        });
+        // The first refresh (a stop) goes out when the session starts.
+        loop {
+            let f = observer.receive().await.unwrap();
+            if raw_of(&f) == Some(vec![0]) {
+                break;
+            }
+        }
+        for (i, value) in [0.5, -0.25, 1.0].into_iter().enumerate() {
+            // Half-way between two refreshes.
+            tokio::time::sleep(Duration::from_millis(500)).await;
+            let t0 = Instant::now();
+            sp.issue(thrust(&[value], &[]));
+            let want = vec![(value * 8191.0_f64).round() as i16];
+            loop {
+                let f = observer.receive().await.unwrap();
+                if raw_of(&f).as_ref() == Some(&want) {
+                    break;
+                }
+            }
+            assert_eq!(
+                t0.elapsed(),
+                Duration::ZERO,
+                "change {i} waited for the refresh tick"
+            );
+        }
+        stop_tx.send(true).unwrap();
+        assert!(matches!(task.await.unwrap(), SessionEnd::Shutdown));
+    }
 }
