@@ -189,9 +189,12 @@ fn s1_alpha_through_the_nmea_twin_matches_the_plain_sim() {
         .parse()
         .unwrap();
     // 4 sentences at 10 Hz of simulated time, less the epochs the world's clock skipped
-    // (it moves in the apps' ticks, and a loaded machine runs some ticks late).
+    // (it moves in the apps' ticks, and a loaded machine runs some ticks late: at load
+    // average 11 on the 2 cores about a quarter of them, so the bound is half; what this
+    // checks is that the navigation came through the driver, errors=0 above that none
+    // was lost on the pty).
     assert!(
-        rx as f64 > 4.0 * 10.0 * 0.8 * health.time,
+        rx as f64 > 4.0 * 10.0 * 0.5 * health.time,
         "{}",
         health.value
     );
