@@ -11,7 +11,8 @@
 //! The bench is the GPS (NMEA sentences at 10 Hz on the pty, as a receiver writes them)
 //! and the SLCAN adapter with an ESC and a rudder servo behind it. The boat is made to
 //! jump between two positions 1 km apart on either side of the survey (west of it, then
-//! east), heading north, once per second: from the west the waypoint lies east, from the
+//! east), heading north, every 1.0–1.25 s (so the jumps fall at every phase of the apps'
+//! ticks): from the west the waypoint lies east, from the
 //! east it lies west, so every jump flips the sign of the rudder. For each jump it takes
 //! the times of
 //!
@@ -298,7 +299,10 @@ async fn main() {
     jumps.lock().unwrap().clear();
     for i in 0..samples {
         east.store(i % 2 == 0, std::sync::atomic::Ordering::Relaxed);
-        tokio::time::sleep(Duration::from_millis(1000)).await;
+        // A second and a varying part of the helm's 250 ms period, so that the jumps land
+        // at every phase of the apps' ticks (a whole second would always hit the same one).
+        let phase = (i as u64 * 97) % 250;
+        tokio::time::sleep(Duration::from_millis(1000 + phase)).await;
     }
     let _ = stop_tx.send(true);
     let _ = child.start_kill();
