@@ -83,6 +83,10 @@ pub struct RotatingAlog {
     broken_since: Option<f64>,
     dropped: u64,
     last_flush: std::time::Instant,
+    /// The time origin of every file of this log: the first record's time. Rotated files
+    /// keep it, so that the records of consecutive files are on one time axis (and a
+    /// record with a client's own odd time, such as 0, cannot become a file's origin).
+    log_start: Option<f64>,
     /// Paths written so far, in order.
     pub files: Vec<PathBuf>,
 }
@@ -99,11 +103,13 @@ impl RotatingAlog {
             broken_since: None,
             dropped: 0,
             last_flush: std::time::Instant::now(),
+            log_start: None,
             files: Vec::new(),
         })
     }
 
-    fn open(&mut self, log_start: f64) -> io::Result<()> {
+    fn open(&mut self, first_record: f64) -> io::Result<()> {
+        let log_start = *self.log_start.get_or_insert(first_record);
         let stamp = compact_utc(unix_now());
         self.seq += 1;
         let name = format!("{}_{stamp}_{:03}.alog", self.cfg.prefix, self.seq);
@@ -281,11 +287,18 @@ mod tests {
         })
         .unwrap();
         for i in 0..400 {
+            // Now and then a client's own time stamp of 0 (a MOOS client may send one):
+            // it must not become a rotated file's origin.
+            let t = if i % 7 == 3 {
+                0.0
+            } else {
+                1000.0 + f64::from(i)
+            };
             let v = Var::new(
                 "NAV_X",
                 Value::Double(f64::from(i)),
                 "sim",
-                Timestamp::from_secs_f64(1000.0 + f64::from(i)),
+                Timestamp::from_secs_f64(t),
             );
             r.record(&v).unwrap();
         }
@@ -301,7 +314,12 @@ mod tests {
         for e in left {
             let text = std::fs::read_to_string(e.path()).unwrap();
             assert!(text.starts_with("%%%%"), "{text}");
-            assert!(text.contains("LOGSTART"));
+            // Every file keeps the first record's time origin: one time axis across files.
+            assert!(
+                text.contains("%% LOGSTART           1000.00000"),
+                "{}",
+                &text[..text.len().min(400)]
+            );
         }
         assert_eq!(r.dropped(), 0);
         std::fs::remove_dir_all(&dir).unwrap();

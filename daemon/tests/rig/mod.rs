@@ -559,17 +559,18 @@ pub fn thrust_outside_command(recs: &[AlogRecord]) -> f64 {
 /// One control period of the adapter (mission seconds), the bound of the invariant.
 pub const CONTROL_PERIOD: f64 = 0.1;
 
-/// The invariant, over every log of the rig.
+/// The invariant, over the rig's logs read as one sequence: a rotated file continues the
+/// one before it (same time origin, and the platform state carries over: a file opened
+/// mid-mission starts without a `BACKSEAT_STATE` record of its own).
 pub fn assert_no_thrust_outside_command(rig: &Rig) {
     let logs = rig.records();
     assert!(!logs.is_empty(), "no .alog in {}", rig.logs.display());
-    for recs in &logs {
-        let w = thrust_outside_command(recs);
-        assert!(
-            w <= CONTROL_PERIOD + 1e-6,
-            "thrust non-zero outside COMMAND for {w:.3} s"
-        );
-    }
+    let all: Vec<AlogRecord> = logs.into_iter().flatten().collect();
+    let w = thrust_outside_command(&all);
+    assert!(
+        w <= CONTROL_PERIOD + 1e-6,
+        "thrust non-zero outside COMMAND for {w:.3} s"
+    );
 }
 
 /// The app and driver restarts reported since `t` (`task=NAME,event=restarted` or a
