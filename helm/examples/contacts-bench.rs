@@ -254,9 +254,12 @@ fn helm_tick(
 }
 
 fn main() {
-    // An optional argument picks one measurement: ac, v21, v24, tick or colregs.
+    // An optional argument picks one group: ac, v21, v24, tick or colregs; or one row
+    // of a group: tick1, tick5, tick5-420, tick5-90, tick5-41, colregs1, colregs4,
+    // colregs4-90 (for profiling one case).
     let only = std::env::args().nth(1);
     let want = |k: &str| only.as_deref().is_none_or(|o| o == k);
+    let row = |group: &str, k: &str| only.as_deref().is_none_or(|o| o == group || o == k);
     println!(
         "| {:<54} |      n | median ms |    p99 ms |    max ms | CPU mean ms |",
         "measurement"
@@ -303,67 +306,83 @@ fn main() {
             measured(|| function_build("BHV_AvoidObstacleV24", &v24, 2000, false)),
         );
     }
-    if want("tick") {
-        stats(
-            "Helm::tick, 1 AvoidCollision + waypoint, speed:0:4:21",
-            measured(|| helm_tick(2000, "speed:0:4:21", 1, None, Some(840), false)),
-        );
-        stats(
-            "Helm::tick, 5 AvoidCollision + waypoint, speed:0:4:21",
-            measured(|| helm_tick(2000, "speed:0:4:21", 5, None, Some(840), false)),
-        );
-        stats(
-            "  same, build_info = clear, course:6,speed:3 (420 pcs)",
-            measured(|| {
-                helm_tick(
-                    2000,
-                    "speed:0:4:21",
-                    5,
-                    Some("uniform_piece = discrete @ course:6,speed:3 # uniform_grid = discrete @ course:18,speed:6"),
-                    Some(420),
-                    false,
-                )
-            }),
-        );
-        stats(
-            "  same, build_info = clear, course:12,speed:7 (90 pcs)",
-            measured(|| {
-                helm_tick(
-                    2000,
-                    "speed:0:4:21",
-                    5,
-                    Some("uniform_piece = discrete @ course:12,speed:7 # uniform_grid = discrete @ course:24,speed:7"),
-                    Some(90),
-                    false,
-                )
-            }),
-        );
-        stats(
-            "Helm::tick, 5 AvoidCollision + waypoint, speed:0:4:41",
-            measured(|| helm_tick(1000, "speed:0:4:41", 5, None, Some(1680), false)),
-        );
+    {
+        if row("tick", "tick1") {
+            stats(
+                "Helm::tick, 1 AvoidCollision + waypoint, speed:0:4:21",
+                measured(|| helm_tick(2000, "speed:0:4:21", 1, None, Some(840), false)),
+            );
+        }
+        if row("tick", "tick5") {
+            stats(
+                "Helm::tick, 5 AvoidCollision + waypoint, speed:0:4:21",
+                measured(|| helm_tick(2000, "speed:0:4:21", 5, None, Some(840), false)),
+            );
+        }
+        if row("tick", "tick5-420") {
+            stats(
+                "  same, build_info = clear, course:6,speed:3 (420 pcs)",
+                measured(|| {
+                    helm_tick(
+                        2000,
+                        "speed:0:4:21",
+                        5,
+                        Some("uniform_piece = discrete @ course:6,speed:3 # uniform_grid = discrete @ course:18,speed:6"),
+                        Some(420),
+                        false,
+                    )
+                }),
+            );
+        }
+        if row("tick", "tick5-90") {
+            stats(
+                "  same, build_info = clear, course:12,speed:7 (90 pcs)",
+                measured(|| {
+                    helm_tick(
+                        2000,
+                        "speed:0:4:21",
+                        5,
+                        Some("uniform_piece = discrete @ course:12,speed:7 # uniform_grid = discrete @ course:24,speed:7"),
+                        Some(90),
+                        false,
+                    )
+                }),
+            );
+        }
+        if row("tick", "tick5-41") {
+            stats(
+                "Helm::tick, 5 AvoidCollision + waypoint, speed:0:4:41",
+                measured(|| helm_tick(1000, "speed:0:4:41", 5, None, Some(1680), false)),
+            );
+        }
     }
-    if want("colregs") {
-        stats(
-            "Helm::tick, 1 AvdColregsV22 + waypoint, speed:0:2:21",
-            measured(|| helm_tick(2000, "speed:0:2:21", 1, None, None, true)),
-        );
-        stats(
-            "Helm::tick, 4 AvdColregsV22 + waypoint, speed:0:2:21",
-            measured(|| helm_tick(2000, "speed:0:2:21", 4, None, None, true)),
-        );
-        stats(
-            "  same, build_info = clear, course:12,speed:7 (90 pcs)",
-            measured(|| {
-                helm_tick(
-                    2000,
-                    "speed:0:2:21",
-                    4,
-                    Some("uniform_piece = discrete @ course:12,speed:7 # uniform_grid = discrete @ course:24,speed:7"),
-                    None,
-                    true,
-                )
-            }),
-        );
+    {
+        if row("colregs", "colregs1") {
+            stats(
+                "Helm::tick, 1 AvdColregsV22 + waypoint, speed:0:2:21",
+                measured(|| helm_tick(2000, "speed:0:2:21", 1, None, None, true)),
+            );
+        }
+        if row("colregs", "colregs4") {
+            stats(
+                "Helm::tick, 4 AvdColregsV22 + waypoint, speed:0:2:21",
+                measured(|| helm_tick(2000, "speed:0:2:21", 4, None, None, true)),
+            );
+        }
+        if row("colregs", "colregs4-90") {
+            stats(
+                "  same, build_info = clear, course:12,speed:7 (90 pcs)",
+                measured(|| {
+                    helm_tick(
+                        2000,
+                        "speed:0:2:21",
+                        4,
+                        Some("uniform_piece = discrete @ course:12,speed:7 # uniform_grid = discrete @ course:24,speed:7"),
+                        None,
+                        true,
+                    )
+                }),
+            );
+        }
     }
 }
