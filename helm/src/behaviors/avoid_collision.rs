@@ -34,7 +34,7 @@ use super::contact_base::{post_int, ContactBase};
 use super::reflect::{build_info, reflect};
 use super::{parse_bool, parse_num, Behavior, BehaviorCore, BhvCtx, BhvPost, RunState};
 use crate::build::Aof;
-use crate::contacts::CpaEngine;
+use crate::contacts::{cpa_lanes, CpaEngine, CpaTables};
 use crate::geometry::snap_to_step;
 use crate::ivp::{Domain, IvpFunction};
 use crate::logic::Value;
@@ -109,7 +109,7 @@ pub fn set_max_of_pair(lo: &mut f64, hi: &mut f64, v: &str) -> bool {
 #[derive(Debug)]
 pub struct AofAvoidCollision<'a> {
     domain: &'a Domain,
-    engine: &'a CpaEngine,
+    engine: CpaTables<'a>,
     tol: f64,
     min_util: f64,
     max_util: f64,
@@ -125,10 +125,9 @@ impl<'a> AofAvoidCollision<'a> {
         min_util: f64,
         max_util: f64,
     ) -> Self {
-        engine.prepare_cpa();
         AofAvoidCollision {
             domain,
-            engine,
+            engine: engine.cpa_tables(),
             tol,
             min_util,
             max_util,
@@ -154,6 +153,24 @@ impl Aof for AofAvoidCollision<'_> {
     }
     fn eval_point(&self, vals: &[f64]) -> f64 {
         self.metric(self.engine.eval_cpa(vals[0], vals[1], self.tol))
+    }
+    fn eval_corners(&self, course: [f64; 2], speed: [f64; 2]) -> [f64; 4] {
+        let (a, b) = (self.engine.row(course[0]), self.engine.row(course[1]));
+        let cpa = cpa_lanes(
+            [a, b, a, b],
+            [speed[0], speed[0], speed[1], speed[1]],
+            self.tol,
+        );
+        let (lo, hi) = (self.min_util, self.max_util);
+        cpa.map(|cpa| {
+            let mid = 25.0 + 75.0 * (cpa - lo) / (hi - lo);
+            let m = if (cpa > hi) | (hi <= lo) { 100.0 } else { mid };
+            if cpa < lo {
+                0.0
+            } else {
+                m
+            }
+        })
     }
 }
 
@@ -480,6 +497,37 @@ mod tests {
 
     fn dom() -> Domain {
         "course:0:359:360 speed:0:4:21".parse().unwrap()
+    }
+
+    proptest::proptest! {
+        /// The four-corner evaluation the Reflector uses gives `eval_point`'s values bit
+        /// for bit (the utility's edges included: the CPA below, at and above the two
+        /// distances, and a degenerate pair of distances).
+        #[test]
+        fn corners_match_eval_point(
+            os in (-200.0f64..200.0, -200.0f64..200.0),
+            cn in (-200.0f64..200.0, -200.0f64..200.0, 0.0f64..360.0, 0.0f64..4.0),
+            crs in (0u32..360, 0u32..360),
+            spd in (0u32..21, 0u32..21),
+            util in (0.0f64..60.0, 0.0f64..60.0),
+            tol in 1.0f64..200.0,
+        ) {
+            let d = dom();
+            let e = CpaEngine::new(os.0, os.1, cn.0, cn.1, cn.2, cn.3);
+            let aof = AofAvoidCollision::new(&d, &e, tol, util.0, util.1);
+            let c = [f64::from(crs.0), f64::from(crs.1)];
+            let v = [f64::from(spd.0) * 0.2, f64::from(spd.1) * 0.2];
+            let got = aof.eval_corners(c, v);
+            let want = [
+                aof.eval_point(&[c[0], v[0]]),
+                aof.eval_point(&[c[1], v[0]]),
+                aof.eval_point(&[c[0], v[1]]),
+                aof.eval_point(&[c[1], v[1]]),
+            ];
+            for k in 0..4 {
+                proptest::prop_assert_eq!(got[k].to_bits(), want[k].to_bits());
+            }
+        }
     }
 
     fn build(lines: &[(&str, &str)], spawnable: bool) -> (AvoidCollision, BehaviorCore) {

@@ -69,6 +69,7 @@ impl<'a> AofCutRangeCpa<'a> {
         }
         let engine = CpaEngine::new(os.0, os.1, cn.0, cn.1, cn.2, cn.3);
         engine.prepare_cpa();
+        engine.prepare_roc();
         let (min_roc, max_roc) = engine.min_max_roc(speed.high(), 360.0);
         Some(AofCutRangeCpa {
             domain,

@@ -51,6 +51,20 @@ pub trait Aof {
     fn min_max_known(&self) -> Option<(f64, f64)> {
         None
     }
+    /// The utilities at the four corners of a two-dimensional box with sides `x0` and
+    /// `x1` (low, high), in the order `(x0[0], x1[0])`, `(x0[1], x1[0])`, `(x0[0],
+    /// x1[1])`, `(x0[1], x1[1])`: each the value [`eval_point`](Self::eval_point) gives,
+    /// bit for bit. The Reflector fits every piece of a two-dimensional layout from its
+    /// corners through it; an objective can override it to share the work of the two
+    /// corners on one first value and evaluate several corners at once.
+    fn eval_corners(&self, x0: [f64; 2], x1: [f64; 2]) -> [f64; 4] {
+        [
+            self.eval_point(&[x0[0], x1[0]]),
+            self.eval_point(&[x0[1], x1[0]]),
+            self.eval_point(&[x0[0], x1[1]]),
+            self.eval_point(&[x0[1], x1[1]]),
+        ]
+    }
 }
 
 /// An index-space box: `lo[d]..=hi[d]` per dimension.
@@ -265,6 +279,31 @@ impl<'a, A: Aof + ?Sized> Regressor<'a, A> {
         }
     }
 
+    /// The four corners of a box with distinct sides, as four [`eval2`](Self::eval2)
+    /// calls would give them, through [`Aof::eval_corners`].
+    #[inline]
+    fn corners2(&self, lo0: u32, lo1: u32, hi0: u32, hi1: u32) -> (f64, f64, f64, f64) {
+        let (l0, d0) = self.grid[0];
+        let (l1, d1) = self.grid[1];
+        let v = self.aof.eval_corners(
+            [l0 + d0 * f64::from(lo0), l0 + d0 * f64::from(hi0)],
+            [l1 + d1 * f64::from(lo1), l1 + d1 * f64::from(hi1)],
+        );
+        let or_box = |v: f64, x0: u32, x1: u32| {
+            if v == 0.0 {
+                self.aof.eval_box(&[x0, x1])
+            } else {
+                v
+            }
+        };
+        (
+            or_box(v[0], lo0, lo1),
+            or_box(v[1], hi0, lo1),
+            or_box(v[2], lo0, hi1),
+            or_box(v[3], hi0, hi1),
+        )
+    }
+
     /// [`fit_general`](Self::fit_general) written out for two dimensions, the case of
     /// every course × speed behaviour and most of the helm's time.
     ///
@@ -280,13 +319,18 @@ impl<'a, A: Aof + ?Sized> Regressor<'a, A> {
     fn fit2(&mut self, lo: &[u32], hi: &[u32], slopes: &mut [f64], want_error: bool) -> (f64, f64) {
         let (lo0, lo1, hi0, hi1) = (lo[0], lo[1], hi[0], hi[1]);
         let (flat0, flat1) = (lo0 == hi0, lo1 == hi1);
-        let c0 = self.eval2(lo0, lo1);
-        let c1 = if flat0 { c0 } else { self.eval2(hi0, lo1) };
-        let c2 = if flat1 { c0 } else { self.eval2(lo0, hi1) };
-        let c3 = match (flat0, flat1) {
-            (false, false) => self.eval2(hi0, hi1),
-            (true, false) => c2,
-            (_, true) => c1,
+        let (c0, c1, c2, c3) = if !flat0 && !flat1 {
+            self.corners2(lo0, lo1, hi0, hi1)
+        } else {
+            let c0 = self.eval2(lo0, lo1);
+            let c1 = if flat0 { c0 } else { self.eval2(hi0, lo1) };
+            let c2 = if flat1 { c0 } else { self.eval2(lo0, hi1) };
+            let c3 = match (flat0, flat1) {
+                (false, false) => self.eval2(hi0, hi1),
+                (true, false) => c2,
+                (_, true) => c1,
+            };
+            (c0, c1, c2, c3)
         };
         let (diff0, diff1) = (hi0 - lo0, hi1 - lo1);
         let center = diff0 > 1 || diff1 > 1;

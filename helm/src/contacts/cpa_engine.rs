@@ -80,6 +80,119 @@ fn cos90(delta: f64) -> f64 {
     }
 }
 
+/// The CPA terms of one candidate heading ([`CpaEngine::cpa_row`]): what is left to
+/// compute per candidate speed.
+#[derive(Debug, Clone, Copy)]
+pub struct CpaRow {
+    thr: f64,
+    k1_h: f64,
+    k2_h: f64,
+    closing: bool,
+    cn_to_os_spd: f64,
+    range: f64,
+    stat_k1: f64,
+    stat_k2: f64,
+    k0: f64,
+}
+
+impl CpaRow {
+    /// CPA distance at speed `osv` over `[0, tol]` seconds (see
+    /// [`CpaEngine::eval_cpa`]).
+    #[inline]
+    pub fn cpa(&self, osv: f64, tol: f64) -> f64 {
+        if self.closing {
+            if osv > self.cn_to_os_spd && osv >= self.thr {
+                return self.range;
+            }
+        } else if osv <= self.thr {
+            return self.range;
+        }
+        let k2 = self.stat_k2 + (self.k2_h + osv) * osv;
+        if k2 < 0.0 {
+            return self.range;
+        }
+        let k1 = self.stat_k1 + self.k1_h * osv;
+        let mut t = if k2 != 0.0 { k1 / (-2.0 * k2) } else { 0.0 };
+        if t <= 0.0 {
+            return self.range;
+        }
+        if t >= tol {
+            t = tol;
+        }
+        let d2 = t * (k2 * t + k1) + self.k0;
+        if d2 > 0.0 {
+            d2.sqrt()
+        } else {
+            0.0
+        }
+    }
+}
+
+/// [`CpaRow::cpa`] for `N` (heading row, speed) lanes at once.
+///
+/// Written without branches: every lane computes every quantity, then the branches of
+/// `cpa` become selections, so the compiler can evaluate two lanes per instruction (the
+/// divide and square root that dominate cost the same for two lanes as for one). Each
+/// lane performs exactly the operations `cpa` performs on the path it takes, so the
+/// values are the same bit for bit (`tests::cpa_lanes_match_eval_cpa`); what is computed
+/// for a path not taken (a division by 0, the root of a negative number) is discarded
+/// and traps nothing.
+#[inline]
+pub fn cpa_lanes<const N: usize>(rows: [CpaRow; N], speeds: [f64; N], tol: f64) -> [f64; N] {
+    let mut out = [0.0; N];
+    for k in 0..N {
+        let r = &rows[k];
+        let osv = speeds[k];
+        let still_closing = (osv > r.cn_to_os_spd) & (osv >= r.thr);
+        let still_opening = osv <= r.thr;
+        let still = if r.closing {
+            still_closing
+        } else {
+            still_opening
+        };
+        let k2 = r.stat_k2 + (r.k2_h + osv) * osv;
+        let k1 = r.stat_k1 + r.k1_h * osv;
+        let q = k1 / (-2.0 * k2);
+        let t = if k2 != 0.0 { q } else { 0.0 };
+        let tc = if t >= tol { tol } else { t };
+        let d2 = tc * (k2 * tc + k1) + r.k0;
+        let root = d2.sqrt();
+        let d = if d2 > 0.0 { root } else { 0.0 };
+        out[k] = if still | (k2 < 0.0) | (t <= 0.0) {
+            r.range
+        } else {
+            d
+        };
+    }
+    out
+}
+
+/// An engine's CPA tables, built ([`CpaEngine::cpa_tables`]): the same values as
+/// [`CpaEngine::eval_cpa`] without its per-read "table built yet?" tests, for objectives
+/// that sample thousands of candidates.
+#[derive(Debug, Clone, Copy)]
+pub struct CpaTables<'a> {
+    engine: &'a CpaEngine,
+    k1: &'a [f64; 360],
+    k2: &'a [f64; 360],
+    thr: &'a [f64; 360],
+}
+
+impl CpaTables<'_> {
+    /// [`CpaEngine::cpa_row`] from the built tables.
+    #[inline]
+    pub fn row(&self, osh: f64) -> CpaRow {
+        let i = ix(osh);
+        self.engine.row_with(self.thr[i], self.k1[i], self.k2[i])
+    }
+
+    /// [`CpaEngine::eval_cpa`] from the built tables.
+    #[inline]
+    pub fn eval_cpa(&self, osh: f64, osv: f64, tol: f64) -> f64 {
+        self.row(osh).cpa(osv, tol)
+    }
+}
+
 type Table = OnceLock<Box<[f64; 360]>>;
 
 /// Ownship/contact geometry for one instant (see the module doc).
@@ -287,14 +400,14 @@ impl CpaEngine {
         }
     }
 
-    fn build(&self, cell: &Table, f: fn(&Self, usize) -> f64) {
+    fn build<'t>(&self, cell: &'t Table, f: fn(&Self, usize) -> f64) -> &'t [f64; 360] {
         cell.get_or_init(|| {
             let mut t = Box::new([0.0; 360]);
             for (i, e) in t.iter_mut().enumerate() {
                 *e = f(self, i);
             }
             t
-        });
+        })
     }
 
     fn k1_at(&self, i: usize) -> f64 {
@@ -319,11 +432,22 @@ impl CpaEngine {
         self.at(&self.cnh_cos_t, i, Self::cnh_cos_val)
     }
 
-    /// Builds the tables of [`eval_cpa`](Self::eval_cpa) and
-    /// [`eval_roc`](Self::eval_roc), for evaluating many candidates.
+    /// Builds the tables of [`eval_cpa`](Self::eval_cpa), for evaluating many
+    /// candidates.
     pub fn prepare_cpa(&self) {
         self.build(&self.k1_t, Self::k1_val);
         self.build(&self.k2_t, Self::k2_val);
+        self.vthresh_table();
+    }
+
+    /// Builds the table of [`eval_roc`](Self::eval_roc) (360 cosines: only for the
+    /// objectives that rate the closing speed of every candidate).
+    pub fn prepare_roc(&self) {
+        self.build(&self.relbng_cos_t, Self::relbng_cos_val);
+    }
+
+    /// The `vthresh` table, built on first use.
+    fn vthresh_table(&self) -> &[f64; 360] {
         // β is the same for every entry: one `atan2` for the table instead of one per
         // heading (the entries are computed from the same β, so they are unchanged).
         self.vthresh_t.get_or_init(|| {
@@ -333,13 +457,26 @@ impl CpaEngine {
                 *e = Self::vthresh_with(beta, i);
             }
             t
-        });
-        self.build(&self.relbng_cos_t, Self::relbng_cos_val);
+        })
+    }
+
+    /// The CPA tables (built here if they were not, as
+    /// [`prepare_cpa`](Self::prepare_cpa) builds them), for bulk evaluation that reads
+    /// them without a "built yet?" test per read.
+    pub fn cpa_tables(&self) -> CpaTables<'_> {
+        self.prepare_cpa();
+        CpaTables {
+            engine: self,
+            k1: self.build(&self.k1_t, Self::k1_val),
+            k2: self.build(&self.k2_t, Self::k2_val),
+            thr: self.vthresh_table(),
+        }
     }
 
     /// Builds every table (CPA, bearing rate, passing and crossing tests).
     pub fn prepare_all(&self) {
         self.prepare_cpa();
+        self.prepare_roc();
         self.build(&self.tn_cos_t, Self::tn_cos_val);
         self.build(&self.gam_cos_t, Self::gam_cos_val);
         self.build(&self.cnh_cos_t, Self::cnh_cos_val);
@@ -415,32 +552,31 @@ impl CpaEngine {
     /// form).
     #[inline]
     pub fn eval_cpa(&self, osh: f64, osv: f64, tol: f64) -> f64 {
+        self.cpa_row(osh).cpa(osv, tol)
+    }
+
+    /// The heading-dependent terms of [`eval_cpa`](Self::eval_cpa) for heading `osh`,
+    /// read from the tables once, so that a Reflector sampling many speeds on one
+    /// heading pays the table reads once per heading. `eval_cpa` itself goes through it,
+    /// so the two give the same value by construction.
+    #[inline]
+    pub fn cpa_row(&self, osh: f64) -> CpaRow {
         let i = ix(osh);
-        let thr = self.vthresh_at(i);
-        if self.closing {
-            if osv > self.cn_to_os_spd && osv >= thr {
-                return self.range;
-            }
-        } else if osv <= thr {
-            return self.range;
-        }
-        let k2 = self.stat_k2 + (self.k2_at(i) + osv) * osv;
-        if k2 < 0.0 {
-            return self.range;
-        }
-        let k1 = self.stat_k1 + self.k1_at(i) * osv;
-        let mut t = if k2 != 0.0 { k1 / (-2.0 * k2) } else { 0.0 };
-        if t <= 0.0 {
-            return self.range;
-        }
-        if t >= tol {
-            t = tol;
-        }
-        let d2 = t * (k2 * t + k1) + self.k0;
-        if d2 > 0.0 {
-            d2.sqrt()
-        } else {
-            0.0
+        self.row_with(self.vthresh_at(i), self.k1_at(i), self.k2_at(i))
+    }
+
+    #[inline]
+    fn row_with(&self, thr: f64, k1_h: f64, k2_h: f64) -> CpaRow {
+        CpaRow {
+            thr,
+            k1_h,
+            k2_h,
+            closing: self.closing,
+            cn_to_os_spd: self.cn_to_os_spd,
+            range: self.range,
+            stat_k1: self.stat_k1,
+            stat_k2: self.stat_k2,
+            k0: self.k0,
         }
     }
 
@@ -795,7 +931,84 @@ mod tests {
         assert_eq!(e.eval_cpa(-327.0, 2.0, 60.0), e.eval_cpa(33.0, 2.0, 60.0));
     }
 
+    /// `eval_cpa` as it was written before the row and lane forms: branches, and the
+    /// tables read per call.
+    fn eval_cpa_branchy(e: &CpaEngine, osh: f64, osv: f64, tol: f64) -> f64 {
+        let i = ix(osh);
+        let thr = e.vthresh_at(i);
+        if e.closing {
+            if osv > e.cn_to_os_spd && osv >= thr {
+                return e.range;
+            }
+        } else if osv <= thr {
+            return e.range;
+        }
+        let k2 = e.stat_k2 + (e.k2_at(i) + osv) * osv;
+        if k2 < 0.0 {
+            return e.range;
+        }
+        let k1 = e.stat_k1 + e.k1_at(i) * osv;
+        let mut t = if k2 != 0.0 { k1 / (-2.0 * k2) } else { 0.0 };
+        if t <= 0.0 {
+            return e.range;
+        }
+        if t >= tol {
+            t = tol;
+        }
+        let d2 = t * (k2 * t + k1) + e.k0;
+        if d2 > 0.0 {
+            d2.sqrt()
+        } else {
+            0.0
+        }
+    }
+
+    fn same(a: f64, b: f64) -> bool {
+        a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
+    }
+
     proptest! {
+        /// The row, table and lane forms give the branchy form's values bit for bit,
+        /// including at the thresholds where the branches switch (speed 0, the
+        /// contact's closing speed, the heading's `vthresh`) and a horizon cut short.
+        #[test]
+        fn cpa_lanes_match_eval_cpa(
+            ox in -300.0f64..300.0, oy in -300.0f64..300.0,
+            cx in -300.0f64..300.0, cy in -300.0f64..300.0,
+            ch in 0.0f64..360.0, cv in 0.0f64..5.0,
+            hs in proptest::collection::vec(0u32..360, 4),
+            vs in proptest::collection::vec(0.0f64..5.0, 4),
+            pick in proptest::collection::vec(0u8..5, 4),
+            tol in 0.5f64..200.0,
+        ) {
+            let fresh = CpaEngine::new(ox, oy, cx, cy, ch, cv);
+            let e = fresh.clone();
+            let t = e.cpa_tables();
+            let mut rows = [e.cpa_row(0.0); 4];
+            let mut speeds = [0.0; 4];
+            for k in 0..4 {
+                let h = f64::from(hs[k]);
+                rows[k] = t.row(h);
+                // Random speeds and the values where a branch of `cpa` switches.
+                speeds[k] = match pick[k] {
+                    0 => 0.0,
+                    1 => e.cn_to_os_spd,
+                    2 => e.vthresh_at(ix(h)),
+                    _ => vs[k],
+                };
+            }
+            let lanes = cpa_lanes(rows, speeds, tol);
+            for k in 0..4 {
+                let h = f64::from(hs[k]);
+                // The untabled engine computes the same entries by formula.
+                let want = eval_cpa_branchy(&fresh, h, speeds[k], tol);
+                prop_assert!(same(lanes[k], want), "lane {} {} vs {}", k, lanes[k], want);
+                prop_assert!(same(t.eval_cpa(h, speeds[k], tol), want));
+                prop_assert!(same(e.eval_cpa(h, speeds[k], tol), want));
+                prop_assert!(same(fresh.eval_cpa(h, speeds[k], tol), want));
+            }
+        }
+
         #[test]
         fn cpa_matches_brute_force(
             ox in -200.0f64..200.0, oy in -200.0f64..200.0,

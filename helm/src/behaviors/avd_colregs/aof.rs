@@ -21,7 +21,7 @@
 use crate::behaviors::course_speed::speed_spd;
 use crate::behaviors::BehaviorCore;
 use crate::build::{couple, Aof, ZaicHdg};
-use crate::contacts::CpaEngine;
+use crate::contacts::{cpa_lanes, CpaEngine, CpaTables};
 use crate::geometry::angle::{angle360, rel_ang};
 use crate::ivp::{Domain, IvpFunction};
 
@@ -47,6 +47,19 @@ pub fn m25(d: f64, c: f64, a: f64) -> f64 {
     }
 }
 
+/// [`m25`] as selections rather than branches (the same operations on the path each
+/// value takes, so the same result), for the lane-wise corner evaluation.
+#[inline]
+fn m25_select(d: f64, c: f64, a: f64) -> f64 {
+    let mid = 25.0 + 75.0 * (d - c) / (a - c);
+    let m = if (d > a) | (a <= c) { 100.0 } else { mid };
+    if d < c {
+        0.0
+    } else {
+        m
+    }
+}
+
 /// Domain indices of course and speed.
 #[derive(Debug, Clone, Copy)]
 struct Ix {
@@ -68,7 +81,7 @@ fn init(domain: &Domain, c: f64, a: f64, aof: &'static str) -> Result<Ix, InitEr
 #[derive(Debug)]
 pub struct AofCpa<'a> {
     domain: &'a Domain,
-    engine: &'a CpaEngine,
+    engine: CpaTables<'a>,
     ix: Ix,
     c: f64,
     a: f64,
@@ -83,10 +96,9 @@ impl<'a> AofCpa<'a> {
         a: f64,
     ) -> Result<Self, InitError> {
         let ix = init(domain, c, a, "AOF_AvoidCollision")?;
-        engine.prepare_cpa();
         Ok(AofCpa {
             domain,
-            engine,
+            engine: engine.cpa_tables(),
             ix,
             c,
             a,
@@ -101,6 +113,22 @@ impl Aof for AofCpa<'_> {
     fn eval_point(&self, vals: &[f64]) -> f64 {
         let (h, v) = (vals[self.ix.crs], vals[self.ix.spd]);
         m25(self.engine.eval_cpa(h, v, FIXED_TOL), self.c, self.a)
+    }
+    fn eval_corners(&self, x0: [f64; 2], x1: [f64; 2]) -> [f64; 4] {
+        let pts = [
+            (x0[0], x1[0]),
+            (x0[1], x1[0]),
+            (x0[0], x1[1]),
+            (x0[1], x1[1]),
+        ];
+        // The (course, speed) of each corner, whatever the domain's order.
+        let hv = pts.map(|(p, q)| if self.ix.crs == 0 { (p, q) } else { (q, p) });
+        let cpa = cpa_lanes(
+            hv.map(|(h, _)| self.engine.row(h)),
+            hv.map(|(_, v)| v),
+            FIXED_TOL,
+        );
+        cpa.map(|d| m25_select(d, self.c, self.a))
     }
 }
 
@@ -260,6 +288,7 @@ impl Aof for AofR14<'_> {
 pub struct AofR16<'a> {
     domain: &'a Domain,
     engine: &'a CpaEngine,
+    cpa: CpaTables<'a>,
     ix: Ix,
     c: f64,
     a: f64,
@@ -291,6 +320,7 @@ impl<'a> AofR16<'a> {
         Ok(AofR16 {
             domain,
             engine,
+            cpa: engine.cpa_tables(),
             ix,
             c,
             a,
@@ -326,7 +356,7 @@ impl Aof for AofR16<'_> {
         if banned {
             return 0.0;
         }
-        m25(e.eval_cpa(h, v, FIXED_TOL), self.c, self.a)
+        m25(self.cpa.eval_cpa(h, v, FIXED_TOL), self.c, self.a)
     }
 }
 
@@ -353,6 +383,44 @@ mod tests {
 
     fn dom() -> Domain {
         "course:0:359:360 speed:0:2:21".parse().unwrap()
+    }
+
+    proptest::proptest! {
+        /// AOF_CPA's four-corner evaluation gives `eval_point`'s values bit for bit,
+        /// on either domain order.
+        #[test]
+        fn cpa_corners_match_eval_point(
+            os in (-200.0f64..200.0, -200.0f64..200.0),
+            cn in (-200.0f64..200.0, -200.0f64..200.0, 0.0f64..360.0, 0.0f64..4.0),
+            x in (0u32..360, 0u32..360),
+            y in (0u32..21, 0u32..21),
+            ca in (0.0f64..30.0, 0.0f64..30.0),
+            swapped in proptest::bool::ANY,
+        ) {
+            let d: Domain = if swapped {
+                "speed:0:2:21 course:0:359:360".parse().unwrap()
+            } else {
+                dom()
+            };
+            let (c, a) = (ca.0.min(ca.1), ca.0.max(ca.1));
+            let e = CpaEngine::new(os.0, os.1, cn.0, cn.1, cn.2, cn.3);
+            let aof = AofCpa::new(&d, &e, c, a).unwrap();
+            let (p, q) = if swapped {
+                ([f64::from(y.0) * 0.1, f64::from(y.1) * 0.1], [f64::from(x.0), f64::from(x.1)])
+            } else {
+                ([f64::from(x.0), f64::from(x.1)], [f64::from(y.0) * 0.1, f64::from(y.1) * 0.1])
+            };
+            let got = aof.eval_corners(p, q);
+            let want = [
+                aof.eval_point(&[p[0], q[0]]),
+                aof.eval_point(&[p[1], q[0]]),
+                aof.eval_point(&[p[0], q[1]]),
+                aof.eval_point(&[p[1], q[1]]),
+            ];
+            for k in 0..4 {
+                proptest::prop_assert_eq!(got[k].to_bits(), want[k].to_bits());
+            }
+        }
     }
 
     #[test]
