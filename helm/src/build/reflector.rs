@@ -195,6 +195,23 @@ enum Kind {
     Basin,
 }
 
+/// `sum / 2.0 / run` for a box side of `run ≥ 1` index steps, the slope of the fit.
+///
+/// Division by a power of two is exact scaling, the same as multiplying by its
+/// reciprocal (also a power of two, so exact): both are the correctly rounded value of
+/// the same real number, subnormal results included. The uniform layouts' sides are
+/// nearly always 2 or 4 steps, so this saves a divide per slope there and divides
+/// otherwise; `tests::div_run_is_the_division` checks it.
+#[inline]
+fn div_run(sum: f64, run: u32) -> f64 {
+    let half = sum * 0.5;
+    if run.is_power_of_two() {
+        half * (1.0 / f64::from(run))
+    } else {
+        half / f64::from(run)
+    }
+}
+
 /// The reference's degree-1 `Regressor`: fits a linear function to a box from its
 /// corners and centre (spec §3.6).
 pub(crate) struct Regressor<'a, A: Aof + ?Sized> {
@@ -352,12 +369,12 @@ impl<'a, A: Aof + ?Sized> Regressor<'a, A> {
         let s0 = if run0 == 0.0 {
             0.0
         } else {
-            ((c1 - c0) + (c3 - c2)) / 2.0 / run0
+            div_run((c1 - c0) + (c3 - c2), diff0)
         };
         let s1 = if run1 == 0.0 {
             0.0
         } else {
-            ((c2 - c0) + (c3 - c1)) / 2.0 / run1
+            div_run((c2 - c0) + (c3 - c1), diff1)
         };
         slopes[0] = s0;
         slopes[1] = s1;
@@ -383,8 +400,9 @@ impl<'a, A: Aof + ?Sized> Regressor<'a, A> {
             max_i = max_i.min(high - center_plane);
             min_i = min_i.max(low - center_plane);
         }
+        // `total / 4` is `total * 0.25` exactly (a power of two); 5 needs the divide.
+        let mut intercept = if center { total / 5.0 } else { total * 0.25 };
         let count = 4 + usize::from(center);
-        let mut intercept = total / count as f64;
         if self.strict_range {
             if intercept > max_i {
                 intercept = max_i;
@@ -1514,6 +1532,27 @@ mod tests {
         /// The two-dimensional fast path fits every box exactly as the general fit does
         /// (bit for bit: slopes, intercept and fit error), with and without the range
         /// clamp, on random functions with zeros, negative zeros and repeated values.
+        #[test]
+        fn div_run_is_the_division(
+            sum in proptest::num::f64::ANY,
+            run in 1u32..100_000,
+            scale in -1074i32..1024,
+        ) {
+            // Random doubles and values scaled toward the subnormal range.
+            // Random doubles and values scaled toward the subnormal range, over any side
+            // and over the powers of two (the multiplied path).
+            for v in [sum, sum.abs().max(1.0) * 2f64.powi(scale.min(0))] {
+                for r in [run, 1 << (run % 20)] {
+                    let want = v / 2.0 / f64::from(r);
+                    let got = div_run(v, r);
+                    prop_assert!(
+                        got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
+                        "{} / 2 / {}: {} vs {}", v, r, got, want
+                    );
+                }
+            }
+        }
+
         #[test]
         fn fit2_matches_the_general_fit(
             vals in proptest::collection::vec(table_value(), 24 * 11),
