@@ -342,9 +342,40 @@ impl Aof for AofR16<'_> {
     }
     fn eval_point(&self, vals: &[f64]) -> f64 {
         let (h, v) = (vals[self.ix.crs], vals[self.ix.spd]);
+        if self.banned(h, v) {
+            return 0.0;
+        }
+        m25(self.cpa.eval_cpa(h, v, FIXED_TOL), self.c, self.a)
+    }
+    fn eval_corners(&self, x0: [f64; 2], x1: [f64; 2]) -> [f64; 4] {
+        let pts = [(x0[0], x1[0]), (x0[1], x1[0]), (x0[0], x1[1]), (x0[1], x1[1])];
+        let hv = pts.map(|(p, q)| if self.ix.crs == 0 { (p, q) } else { (q, p) });
+        // Every corner's CPA as lanes (a banned corner's is computed and dropped).
+        let cpa = cpa_lanes(
+            hv.map(|(h, _)| self.cpa.row(h)),
+            hv.map(|(_, v)| v),
+            FIXED_TOL,
+        );
+        let mut out = [0.0; 4];
+        for k in 0..4 {
+            let (h, v) = hv[k];
+            out[k] = if self.banned(h, v) {
+                0.0
+            } else {
+                m25(cpa[k], self.c, self.a)
+            };
+        }
+        out
+    }
+}
+
+impl AofR16<'_> {
+    /// The candidate breaks the crossing side the submode chose.
+    #[inline]
+    fn banned(&self, h: f64, v: f64) -> bool {
         let e = self.engine;
         let (star_turn, port_turn) = self.turn(h);
-        let banned = if self.stern {
+        if self.stern {
             if self.pts_port_turns_ok {
                 e.crosses_bow(h, v) || (!star_turn && !e.crosses_stern(h, v))
             } else {
@@ -352,11 +383,7 @@ impl Aof for AofR16<'_> {
             }
         } else {
             star_turn && !e.crosses_bow(h, v)
-        };
-        if banned {
-            return 0.0;
         }
-        m25(self.cpa.eval_cpa(h, v, FIXED_TOL), self.c, self.a)
     }
 }
 
@@ -410,6 +437,37 @@ mod tests {
             } else {
                 ([f64::from(x.0), f64::from(x.1)], [f64::from(y.0) * 0.1, f64::from(y.1) * 0.1])
             };
+            let got = aof.eval_corners(p, q);
+            let want = [
+                aof.eval_point(&[p[0], q[0]]),
+                aof.eval_point(&[p[1], q[0]]),
+                aof.eval_point(&[p[0], q[1]]),
+                aof.eval_point(&[p[1], q[1]]),
+            ];
+            for k in 0..4 {
+                proptest::prop_assert_eq!(got[k].to_bits(), want[k].to_bits());
+            }
+        }
+    }
+
+    proptest::proptest! {
+        /// AOF_R16's four-corner evaluation gives `eval_point`'s values bit for bit, for
+        /// both sides and both port-turn settings.
+        #[test]
+        fn r16_corners_match_eval_point(
+            os in (-200.0f64..200.0, -200.0f64..200.0, 0.0f64..360.0),
+            cn in (-200.0f64..200.0, -200.0f64..200.0, 0.0f64..360.0, 0.0f64..4.0),
+            x in (0u32..360, 0u32..360),
+            y in (0u32..21, 0u32..21),
+            stern in proptest::bool::ANY,
+            port_ok in proptest::bool::ANY,
+        ) {
+            let d = dom();
+            let e = CpaEngine::new(os.0, os.1, cn.0, cn.1, cn.2, cn.3);
+            let side = if stern { "stern" } else { "bow" };
+            let aof = AofR16::new(&d, &e, os.2, 10.0, 18.0, side, port_ok).unwrap();
+            let p = [f64::from(x.0), f64::from(x.1)];
+            let q = [f64::from(y.0) * 0.1, f64::from(y.1) * 0.1];
             let got = aof.eval_corners(p, q);
             let want = [
                 aof.eval_point(&[p[0], q[0]]),
