@@ -137,7 +137,7 @@ impl CpaRow {
 /// values are the same bit for bit (`tests::cpa_lanes_match_eval_cpa`); what is computed
 /// for a path not taken (a division by 0, the root of a negative number) is discarded
 /// and traps nothing.
-#[inline]
+#[inline(always)]
 pub fn cpa_lanes<const N: usize>(rows: [CpaRow; N], speeds: [f64; N], tol: f64) -> [f64; N] {
     let mut out = [0.0; N];
     for k in 0..N {
