@@ -354,16 +354,6 @@ impl<'a, A: Aof + ?Sized> Regressor<'a, A> {
         let (m0, m1) = (lo0 + diff0 / 2, lo1 + diff1 / 2);
         let center_val = if center { self.eval2(m0, m1) } else { 0.0 };
 
-        let mut low = c0;
-        let mut high = c0;
-        for v in [c1, c2, c3] {
-            low = low.min(v);
-            high = high.max(v);
-        }
-        if center {
-            high = high.max(center_val);
-            low = low.min(center_val);
-        }
         let run0 = f64::from(diff0);
         let run1 = f64::from(diff1);
         let s0 = if run0 == 0.0 {
@@ -387,23 +377,39 @@ impl<'a, A: Aof + ?Sized> Regressor<'a, A> {
         ];
         let cv = [c0, c1, c2, c3];
         let mut total = 0.0;
-        let mut max_i = f64::INFINITY;
-        let mut min_i = f64::NEG_INFINITY;
         let center_plane = if center { plane(m0, m1) } else { 0.0 };
         for k in 0..4 {
             total += cv[k] - pv[k];
-            max_i = max_i.min(high - pv[k]);
-            min_i = min_i.max(low - pv[k]);
         }
         if center {
             total += center_val - center_plane;
-            max_i = max_i.min(high - center_plane);
-            min_i = min_i.max(low - center_plane);
         }
         // `total / 4` is `total * 0.25` exactly (a power of two); 5 needs the divide.
         let mut intercept = if center { total / 5.0 } else { total * 0.25 };
         let count = 4 + usize::from(center);
         if self.strict_range {
+            // The sampled range and the intercepts that keep the plane inside it at
+            // every sample (only this clamp reads them).
+            let mut low = c0;
+            let mut high = c0;
+            for v in [c1, c2, c3] {
+                low = low.min(v);
+                high = high.max(v);
+            }
+            if center {
+                high = high.max(center_val);
+                low = low.min(center_val);
+            }
+            let mut max_i = f64::INFINITY;
+            let mut min_i = f64::NEG_INFINITY;
+            for p in pv {
+                max_i = max_i.min(high - p);
+                min_i = min_i.max(low - p);
+            }
+            if center {
+                max_i = max_i.min(high - center_plane);
+                min_i = min_i.max(low - center_plane);
+            }
             if intercept > max_i {
                 intercept = max_i;
             }
