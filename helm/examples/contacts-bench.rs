@@ -230,6 +230,7 @@ fn helm_tick(
         ));
     }
     helm.tick(1.0, &spawn);
+    let n = iterations(n);
     let mut times = Vec::with_capacity(n);
     for k in 0..n {
         let t = 1.25 + 0.25 * k as f64;
@@ -251,6 +252,17 @@ fn helm_tick(
         );
     }
     times
+}
+
+/// `n`, or `CONTACTS_BENCH_ITERATIONS` when set (fewer iterations for a run under
+/// `valgrind --tool=callgrind`, whose instruction counts compare two builds on a loaded
+/// machine where times do not).
+fn iterations(n: usize) -> usize {
+    std::env::var("CONTACTS_BENCH_ITERATIONS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(n)
+        .max(1)
 }
 
 fn main() {

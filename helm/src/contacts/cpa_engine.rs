@@ -473,6 +473,23 @@ impl CpaEngine {
         }
     }
 
+    /// Builds the tables of the bearing rate and of the crossing tests
+    /// ([`bearing_rate`](Self::bearing_rate), [`crosses_bow`](Self::crosses_bow),
+    /// [`crosses_stern`](Self::crosses_stern), [`crosses_bow_or_stern`](Self::crosses_bow_or_stern)).
+    pub fn prepare_crossing(&self) {
+        self.build(&self.tn_cos_t, Self::tn_cos_val);
+        self.build(&self.gam_cos_t, Self::gam_cos_val);
+    }
+
+    /// Builds the tables of the passing tests and distances
+    /// ([`passes_port`](Self::passes_port), [`passes_star`](Self::passes_star),
+    /// [`passes_port_dist`](Self::passes_port_dist), ...) and of the crossing
+    /// distances, which read the contact-heading table as well as the crossing tables.
+    pub fn prepare_passing(&self) {
+        self.prepare_crossing();
+        self.build(&self.cnh_cos_t, Self::cnh_cos_val);
+    }
+
     /// Builds every table (CPA, bearing rate, passing and crossing tests).
     pub fn prepare_all(&self) {
         self.prepare_cpa();

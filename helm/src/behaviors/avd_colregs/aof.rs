@@ -161,7 +161,9 @@ impl<'a> AofR13<'a> {
             "starboard" => false,
             _ => return Err(InitError { aof: "AOF_R13" }),
         };
-        engine.prepare_all();
+        // Each table is a cache of its formula: only the ones this objective reads.
+        engine.prepare_cpa();
+        engine.prepare_passing();
         Ok(AofR13 {
             domain,
             engine,
@@ -235,7 +237,8 @@ impl<'a> AofR14<'a> {
         a: f64,
     ) -> Result<Self, InitError> {
         let ix = init(domain, c, a, "AOF_R14")?;
-        engine.prepare_all();
+        engine.prepare_cpa();
+        engine.prepare_passing();
         let os_turn = angle360(rel_ang(os.0, os.1, cn.0, cn.1) + 90.0);
         let cn_turn = angle360(rel_ang(cn.0, cn.1, os.0, os.1) + 90.0);
         let both = CpaEngine::new(os.0, os.1, cn.0, cn.1, cn_turn, cnv);
@@ -316,7 +319,8 @@ impl<'a> AofR16<'a> {
             "bow" => false,
             _ => return Err(InitError { aof: "AOF_R16" }),
         };
-        engine.prepare_all();
+        engine.prepare_cpa();
+        engine.prepare_crossing();
         Ok(AofR16 {
             domain,
             engine,
@@ -348,7 +352,12 @@ impl Aof for AofR16<'_> {
         m25(self.cpa.eval_cpa(h, v, FIXED_TOL), self.c, self.a)
     }
     fn eval_corners(&self, x0: [f64; 2], x1: [f64; 2]) -> [f64; 4] {
-        let pts = [(x0[0], x1[0]), (x0[1], x1[0]), (x0[0], x1[1]), (x0[1], x1[1])];
+        let pts = [
+            (x0[0], x1[0]),
+            (x0[1], x1[0]),
+            (x0[0], x1[1]),
+            (x0[1], x1[1]),
+        ];
         let hv = pts.map(|(p, q)| if self.ix.crs == 0 { (p, q) } else { (q, p) });
         // Every corner's CPA as lanes (a banned corner's is computed and dropped).
         let cpa = cpa_lanes(
