@@ -162,7 +162,9 @@ impl Aof for AofAvoidCollision<'_> {
             self.tol,
         );
         let (lo, hi) = (self.min_util, self.max_util);
-        cpa.map(|cpa| {
+        // `metric`, as selections (see `cpa_lanes`); written out per lane rather than
+        // through `[T; N]::map`, which compiled to several times the instructions.
+        let metric = |cpa: f64| {
             let mid = 25.0 + 75.0 * (cpa - lo) / (hi - lo);
             let m = if (cpa > hi) | (hi <= lo) { 100.0 } else { mid };
             if cpa < lo {
@@ -170,7 +172,13 @@ impl Aof for AofAvoidCollision<'_> {
             } else {
                 m
             }
-        })
+        };
+        [
+            metric(cpa[0]),
+            metric(cpa[1]),
+            metric(cpa[2]),
+            metric(cpa[3]),
+        ]
     }
 }
 

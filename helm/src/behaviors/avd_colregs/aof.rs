@@ -60,6 +60,21 @@ fn m25_select(d: f64, c: f64, a: f64) -> f64 {
     }
 }
 
+/// The courses and speeds of the four corners [`Aof::eval_corners`] names (corner `k`
+/// is `(x0[k & 1], x1[k >> 1])` in domain order), whichever of the two dimensions is
+/// the course. (Written out: `[T; N]::map` closures compiled to several times the
+/// instructions here.)
+#[inline(always)]
+fn corner_lanes(ix: Ix, x0: [f64; 2], x1: [f64; 2]) -> ([f64; 4], [f64; 4]) {
+    let a = [x0[0], x0[1], x0[0], x0[1]];
+    let b = [x1[0], x1[0], x1[1], x1[1]];
+    if ix.crs == 0 {
+        (a, b)
+    } else {
+        (b, a)
+    }
+}
+
 /// Domain indices of course and speed.
 #[derive(Debug, Clone, Copy)]
 struct Ix {
@@ -115,20 +130,21 @@ impl Aof for AofCpa<'_> {
         m25(self.engine.eval_cpa(h, v, FIXED_TOL), self.c, self.a)
     }
     fn eval_corners(&self, x0: [f64; 2], x1: [f64; 2]) -> [f64; 4] {
-        let pts = [
-            (x0[0], x1[0]),
-            (x0[1], x1[0]),
-            (x0[0], x1[1]),
-            (x0[1], x1[1]),
+        let (h, v) = corner_lanes(self.ix, x0, x1);
+        let rows = [
+            self.engine.row(h[0]),
+            self.engine.row(h[1]),
+            self.engine.row(h[2]),
+            self.engine.row(h[3]),
         ];
-        // The (course, speed) of each corner, whatever the domain's order.
-        let hv = pts.map(|(p, q)| if self.ix.crs == 0 { (p, q) } else { (q, p) });
-        let cpa = cpa_lanes(
-            hv.map(|(h, _)| self.engine.row(h)),
-            hv.map(|(_, v)| v),
-            FIXED_TOL,
-        );
-        cpa.map(|d| m25_select(d, self.c, self.a))
+        let d = cpa_lanes(rows, v, FIXED_TOL);
+        let (c, a) = (self.c, self.a);
+        [
+            m25_select(d[0], c, a),
+            m25_select(d[1], c, a),
+            m25_select(d[2], c, a),
+            m25_select(d[3], c, a),
+        ]
     }
 }
 
@@ -352,23 +368,18 @@ impl Aof for AofR16<'_> {
         m25(self.cpa.eval_cpa(h, v, FIXED_TOL), self.c, self.a)
     }
     fn eval_corners(&self, x0: [f64; 2], x1: [f64; 2]) -> [f64; 4] {
-        let pts = [
-            (x0[0], x1[0]),
-            (x0[1], x1[0]),
-            (x0[0], x1[1]),
-            (x0[1], x1[1]),
+        let (h, v) = corner_lanes(self.ix, x0, x1);
+        let rows = [
+            self.cpa.row(h[0]),
+            self.cpa.row(h[1]),
+            self.cpa.row(h[2]),
+            self.cpa.row(h[3]),
         ];
-        let hv = pts.map(|(p, q)| if self.ix.crs == 0 { (p, q) } else { (q, p) });
         // Every corner's CPA as lanes (a banned corner's is computed and dropped).
-        let cpa = cpa_lanes(
-            hv.map(|(h, _)| self.cpa.row(h)),
-            hv.map(|(_, v)| v),
-            FIXED_TOL,
-        );
+        let cpa = cpa_lanes(rows, v, FIXED_TOL);
         let mut out = [0.0; 4];
         for k in 0..4 {
-            let (h, v) = hv[k];
-            out[k] = if self.banned(h, v) {
+            out[k] = if self.banned(h[k], v[k]) {
                 0.0
             } else {
                 m25(cpa[k], self.c, self.a)
