@@ -698,6 +698,21 @@ fn tile_reversed(outer: &IndexBox, edge: &[u32], out: &mut FlatPieces) {
         return;
     }
     out.reserve(count);
+    if let [(e0, n0), (e1, n1)] = tiles[..] {
+        // Two dimensions (course × speed, nearly every tiling): the same boxes in the
+        // same order — tile numbers from the last down, dimension 0 fastest — as two
+        // nested loops, without the general counter's per-tile bookkeeping.
+        for k1 in (0..n1).rev() {
+            let lo1 = outer.lo[1] + k1 * e1;
+            let hi1 = lo1.saturating_add(e1 - 1).min(outer.hi[1]);
+            for k0 in (0..n0).rev() {
+                let lo0 = outer.lo[0] + k0 * e0;
+                let hi0 = lo0.saturating_add(e0 - 1).min(outer.hi[0]);
+                out.push_box(&[lo0, lo1], &[hi0, hi1]);
+            }
+        }
+        return;
+    }
     let mut lo = vec![0u32; dim];
     let mut hi = vec![0u32; dim];
     // Tile number t (dimension 0 fastest) in reverse: from count-1 down to 0. Its tile

@@ -329,12 +329,18 @@ impl CpaEngine {
     // paths give the same value bit for bit.
 
     fn k1_val(&self, i: usize) -> f64 {
-        let (c, s) = trig()[i];
+        self.k1_with(trig()[i])
+    }
+
+    fn k1_with(&self, (c, s): (f64, f64)) -> f64 {
         2.0 * c * self.osy + 2.0 * s * self.osx - 2.0 * c * self.cny - 2.0 * s * self.cnx
     }
 
     fn k2_val(&self, i: usize) -> f64 {
-        let (c, s) = trig()[i];
+        self.k2_with(trig()[i])
+    }
+
+    fn k2_with(&self, (c, s): (f64, f64)) -> f64 {
         c * (-2.0 * self.cos_cnh * self.cnv) + s * (-2.0 * self.sin_cnh * self.cnv)
     }
 
@@ -435,8 +441,13 @@ impl CpaEngine {
     /// Builds the tables of [`eval_cpa`](Self::eval_cpa), for evaluating many
     /// candidates.
     pub fn prepare_cpa(&self) {
-        self.build(&self.k1_t, Self::k1_val);
-        self.build(&self.k2_t, Self::k2_val);
+        // The two trigonometric tables from one read of the shared sine/cosine table
+        // (the entry formulas `k1_val`/`k2_val` each look it up).
+        let t = trig();
+        self.k1_t
+            .get_or_init(|| Box::new(std::array::from_fn(|i| self.k1_with(t[i]))));
+        self.k2_t
+            .get_or_init(|| Box::new(std::array::from_fn(|i| self.k2_with(t[i]))));
         self.vthresh_table();
     }
 
