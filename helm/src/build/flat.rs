@@ -168,6 +168,13 @@ impl FlatPieces {
         }
         out
     }
+
+    /// Every piece's bounds (`2·dim` per piece) and coefficients (`dim + 1` per
+    /// piece), the coefficients writable: for a pass that fits all pieces in place
+    /// without a per-piece split.
+    pub(crate) fn bounds_and_coefs_mut(&mut self) -> (&[u32], &mut [f64]) {
+        (&self.bounds, &mut self.coefs)
+    }
 }
 
 #[cfg(test)]

@@ -996,8 +996,18 @@ impl<'a, A: Aof + ?Sized> Reflector<'a, A> {
             }
             self.cut_region(region, *kind);
         }
-        for i in 0..self.pieces.len() {
-            self.fit_piece(&mut reg, i, known, queue.as_mut());
+        if dim == 2 && known.is_none() && queue.is_none() {
+            // The common case (every piece fitted, no error queue): the same fits as
+            // `fit_piece` makes, over the flat storage in piece order.
+            let (bounds, coefs) = self.pieces.bounds_and_coefs_mut();
+            for (b, c) in bounds.chunks_exact(4).zip(coefs.chunks_exact_mut(3)) {
+                let (slopes, rest) = c.split_at_mut(2);
+                rest[0] = reg.fit2(&b[0..2], &b[2..4], slopes, false).0;
+            }
+        } else {
+            for i in 0..self.pieces.len() {
+                self.fit_piece(&mut reg, i, known, queue.as_mut());
+            }
         }
 
         // Stage 2: directed refinement.
