@@ -166,6 +166,29 @@ async fn a_shoreside_says_ready_kicks_the_watchdog_from_pshare_and_stops_cleanly
         notes.all()
     );
 
+    // The status line: no vehicle yet, then the vehicle whose node report arrives.
+    assert!(
+        notes
+            .until(t0, Duration::from_secs(5), |s| s
+                .contains("STATUS=shoreside: no vehicle heard yet"))
+            .await,
+        "no shoreside STATUS=: {:?}",
+        notes.all()
+    );
+    let report = [Assignment::parse("NODE_REPORT:=NAME=abe,X=10,Y=-4,SPD=1.2,HDG=90").unwrap()];
+    let r = poke(&d.moos, &report, Duration::from_secs(5))
+        .await
+        .expect("poke");
+    assert!(r.iter().all(|r| r.accepted), "{r:?}");
+    assert!(
+        notes
+            .until(t0, Duration::from_secs(5), |s| s
+                .contains("STATUS=shoreside: 1 vehicle heard: abe"))
+            .await,
+        "the status does not name the vehicle heard: {:?}",
+        notes.all()
+    );
+
     // Running: WATCHDOG=1 about every 0.5 s, never a gap near the 1 s WatchdogSec.
     let t = Instant::now();
     tokio::time::sleep(Duration::from_millis(3000)).await;

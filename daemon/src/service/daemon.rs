@@ -555,10 +555,15 @@ pub async fn run(
     };
     let notifier = spec.notifier.clone();
     let sink: StatusSink = Arc::new(move |s: &str| notifier.status(s));
-    // A shoreside has no platform: no adapter, no safety core.
+    // A shoreside has no platform: no adapter, no safety core; its status line says
+    // which vehicles it hears.
     let adapter_task = if shoreside {
         drop((readings_rx, setpoints, request_txs, sink, adapter_cfg));
-        tokio::spawn(async { Ok::<(), crate::bus::BusError>(()) })
+        tokio::spawn(super::shore_status::run(
+            bus.clone(),
+            spec.notifier.clone(),
+            stop_rx.clone(),
+        ))
     } else {
         tokio::spawn(adapter::run(
             bus.clone(),
