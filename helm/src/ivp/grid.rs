@@ -43,45 +43,28 @@ pub struct Grid {
 impl Grid {
     /// Builds the grid for `n` pieces given by `piece(i)` over a domain whose
     /// dimensions have `points[d]` points.
+    ///
+    /// Two ways to fill the cells, giving the same grid: when every piece lies inside
+    /// a single cell (the uniform tilings the Reflector makes, whose piece size is the
+    /// cell size: one piece per cell), a direct fill; otherwise the general two-pass
+    /// fill over every cell each piece overlaps.
     pub(crate) fn build<'a>(
         points: &[u32],
         n: usize,
         piece: impl Fn(usize) -> PieceRef<'a>,
     ) -> Grid {
+        let cell_size = cell_sizes(points, n, &piece);
+        let mut grid = Grid::layout(points, cell_size, n);
+        if !grid.fill_single_cell(n, &piece) {
+            grid.fill_general(n, &piece);
+        }
+        grid
+    }
+
+    /// An empty grid (no members, every cell maximum −∞) with cells of `cell_size`,
+    /// enlarged where the cell count would exceed the pieces (`n`) or [`MAX_CELLS`].
+    fn layout(points: &[u32], mut cell_size: Vec<u32>, n: usize) -> Grid {
         let dim = points.len();
-        // Cell edge per dimension: the most common piece extent when at least half the
-        // pieces share it (uniform tilings then get one piece per cell), otherwise the
-        // mean extent; then doubled where the cell count would be excessive.
-        let mut cell_size: Vec<u32> = (0..dim)
-            .map(|d| {
-                if n == 0 {
-                    return points[d].max(1);
-                }
-                // Extents are at most `points[d]`: count them in a table.
-                let mut count = vec![0u32; points[d].max(1) as usize + 1];
-                let mut total = 0u64;
-                for i in 0..n {
-                    let p = piece(i);
-                    let e = (p.hi[d] - p.lo[d] + 1).min(points[d].max(1));
-                    count[e as usize] += 1;
-                    total += u64::from(e);
-                }
-                let mean = total as f64 / n as f64;
-                // The most common extent; the smaller one on a tie.
-                let (mode, best) = count
-                    .iter()
-                    .enumerate()
-                    .max_by_key(|&(e, &c)| (c, std::cmp::Reverse(e)))
-                    .map(|(e, &c)| (e as u32, c as usize))
-                    .unwrap_or((1, 0));
-                let size = if 2 * best >= n {
-                    mode
-                } else {
-                    mean.round() as u32
-                };
-                size.clamp(1, points[d].max(1))
-            })
-            .collect();
         let cells_along = |d: usize, cs: &[u32]| points[d].max(1).div_ceil(cs[d]);
         // No more cells than pieces: finer grids cost more to build than they save.
         let cell_cap = (n as u64).clamp(1, MAX_CELLS);
@@ -120,7 +103,7 @@ impl Grid {
         }
         let total = cells.iter().map(|&c| c as usize).product::<usize>().max(1);
         let max_index: Vec<u32> = points.iter().map(|&p| p.saturating_sub(1)).collect();
-        let mut grid = Grid {
+        Grid {
             cell_size,
             coord,
             cells,
@@ -130,38 +113,122 @@ impl Grid {
             members: Vec::new(),
             member_max: Vec::new(),
             cell_max: vec![f64::NEG_INFINITY; total],
+        }
+    }
+
+    /// The direct fill, for when every piece lies inside one cell; returns `false`,
+    /// leaving the grid untouched, when some piece does not (or has `lo > hi`).
+    ///
+    /// Why it builds the general fill's grid: each piece then belongs to exactly its
+    /// one cell, visited in piece order, so the members of a cell are in ascending
+    /// piece order as the general fill leaves them. Its in-cell maximum is
+    /// `max_within` over the cell's extent, and since the cell contains the piece
+    /// (`cell lo ≤ lo`, `hi ≤ cell hi`), the clamped bounds inside `max_within` are the
+    /// piece's own, so the call with the piece's own box performs the same operations
+    /// on the same values. The cell maximum takes the same `>` updates in the same
+    /// order, and the same sort follows (skipped when no cell holds two pieces: a
+    /// one-entry cell is already sorted).
+    fn fill_single_cell<'a>(&mut self, n: usize, piece: &impl Fn(usize) -> PieceRef<'a>) -> bool {
+        let dim = self.dim();
+        let total = self.cell_max.len();
+        let mut cell_of = Vec::with_capacity(n);
+        for i in 0..n {
+            let p = piece(i);
+            let mut c = 0usize;
+            for d in 0..dim {
+                let (l, h) = (p.lo[d], p.hi[d]);
+                // Indices past the end share the last cell without lying inside its
+                // extent: those pieces take the general fill.
+                if l > h || h > self.max_index[d] {
+                    return false;
+                }
+                let k = self.coord_of(d, l);
+                if self.coord_of(d, h) != k {
+                    return false;
+                }
+                c += k as usize * self.stride[d];
+            }
+            cell_of.push(c as u32);
+        }
+        // Count into `start[c + 1]`, then accumulate: `start[c]` becomes the offset.
+        let mut crowded = false;
+        for &c in &cell_of {
+            let slot = &mut self.start[c as usize + 1];
+            *slot += 1;
+            crowded |= *slot > 1;
+        }
+        for c in 0..total {
+            self.start[c + 1] += self.start[c];
+        }
+        let mut members = vec![0u32; n];
+        let mut member_max = vec![f64::NEG_INFINITY; n];
+        // The next free slot per cell: with one piece per cell, the offset itself.
+        let mut fill: Vec<u32> = if crowded {
+            self.start[..total].to_vec()
+        } else {
+            Vec::new()
         };
+        for (i, &c) in cell_of.iter().enumerate() {
+            let c = c as usize;
+            let at = if crowded {
+                let at = fill[c];
+                fill[c] += 1;
+                at as usize
+            } else {
+                self.start[c] as usize
+            };
+            members[at] = i as u32;
+            let p = piece(i);
+            if let Some(v) = p.max_within(p.lo, p.hi) {
+                member_max[at] = v;
+                if v > self.cell_max[c] {
+                    self.cell_max[c] = v;
+                }
+            }
+        }
+        self.members = members;
+        self.member_max = member_max;
+        if crowded {
+            self.sort_members();
+        }
+        true
+    }
+
+    /// The general fill: every piece is listed in every cell it overlaps.
+    fn fill_general<'a>(&mut self, n: usize, piece: &impl Fn(usize) -> PieceRef<'a>) {
+        let dim = self.dim();
+        let total = self.cell_max.len();
         // Two passes: count, then fill, so the member list is one exact allocation.
         let mut lo = [0u32; MAX_DIMS];
         let mut hi = [0u32; MAX_DIMS];
         let mut counts = vec![0u32; total];
         for i in 0..n {
             let p = piece(i);
-            grid.cell_span(p.lo, p.hi, &mut lo, &mut hi);
-            grid.for_each_cell(&lo[..dim], &hi[..dim], |c| counts[c] += 1);
+            self.cell_span(p.lo, p.hi, &mut lo, &mut hi);
+            self.for_each_cell(&lo[..dim], &hi[..dim], |c| counts[c] += 1);
         }
         let mut acc = 0u32;
-        for (start, &count) in grid.start.iter_mut().zip(&counts) {
+        for (start, &count) in self.start.iter_mut().zip(&counts) {
             *start = acc;
             acc += count;
         }
-        grid.start[total] = acc;
+        self.start[total] = acc;
         let mut members = vec![0u32; acc as usize];
         let mut member_max = vec![f64::NEG_INFINITY; acc as usize];
-        let mut fill: Vec<u32> = grid.start[..total].to_vec();
+        let mut fill: Vec<u32> = self.start[..total].to_vec();
         // The second pass also takes each piece's maximum within each of its cells.
-        let mut cell_max = std::mem::take(&mut grid.cell_max);
+        let mut cell_max = std::mem::take(&mut self.cell_max);
         let mut clo = [0u32; MAX_DIMS];
         let mut chi = [0u32; MAX_DIMS];
         for i in 0..n {
             let p = piece(i);
-            grid.cell_span(p.lo, p.hi, &mut lo, &mut hi);
-            grid.for_each_cell_at(&lo[..dim], &hi[..dim], |c, k| {
+            self.cell_span(p.lo, p.hi, &mut lo, &mut hi);
+            self.for_each_cell_at(&lo[..dim], &hi[..dim], |c, k| {
                 let at = fill[c] as usize;
                 fill[c] += 1;
                 members[at] = i as u32;
                 for d in 0..dim {
-                    (clo[d], chi[d]) = grid.cell_extent(d, k[d]);
+                    (clo[d], chi[d]) = self.cell_extent(d, k[d]);
                 }
                 if let Some(v) = p.max_within(&clo[..dim], &chi[..dim]) {
                     member_max[at] = v;
@@ -171,11 +238,10 @@ impl Grid {
                 }
             });
         }
-        grid.members = members;
-        grid.member_max = member_max;
-        grid.cell_max = cell_max;
-        grid.sort_members();
-        grid
+        self.members = members;
+        self.member_max = member_max;
+        self.cell_max = cell_max;
+        self.sort_members();
     }
 
     /// Orders each cell's entries by their in-cell maximum, highest first (an
@@ -398,6 +464,364 @@ impl Grid {
                 }
                 k[d] = lo[d];
             }
+        }
+    }
+}
+
+/// Cell edge per dimension for `n` pieces: the most common piece extent when at least
+/// half the pieces share it (uniform tilings then get one piece per cell), otherwise
+/// the mean extent (before [`Grid::layout`] enlarges cells where there are too many).
+///
+/// A strict majority extent (found by a majority vote, then counted) is the most
+/// common one whatever the tie rule, so that case needs no table; any other case
+/// counts every extent in a table, and picks the smaller of tied extents.
+fn cell_sizes<'a>(points: &[u32], n: usize, piece: &impl Fn(usize) -> PieceRef<'a>) -> Vec<u32> {
+    (0..points.len())
+        .map(|d| {
+            let top = points[d].max(1);
+            if n == 0 {
+                return top;
+            }
+            // Extents are at most `points[d]`.
+            let extent = |i: usize| {
+                let p = piece(i);
+                (p.hi[d] - p.lo[d] + 1).min(top)
+            };
+            // Boyer–Moore vote: the only extent that can hold a strict majority.
+            let (mut cand, mut votes) = (0u32, 0usize);
+            for i in 0..n {
+                let e = extent(i);
+                if votes == 0 {
+                    cand = e;
+                }
+                votes = if e == cand { votes + 1 } else { votes - 1 };
+            }
+            let held = (0..n).filter(|&i| extent(i) == cand).count();
+            if 2 * held > n {
+                return cand.clamp(1, top);
+            }
+            let mut count = vec![0u32; top as usize + 1];
+            let mut total = 0u64;
+            for i in 0..n {
+                let e = extent(i);
+                count[e as usize] += 1;
+                total += u64::from(e);
+            }
+            let mean = total as f64 / n as f64;
+            // The most common extent; the smaller one on a tie.
+            let (mode, best) = count
+                .iter()
+                .enumerate()
+                .max_by_key(|&(e, &c)| (c, std::cmp::Reverse(e)))
+                .map(|(e, &c)| (e as u32, c as usize))
+                .unwrap_or((1, 0));
+            let size = if 2 * best >= n {
+                mode
+            } else {
+                mean.round() as u32
+            };
+            size.clamp(1, top)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ivp::Piece;
+    use proptest::prelude::*;
+
+    /// The build before the single-cell fill and the majority vote (kept verbatim
+    /// as the reference the new build must equal).
+    fn build_reference<'a>(
+        points: &[u32],
+        n: usize,
+        piece: impl Fn(usize) -> PieceRef<'a>,
+    ) -> Grid {
+        let dim = points.len();
+        // Cell edge per dimension: the most common piece extent when at least half the
+        // pieces share it (uniform tilings then get one piece per cell), otherwise the
+        // mean extent; then doubled where the cell count would be excessive.
+        let mut cell_size: Vec<u32> = (0..dim)
+            .map(|d| {
+                if n == 0 {
+                    return points[d].max(1);
+                }
+                // Extents are at most `points[d]`: count them in a table.
+                let mut count = vec![0u32; points[d].max(1) as usize + 1];
+                let mut total = 0u64;
+                for i in 0..n {
+                    let p = piece(i);
+                    let e = (p.hi[d] - p.lo[d] + 1).min(points[d].max(1));
+                    count[e as usize] += 1;
+                    total += u64::from(e);
+                }
+                let mean = total as f64 / n as f64;
+                // The most common extent; the smaller one on a tie.
+                let (mode, best) = count
+                    .iter()
+                    .enumerate()
+                    .max_by_key(|&(e, &c)| (c, std::cmp::Reverse(e)))
+                    .map(|(e, &c)| (e as u32, c as usize))
+                    .unwrap_or((1, 0));
+                let size = if 2 * best >= n {
+                    mode
+                } else {
+                    mean.round() as u32
+                };
+                size.clamp(1, points[d].max(1))
+            })
+            .collect();
+        let cells_along = |d: usize, cs: &[u32]| points[d].max(1).div_ceil(cs[d]);
+        // No more cells than pieces: finer grids cost more to build than they save.
+        let cell_cap = (n as u64).clamp(1, MAX_CELLS);
+        while (0..dim)
+            .map(|d| u64::from(cells_along(d, &cell_size)))
+            .product::<u64>()
+            > cell_cap
+        {
+            // Double the cells of the dimension that has the most.
+            let d = (0..dim)
+                .max_by_key(|&d| cells_along(d, &cell_size))
+                .unwrap_or(0);
+            cell_size[d] = (cell_size[d] * 2).min(points[d].max(1));
+        }
+        let cells: Vec<u32> = (0..dim).map(|d| cells_along(d, &cell_size)).collect();
+        // Cell coordinate of every point index (interleaved by dimension), so lookups
+        // need no division.
+        let longest = points.iter().copied().max().unwrap_or(1).max(1) as usize;
+        let mut coord = vec![0u32; longest * dim];
+        for d in 0..dim {
+            // Count through the cells instead of dividing at every point.
+            let (mut cell, mut run) = (0u32, 0u32);
+            let last = points[d].max(1) as usize - 1;
+            for p in 0..longest {
+                coord[p * dim + d] = cell;
+                run += 1;
+                if run == cell_size[d] && p < last {
+                    cell += 1;
+                    run = 0;
+                }
+            }
+        }
+        let mut stride = vec![1usize; dim];
+        for d in (0..dim.saturating_sub(1)).rev() {
+            stride[d] = stride[d + 1] * cells[d + 1] as usize;
+        }
+        let total = cells.iter().map(|&c| c as usize).product::<usize>().max(1);
+        let max_index: Vec<u32> = points.iter().map(|&p| p.saturating_sub(1)).collect();
+        let mut grid = Grid {
+            cell_size,
+            coord,
+            cells,
+            max_index,
+            stride,
+            start: vec![0; total + 1],
+            members: Vec::new(),
+            member_max: Vec::new(),
+            cell_max: vec![f64::NEG_INFINITY; total],
+        };
+        // Two passes: count, then fill, so the member list is one exact allocation.
+        let mut lo = [0u32; MAX_DIMS];
+        let mut hi = [0u32; MAX_DIMS];
+        let mut counts = vec![0u32; total];
+        for i in 0..n {
+            let p = piece(i);
+            grid.cell_span(p.lo, p.hi, &mut lo, &mut hi);
+            grid.for_each_cell(&lo[..dim], &hi[..dim], |c| counts[c] += 1);
+        }
+        let mut acc = 0u32;
+        for (start, &count) in grid.start.iter_mut().zip(&counts) {
+            *start = acc;
+            acc += count;
+        }
+        grid.start[total] = acc;
+        let mut members = vec![0u32; acc as usize];
+        let mut member_max = vec![f64::NEG_INFINITY; acc as usize];
+        let mut fill: Vec<u32> = grid.start[..total].to_vec();
+        // The second pass also takes each piece's maximum within each of its cells.
+        let mut cell_max = std::mem::take(&mut grid.cell_max);
+        let mut clo = [0u32; MAX_DIMS];
+        let mut chi = [0u32; MAX_DIMS];
+        for i in 0..n {
+            let p = piece(i);
+            grid.cell_span(p.lo, p.hi, &mut lo, &mut hi);
+            grid.for_each_cell_at(&lo[..dim], &hi[..dim], |c, k| {
+                let at = fill[c] as usize;
+                fill[c] += 1;
+                members[at] = i as u32;
+                for d in 0..dim {
+                    (clo[d], chi[d]) = grid.cell_extent(d, k[d]);
+                }
+                if let Some(v) = p.max_within(&clo[..dim], &chi[..dim]) {
+                    member_max[at] = v;
+                    if v > cell_max[c] {
+                        cell_max[c] = v;
+                    }
+                }
+            });
+        }
+        grid.members = members;
+        grid.member_max = member_max;
+        grid.cell_max = cell_max;
+        grid.sort_members();
+        grid
+    }
+
+    /// Builds both grids over `pieces` and checks they are equal.
+    fn same_grid(points: &[u32], pieces: &[Piece]) -> Result<(), TestCaseError> {
+        let new = Grid::build(points, pieces.len(), |i| pieces[i].as_ref());
+        let old = build_reference(points, pieces.len(), |i| pieces[i].as_ref());
+        prop_assert_eq!(new, old);
+        Ok(())
+    }
+
+    /// A piece over `lo..=hi` with a linear function from small integers (so values
+    /// tie often, which exercises the sort's tie rule).
+    fn piece(lo: Vec<u32>, hi: Vec<u32>, coefs: &[(i8, i8)], at: usize) -> Piece {
+        let (s, c) = coefs[at % coefs.len()];
+        let slopes = (0..lo.len())
+            .map(|d| f64::from(s) * 0.5 * (d as f64 + 1.0))
+            .collect();
+        Piece::new(lo, hi, slopes, f64::from(c))
+    }
+
+    /// Tiles of `size` over `points` per dimension (the last tile of a dimension may
+    /// be short), in the order given by `perm`.
+    fn tiling(points: &[u32], size: &[u32], coefs: &[(i8, i8)], perm: u64) -> Vec<Piece> {
+        let mut starts: Vec<Vec<u32>> = vec![vec![]];
+        for (d, &p) in points.iter().enumerate() {
+            let s = size[d].clamp(1, p);
+            starts = starts
+                .into_iter()
+                .flat_map(|pre| {
+                    (0..p).step_by(s as usize).map(move |x| {
+                        let mut v = pre.clone();
+                        v.push(x);
+                        v
+                    })
+                })
+                .collect();
+        }
+        let mut out: Vec<Piece> = starts
+            .into_iter()
+            .enumerate()
+            .map(|(i, lo)| {
+                let hi = lo
+                    .iter()
+                    .enumerate()
+                    .map(|(d, &l)| (l + size[d].clamp(1, points[d]) - 1).min(points[d] - 1))
+                    .collect();
+                piece(lo, hi, coefs, i)
+            })
+            .collect();
+        // A seeded shuffle: pieces need not come in cell order.
+        let mut x = perm;
+        for i in (1..out.len()).rev() {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            out.swap(i, (x >> 33) as usize % (i + 1));
+        }
+        out
+    }
+
+    #[test]
+    fn default_layout_is_one_piece_per_cell() {
+        // course 360 × speed 21 in 3 × 3 pieces: the Reflector's default 840 pieces.
+        let pieces = tiling(&[360, 21], &[3, 3], &[(1, 2), (-1, 5), (0, 0)], 0);
+        let g = Grid::build(&[360, 21], pieces.len(), |i| pieces[i].as_ref());
+        assert_eq!((g.cells(), g.cell_size()), (&[120, 7][..], &[3, 3][..]));
+        assert!((0..g.cell_count()).all(|c| g.cell_members(c).len() == 1));
+        same_grid(&[360, 21], &pieces).unwrap();
+    }
+
+    proptest! {
+        #[test]
+        fn uniform_tilings_build_the_reference_grid(
+            shape in proptest::collection::vec((1u32..40, 1u32..12), 1..4),
+            coefs in proptest::collection::vec((-3i8..4, -5i8..6), 1..6),
+            perm in any::<u64>(),
+        ) {
+            let points: Vec<u32> = shape.iter().map(|s| s.0).collect();
+            let size: Vec<u32> = shape.iter().map(|s| s.1).collect();
+            same_grid(&points, &tiling(&points, &size, &coefs, perm))?;
+        }
+
+        #[test]
+        fn uneven_tilings_build_the_reference_grid(
+            cuts in proptest::collection::vec((1u32..40, proptest::collection::vec(1u32..40, 0..6)), 1..4),
+            coefs in proptest::collection::vec((-3i8..4, -5i8..6), 1..6),
+            perm in any::<u64>(),
+        ) {
+            // A product partition with cuts at random places per dimension.
+            let points: Vec<u32> = cuts.iter().map(|c| c.0).collect();
+            let mut ranges: Vec<Vec<(u32, u32)>> = Vec::new();
+            for (p, at) in &cuts {
+                let mut at: Vec<u32> = at.iter().map(|&a| a % p).filter(|&a| a > 0).collect();
+                at.sort_unstable();
+                at.dedup();
+                let mut r = Vec::new();
+                let mut from = 0;
+                for &a in at.iter().chain(std::iter::once(p)) {
+                    r.push((from, a - 1));
+                    from = a;
+                }
+                ranges.push(r);
+            }
+            let mut boxes: Vec<(Vec<u32>, Vec<u32>)> = vec![(vec![], vec![])];
+            for r in &ranges {
+                boxes = boxes
+                    .into_iter()
+                    .flat_map(|(l, h)| {
+                        r.iter().map(move |&(a, b)| {
+                            let (mut l, mut h) = (l.clone(), h.clone());
+                            l.push(a);
+                            h.push(b);
+                            (l, h)
+                        })
+                    })
+                    .collect();
+            }
+            let mut pieces: Vec<Piece> = boxes
+                .into_iter()
+                .enumerate()
+                .map(|(i, (l, h))| piece(l, h, &coefs, i))
+                .collect();
+            let mut x = perm;
+            for i in (1..pieces.len()).rev() {
+                x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                pieces.swap(i, (x >> 33) as usize % (i + 1));
+            }
+            same_grid(&points, &pieces)?;
+        }
+
+        #[test]
+        fn overlapping_boxes_build_the_reference_grid(
+            points in proptest::collection::vec(1u32..30, 1..4),
+            raw in proptest::collection::vec(proptest::collection::vec((any::<u32>(), any::<u32>()), 3), 0..40),
+            coefs in proptest::collection::vec((-3i8..4, -5i8..6), 1..6),
+            small in any::<bool>(),
+        ) {
+            // Arbitrary boxes (overlaps, gaps, pieces spanning cells); with `small`,
+            // boxes of at most 3 points per dimension, so many fit in one cell.
+            let pieces: Vec<Piece> = raw
+                .iter()
+                .enumerate()
+                .map(|(i, r)| {
+                    let (lo, hi) = points
+                        .iter()
+                        .zip(r)
+                        .map(|(&p, &(a, b))| {
+                            let l = a % p;
+                            let h = if small { (l + b % 3).min(p - 1) } else { l.max(b % p) };
+                            (l, h)
+                        })
+                        .unzip();
+                    piece(lo, hi, &coefs, i)
+                })
+                .collect();
+            same_grid(&points, &pieces)?;
         }
     }
 }
