@@ -4,16 +4,28 @@
 //! pieces (the Reflector, the coupler's cross product) work here and convert to owned
 //! [`Piece`]s only once, when the function is made.
 
-use crate::ivp::{Piece, PieceRef};
+use crate::ivp::{box_extreme, Extremes, Piece, PieceRef};
 
 /// Pieces of one dimension count, stored flat.
-#[derive(Debug, Clone, PartialEq, Default)]
+///
+/// Equality compares the pieces, not the cached extremes.
+#[derive(Debug, Clone, Default)]
 pub(crate) struct FlatPieces {
     dim: usize,
     /// Per piece: `lo[0..dim]` then `hi[0..dim]`.
     bounds: Vec<u32>,
     /// Per piece: `slope[0..dim]` then the intercept.
     coefs: Vec<f64>,
+    /// The pieces' extremes as [`normalize`](Self::normalize) left them, handed to the
+    /// function by [`into_function`](Self::into_function) so it need not recompute
+    /// them; every method that changes a piece drops them.
+    extremes: Option<Extremes>,
+}
+
+impl PartialEq for FlatPieces {
+    fn eq(&self, other: &Self) -> bool {
+        self.dim == other.dim && self.bounds == other.bounds && self.coefs == other.coefs
+    }
 }
 
 impl FlatPieces {
@@ -23,12 +35,14 @@ impl FlatPieces {
             dim,
             bounds: Vec::with_capacity(cap * 2 * dim),
             coefs: Vec::with_capacity(cap * (dim + 1)),
+            extremes: None,
         }
     }
 
     /// Empties the list and sets its dimension count, keeping the storage.
     pub(crate) fn reset(&mut self, dim: usize) {
         self.dim = dim;
+        self.extremes = None;
         self.bounds.clear();
         self.coefs.clear();
     }
@@ -57,6 +71,7 @@ impl FlatPieces {
 
     /// Appends a piece; `lo`, `hi` and `slopes` must have `dim` entries.
     pub(crate) fn push(&mut self, lo: &[u32], hi: &[u32], slopes: &[f64], intercept: f64) {
+        self.extremes = None;
         self.bounds.extend_from_slice(lo);
         self.bounds.extend_from_slice(hi);
         self.coefs.extend_from_slice(slopes);
@@ -65,6 +80,7 @@ impl FlatPieces {
 
     /// Appends a box with a zero function.
     pub(crate) fn push_box(&mut self, lo: &[u32], hi: &[u32]) {
+        self.extremes = None;
         self.bounds.extend_from_slice(lo);
         self.bounds.extend_from_slice(hi);
         self.coefs.extend(std::iter::repeat_n(0.0, self.dim + 1));
@@ -85,6 +101,7 @@ impl FlatPieces {
 
     /// Piece `i`'s bounds and mutable coefficients (slopes then intercept).
     pub(crate) fn split_mut(&mut self, i: usize) -> (&[u32], &[u32], &mut [f64]) {
+        self.extremes = None;
         let d = self.dim;
         let b = &self.bounds[i * 2 * d..(i + 1) * 2 * d];
         let c = &mut self.coefs[i * (d + 1)..(i + 1) * (d + 1)];
@@ -93,6 +110,7 @@ impl FlatPieces {
 
     /// Piece `i`'s bounds, mutable.
     pub(crate) fn bounds_mut(&mut self, i: usize) -> (&mut [u32], &mut [u32]) {
+        self.extremes = None;
         let d = self.dim;
         let b = &mut self.bounds[i * 2 * d..(i + 1) * 2 * d];
         b.split_at_mut(d)
@@ -105,7 +123,12 @@ impl FlatPieces {
 
     /// The PDMap normalisation of spec §1.3: shift by `base − min`, then scale every
     /// coefficient by `range/(max − min)`; nothing for a flat function.
+    ///
+    /// The pass that scales a piece also takes its new extremes for the function (see
+    /// [`Extremes`]): the values the function would compute from the same
+    /// coefficients later, with the piece's data still in cache.
     pub(crate) fn normalize(&mut self, base: f64, range: f64) {
+        self.extremes = None;
         let mut it = self.iter().map(|p| (p.min_val(), p.max_val()));
         let (mut lo, mut hi) = match it.next() {
             Some(v) => v,
@@ -120,12 +143,21 @@ impl FlatPieces {
         }
         let k = range / (hi - lo);
         let d = self.dim;
-        for c in self.coefs.chunks_exact_mut(d + 1) {
+        let mut e = Extremes::start(Vec::with_capacity(self.len()));
+        for i in 0..self.len() {
+            let c = &mut self.coefs[i * (d + 1)..(i + 1) * (d + 1)];
             c[d] += base - lo;
             for v in c.iter_mut() {
                 *v *= k;
             }
+            let b = &self.bounds[i * 2 * d..(i + 1) * 2 * d];
+            let (slopes, intercept) = (&c[..d], c[d]);
+            e.add(
+                box_extreme(slopes, intercept, &b[..d], &b[d..], false),
+                box_extreme(slopes, intercept, &b[..d], &b[d..], true),
+            );
         }
+        self.extremes = Some(e);
     }
 
     /// The coupler's raw product: every pair of `a` (outer) and `b` (inner) pieces,
@@ -152,7 +184,7 @@ impl FlatPieces {
         self,
         domain: crate::ivp::Domain,
     ) -> Result<crate::ivp::IvpFunction, crate::ivp::IvpError> {
-        crate::ivp::IvpFunction::from_flat(domain, self.bounds, self.coefs)
+        crate::ivp::IvpFunction::from_flat_with(domain, self.bounds, self.coefs, self.extremes)
     }
 
     /// Owned pieces, in order.
@@ -198,5 +230,105 @@ mod tests {
         assert_eq!(e.get(0).intercept, 7.0);
         let d = FlatPieces::from_refs(2, c.iter());
         assert_eq!(d, c);
+    }
+
+    /// The normalisation before it took the extremes along (verbatim), followed by
+    /// a function that computes them itself.
+    fn normalize_reference(f: &mut FlatPieces, base: f64, range: f64) {
+        let mut it = f.iter().map(|p| (p.min_val(), p.max_val()));
+        let (mut lo, mut hi) = match it.next() {
+            Some(v) => v,
+            None => return,
+        };
+        for (mn, mx) in it {
+            lo = lo.min(mn);
+            hi = hi.max(mx);
+        }
+        if hi - lo <= 0.0 {
+            return;
+        }
+        let k = range / (hi - lo);
+        let d = f.dim;
+        for c in f.coefs.chunks_exact_mut(d + 1) {
+            c[d] += base - lo;
+            for v in c.iter_mut() {
+                *v *= k;
+            }
+        }
+    }
+
+    /// Every value of `f` that a function's users see, as bits.
+    fn bits(f: &crate::ivp::IvpFunction) -> Vec<u64> {
+        let mut out = vec![
+            f.min_wt().to_bits(),
+            f.max_wt().to_bits(),
+            f.top_piece() as u64,
+        ];
+        for (i, p) in f.pieces().enumerate() {
+            out.extend(p.lo.iter().chain(p.hi).map(|&b| u64::from(b)));
+            out.extend(p.slopes.iter().map(|s| s.to_bits()));
+            out.push(p.intercept.to_bits());
+            out.push(f.piece_max(i).to_bits());
+        }
+        out
+    }
+
+    fn domain(points: &[u32]) -> crate::ivp::Domain {
+        let spec: Vec<String> = points
+            .iter()
+            .enumerate()
+            .map(|(d, &p)| format!("x{d}:0:{}:{p}", p - 1))
+            .collect();
+        spec.join(" ").parse().unwrap()
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn normalize_with_extremes_matches_the_two_passes(
+            points in proptest::collection::vec(1u32..30, 1..4),
+            raw in proptest::collection::vec(
+                (proptest::collection::vec((0u32..1000, 0u32..1000), 3),
+                 proptest::collection::vec(-1e3f64..1e3, 4)),
+                1..40,
+            ),
+            base in -50.0f64..50.0,
+            range in proptest::prop_oneof![0.0f64..200.0, proptest::strategy::Just(100.0)],
+            flat in proptest::bool::ANY,
+        ) {
+            let dim = points.len();
+            let mut f = FlatPieces::with_capacity(dim, raw.len());
+            for (b, c) in &raw {
+                let (lo, hi): (Vec<u32>, Vec<u32>) = points
+                    .iter()
+                    .zip(b)
+                    .map(|(&p, &(x, y))| ((x % p).min(y % p), (x % p).max(y % p)))
+                    .unzip();
+                // `flat`: a constant function, which normalisation leaves alone.
+                let c: Vec<f64> = c.iter().map(|&v| if flat { 7.5 } else { v }).collect();
+                let slopes = if flat { vec![0.0; dim] } else { c[..dim].to_vec() };
+                f.push(&lo, &hi, &slopes, c[3]);
+            }
+            let mut old = f.clone();
+            normalize_reference(&mut old, base, range);
+            let old = crate::ivp::IvpFunction::from_flat(domain(&points), old.bounds, old.coefs).unwrap();
+            f.normalize(base, range);
+            let new = f.into_function(domain(&points)).unwrap();
+            proptest::prop_assert_eq!(bits(&new), bits(&old));
+        }
+    }
+
+    #[test]
+    fn a_change_after_normalising_drops_the_extremes() {
+        let mut a = FlatPieces::with_capacity(1, 2);
+        a.push(&[0], &[4], &[2.0], 0.0);
+        a.push(&[5], &[9], &[-2.0], 18.0);
+        a.normalize(0.0, 100.0);
+        assert!(a.extremes.is_some());
+        let (_, _, coefs) = a.split_mut(1);
+        coefs[1] = 500.0;
+        assert!(a.extremes.is_none());
+        let f = a.into_function(domain(&[10])).unwrap();
+        assert_eq!(f.max_wt(), 500.0 - 25.0 * 5.0);
+        assert_eq!(f.top_piece(), 1);
     }
 }

@@ -51,10 +51,23 @@ pub struct IvpFunction {
 /// function of them.
 pub(crate) fn check_piece_bounds(domain: &Domain, bounds: &[u32]) -> Result<(), IvpError> {
     let dim = domain.len();
+    // The highest index per dimension, read once rather than per piece (on the
+    // stack for any domain a function can have).
+    let mut on_stack = [0u32; MAX_DIMS];
+    let on_heap: Vec<u32>;
+    let top: &[u32] = if dim <= MAX_DIMS {
+        for (d, t) in on_stack.iter_mut().enumerate().take(dim) {
+            *t = domain.dim(d).max_index();
+        }
+        &on_stack[..dim]
+    } else {
+        on_heap = domain.dims().iter().map(|d| d.max_index()).collect();
+        &on_heap
+    };
     for (i, b) in bounds.chunks_exact(2 * dim.max(1)).enumerate() {
         for d in 0..dim {
             let (lo, hi) = (b[d], b[dim + d]);
-            if lo > hi || hi > domain.dim(d).max_index() {
+            if lo > hi || hi > top[d] {
                 return Err(IvpError::PieceOutOfDomain {
                     piece: i,
                     dim: domain.dim(d).name().to_string(),
@@ -65,6 +78,57 @@ pub(crate) fn check_piece_bounds(domain: &Domain, bounds: &[u32]) -> Result<(), 
         }
     }
     Ok(())
+}
+
+/// The cached extremes of a function's pieces, accumulated piece by piece in order:
+/// the smallest [`min_val`](PieceRef::min_val), the largest
+/// [`max_val`](PieceRef::max_val), the first piece reaching it, and every piece's
+/// `max_val`. [`IvpFunction`] computes them from its pieces; a builder that computes
+/// the pieces' final coefficients can accumulate them in the same pass (with the same
+/// [`add`](Self::add) on the same values, hence the same bits) and hand them over.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Extremes {
+    min: f64,
+    max: f64,
+    top: usize,
+    piece_max: Vec<f64>,
+}
+
+impl Extremes {
+    /// No pieces yet; `buf` is reused (cleared) for the per-piece maxima.
+    pub(crate) fn start(mut buf: Vec<f64>) -> Self {
+        buf.clear();
+        Extremes {
+            min: f64::INFINITY,
+            max: f64::NEG_INFINITY,
+            top: 0,
+            piece_max: buf,
+        }
+    }
+
+    /// Takes in the next piece's minimum and maximum over its box.
+    #[inline]
+    pub(crate) fn add(&mut self, min: f64, max: f64) {
+        self.min = self.min.min(min);
+        if max > self.max {
+            self.max = max;
+            self.top = self.piece_max.len();
+        }
+        self.piece_max.push(max);
+    }
+
+    /// `true` when both hold the same bits.
+    fn same_bits(&self, o: &Extremes) -> bool {
+        self.min.to_bits() == o.min.to_bits()
+            && self.max.to_bits() == o.max.to_bits()
+            && self.top == o.top
+            && self.piece_max.len() == o.piece_max.len()
+            && self
+                .piece_max
+                .iter()
+                .zip(&o.piece_max)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+    }
 }
 
 impl IvpFunction {
@@ -94,6 +158,18 @@ impl IvpFunction {
     /// `lo[0..dim]` then `hi[0..dim]` in `bounds`, and `slope[0..dim]` then the
     /// intercept in `coefs`. Checked like [`new`](Self::new).
     pub fn from_flat(domain: Domain, bounds: Vec<u32>, coefs: Vec<f64>) -> Result<Self, IvpError> {
+        IvpFunction::from_flat_with(domain, bounds, coefs, None)
+    }
+
+    /// [`from_flat`](Self::from_flat) with the pieces' extremes when the builder has
+    /// them already (taken from the coefficients as they are now, see
+    /// [`Extremes`]); `None`, or extremes of another piece count, computes them here.
+    pub(crate) fn from_flat_with(
+        domain: Domain,
+        bounds: Vec<u32>,
+        coefs: Vec<f64>,
+        extremes: Option<Extremes>,
+    ) -> Result<Self, IvpError> {
         let dim = domain.len();
         if dim == 0 {
             return Err(IvpError::EmptyDomain);
@@ -121,7 +197,25 @@ impl IvpFunction {
             top: 0,
             piece_max: Vec::new(),
         };
-        f.recompute_extremes();
+        match extremes {
+            Some(e) if e.piece_max.len() == n => {
+                debug_assert!(
+                    {
+                        let mut g = f.clone();
+                        g.recompute_extremes();
+                        e.same_bits(&Extremes {
+                            min: g.min,
+                            max: g.max,
+                            top: g.top,
+                            piece_max: g.piece_max,
+                        })
+                    },
+                    "a builder's extremes differ from the pieces'"
+                );
+                f.set_extremes(e);
+            }
+            _ => f.recompute_extremes(),
+        }
         Ok(f)
     }
 
@@ -267,23 +361,21 @@ impl IvpFunction {
 
     /// Refreshes the cached extremes after the coefficients changed.
     fn recompute_extremes(&mut self) {
-        let (mut min, mut max, mut top) = (f64::INFINITY, f64::NEG_INFINITY, 0);
-        let mut piece_max = std::mem::take(&mut self.piece_max);
-        piece_max.clear();
-        for (i, p) in self.pieces().enumerate() {
-            min = min.min(p.min_val());
-            let m = p.max_val();
-            piece_max.push(m);
-            if m > max {
-                max = m;
-                top = i;
-            }
+        let mut e = Extremes::start(std::mem::take(&mut self.piece_max));
+        for p in self.pieces() {
+            e.add(p.min_val(), p.max_val());
         }
-        self.piece_max = piece_max;
-        if self.is_empty() {
+        self.set_extremes(e);
+    }
+
+    /// Installs accumulated extremes (an empty function's are 0).
+    fn set_extremes(&mut self, e: Extremes) {
+        let (mut min, mut max) = (e.min, e.max);
+        if e.piece_max.is_empty() {
             (min, max) = (0.0, 0.0);
         }
-        (self.min, self.max, self.top) = (min, max, top);
+        (self.min, self.max, self.top) = (min, max, e.top);
+        self.piece_max = e.piece_max;
     }
 
     /// Multiplies every slope and intercept by `k` (the reference's `applyWeight`).

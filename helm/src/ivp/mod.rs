@@ -13,9 +13,10 @@ mod grid;
 mod piece;
 
 pub use domain::{Dim, DimSpec, Domain, Snap};
-pub(crate) use function::check_piece_bounds;
 pub use function::IvpFunction;
+pub(crate) use function::{check_piece_bounds, Extremes};
 pub use grid::Grid;
+pub(crate) use piece::box_extreme;
 pub use piece::{Piece, PieceRef};
 
 /// The most dimensions a function may have (fixed-size scratch arrays rely on it).
