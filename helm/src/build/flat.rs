@@ -81,9 +81,11 @@ impl FlatPieces {
     /// Appends a box with a zero function.
     pub(crate) fn push_box(&mut self, lo: &[u32], hi: &[u32]) {
         self.extremes = None;
-        self.bounds.extend_from_slice(lo);
-        self.bounds.extend_from_slice(hi);
-        self.coefs.extend(std::iter::repeat_n(0.0, self.dim + 1));
+        // One exact-length extend (a chain of slice iterators has a trusted length)
+        // writes the few bounds in place, where two `extend_from_slice` calls would
+        // make two `memcpy` calls of a few bytes each; `resize` writes the zeros.
+        self.bounds.extend(lo.iter().chain(hi).copied());
+        self.coefs.resize(self.coefs.len() + self.dim + 1, 0.0);
     }
 
     /// Piece `i` as a borrowed view.

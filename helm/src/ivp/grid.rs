@@ -131,7 +131,9 @@ impl Grid {
     fn fill_single_cell<'a>(&mut self, n: usize, piece: &impl Fn(usize) -> PieceRef<'a>) -> bool {
         let dim = self.dim();
         let total = self.cell_max.len();
-        let mut cell_of = Vec::with_capacity(n);
+        // Per piece: its cell and its maximum there (−∞ for none, which is what an
+        // entry without a maximum keeps and can never raise a cell's maximum).
+        let mut cell_of: Vec<(u32, f64)> = Vec::with_capacity(n);
         for i in 0..n {
             let p = piece(i);
             let mut c = 0usize;
@@ -148,11 +150,12 @@ impl Grid {
                 }
                 c += k as usize * self.stride[d];
             }
-            cell_of.push(c as u32);
+            let v = p.max_within(p.lo, p.hi).unwrap_or(f64::NEG_INFINITY);
+            cell_of.push((c as u32, v));
         }
         // Count into `start[c + 1]`, then accumulate: `start[c]` becomes the offset.
         let mut crowded = false;
-        for &c in &cell_of {
+        for &(c, _) in &cell_of {
             let slot = &mut self.start[c as usize + 1];
             *slot += 1;
             crowded |= *slot > 1;
@@ -168,7 +171,7 @@ impl Grid {
         } else {
             Vec::new()
         };
-        for (i, &c) in cell_of.iter().enumerate() {
+        for (i, &(c, v)) in cell_of.iter().enumerate() {
             let c = c as usize;
             let at = if crowded {
                 let at = fill[c];
@@ -178,12 +181,9 @@ impl Grid {
                 self.start[c] as usize
             };
             members[at] = i as u32;
-            let p = piece(i);
-            if let Some(v) = p.max_within(p.lo, p.hi) {
-                member_max[at] = v;
-                if v > self.cell_max[c] {
-                    self.cell_max[c] = v;
-                }
+            member_max[at] = v;
+            if v > self.cell_max[c] {
+                self.cell_max[c] = v;
             }
         }
         self.members = members;
@@ -474,36 +474,49 @@ impl Grid {
 ///
 /// A strict majority extent (found by a majority vote, then counted) is the most
 /// common one whatever the tie rule, so that case needs no table; any other case
-/// counts every extent in a table, and picks the smaller of tied extents.
+/// counts every extent in a table, and picks the smaller of tied extents. Every
+/// dimension is voted and counted in the same two passes over the pieces.
 fn cell_sizes<'a>(points: &[u32], n: usize, piece: &impl Fn(usize) -> PieceRef<'a>) -> Vec<u32> {
-    (0..points.len())
-        .map(|d| {
-            let top = points[d].max(1);
-            if n == 0 {
-                return top;
+    let dim = points.len();
+    let top = |d: usize| points[d].max(1);
+    if n == 0 {
+        return (0..dim).map(top).collect();
+    }
+    // Extents are at most `points[d]`.
+    let extent = |p: &PieceRef<'_>, d: usize| (p.hi[d] - p.lo[d] + 1).min(top(d));
+    // Boyer–Moore vote: per dimension, the only extent that can hold a strict majority.
+    let mut cand = [0u32; MAX_DIMS];
+    let mut votes = [0usize; MAX_DIMS];
+    for i in 0..n {
+        let p = piece(i);
+        for d in 0..dim {
+            let e = extent(&p, d);
+            if votes[d] == 0 {
+                cand[d] = e;
             }
-            // Extents are at most `points[d]`.
-            let extent = |i: usize| {
-                let p = piece(i);
-                (p.hi[d] - p.lo[d] + 1).min(top)
+            votes[d] = if e == cand[d] {
+                votes[d] + 1
+            } else {
+                votes[d] - 1
             };
-            // Boyer–Moore vote: the only extent that can hold a strict majority.
-            let (mut cand, mut votes) = (0u32, 0usize);
-            for i in 0..n {
-                let e = extent(i);
-                if votes == 0 {
-                    cand = e;
-                }
-                votes = if e == cand { votes + 1 } else { votes - 1 };
+        }
+    }
+    let mut held = [0usize; MAX_DIMS];
+    for i in 0..n {
+        let p = piece(i);
+        for d in 0..dim {
+            held[d] += usize::from(extent(&p, d) == cand[d]);
+        }
+    }
+    (0..dim)
+        .map(|d| {
+            if 2 * held[d] > n {
+                return cand[d].clamp(1, top(d));
             }
-            let held = (0..n).filter(|&i| extent(i) == cand).count();
-            if 2 * held > n {
-                return cand.clamp(1, top);
-            }
-            let mut count = vec![0u32; top as usize + 1];
+            let mut count = vec![0u32; top(d) as usize + 1];
             let mut total = 0u64;
             for i in 0..n {
-                let e = extent(i);
+                let e = extent(&piece(i), d);
                 count[e as usize] += 1;
                 total += u64::from(e);
             }
@@ -520,7 +533,7 @@ fn cell_sizes<'a>(points: &[u32], n: usize, piece: &impl Fn(usize) -> PieceRef<'
             } else {
                 mean.round() as u32
             };
-            size.clamp(1, top)
+            size.clamp(1, top(d))
         })
         .collect()
 }
