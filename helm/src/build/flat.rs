@@ -4,7 +4,7 @@
 //! pieces (the Reflector, the coupler's cross product) work here and convert to owned
 //! [`Piece`]s only once, when the function is made.
 
-use crate::ivp::{box_extreme, Extremes, Piece, PieceRef};
+use crate::ivp::{Extremes, Piece, PieceRef};
 
 /// Pieces of one dimension count, stored flat.
 ///
@@ -81,11 +81,34 @@ impl FlatPieces {
     /// Appends a box with a zero function.
     pub(crate) fn push_box(&mut self, lo: &[u32], hi: &[u32]) {
         self.extremes = None;
-        // One exact-length extend (a chain of slice iterators has a trusted length)
-        // writes the few bounds in place, where two `extend_from_slice` calls would
-        // make two `memcpy` calls of a few bytes each; `resize` writes the zeros.
-        self.bounds.extend(lo.iter().chain(hi).copied());
-        self.coefs.resize(self.coefs.len() + self.dim + 1, 0.0);
+        let done = match self.dim {
+            1 => self.push_box_n::<1>(lo, hi),
+            2 => self.push_box_n::<2>(lo, hi),
+            3 => self.push_box_n::<3>(lo, hi),
+            _ => false,
+        };
+        if !done {
+            self.bounds.extend_from_slice(lo);
+            self.bounds.extend_from_slice(hi);
+            self.coefs.resize(self.coefs.len() + self.dim + 1, 0.0);
+        }
+    }
+
+    /// [`push_box`](Self::push_box) for boxes of `D` dimensions, copied as fixed-size
+    /// arrays (moves, where slices of run-time length cost a `memcpy` call each);
+    /// `false`, appending nothing, if `lo` or `hi` has another length.
+    #[inline(always)]
+    fn push_box_n<const D: usize>(&mut self, lo: &[u32], hi: &[u32]) -> bool {
+        let (Ok(lo), Ok(hi)) = (<&[u32; D]>::try_from(lo), <&[u32; D]>::try_from(hi)) else {
+            return false;
+        };
+        self.bounds.reserve(2 * D);
+        self.bounds.extend_from_slice(lo);
+        self.bounds.extend_from_slice(hi);
+        self.coefs.reserve(D + 1);
+        self.coefs.extend_from_slice(&[0.0; D]);
+        self.coefs.push(0.0);
+        true
     }
 
     /// Piece `i` as a borrowed view.
@@ -130,34 +153,50 @@ impl FlatPieces {
     /// [`Extremes`]): the values the function would compute from the same
     /// coefficients later, with the piece's data still in cache.
     pub(crate) fn normalize(&mut self, base: f64, range: f64) {
-        self.extremes = None;
-        let mut it = self.iter().map(|p| (p.min_val(), p.max_val()));
-        let (mut lo, mut hi) = match it.next() {
-            Some(v) => v,
-            None => return,
-        };
-        for (mn, mx) in it {
-            lo = lo.min(mn);
-            hi = hi.max(mx);
+        // Written out per dimension count, so the loops over dimensions unroll.
+        match self.dim {
+            1 => self.normalize_n::<1>(base, range),
+            2 => self.normalize_n::<2>(base, range),
+            3 => self.normalize_n::<3>(base, range),
+            4 => self.normalize_n::<4>(base, range),
+            _ => self.normalize_n::<0>(base, range),
         }
-        if hi - lo <= 0.0 {
+    }
+
+    /// [`normalize`](Self::normalize) for `D` dimensions (`D = 0`: any count).
+    #[inline(always)]
+    fn normalize_n<const D: usize>(&mut self, base: f64, range: f64) {
+        self.extremes = None;
+        let d = if D == 0 { self.dim } else { D };
+        let n = self.len();
+        let bounds = |i: usize| (i * 2 * d, (i + 1) * 2 * d);
+        let coefs = |i: usize| (i * (d + 1), (i + 1) * (d + 1));
+        let (mut lo, mut hi) = (0.0, 0.0);
+        for i in 0..n {
+            let ((b0, b1), (c0, c1)) = (bounds(i), coefs(i));
+            let (mn, mx) = extremes_of::<D>(d, &self.bounds[b0..b1], &self.coefs[c0..c1]);
+            // The first piece starts the range, the others widen it.
+            if i == 0 {
+                (lo, hi) = (mn, mx);
+            } else {
+                lo = f64::min(lo, mn);
+                hi = f64::max(hi, mx);
+            }
+        }
+        if n == 0 || hi - lo <= 0.0 {
             return;
         }
         let k = range / (hi - lo);
-        let d = self.dim;
-        let mut e = Extremes::start(Vec::with_capacity(self.len()));
-        for i in 0..self.len() {
-            let c = &mut self.coefs[i * (d + 1)..(i + 1) * (d + 1)];
+        let mut e = Extremes::start(Vec::with_capacity(n));
+        for i in 0..n {
+            let ((b0, b1), (c0, c1)) = (bounds(i), coefs(i));
+            let c = &mut self.coefs[c0..c1];
             c[d] += base - lo;
             for v in c.iter_mut() {
                 *v *= k;
             }
-            let b = &self.bounds[i * 2 * d..(i + 1) * 2 * d];
-            let (slopes, intercept) = (&c[..d], c[d]);
-            e.add(
-                box_extreme(slopes, intercept, &b[..d], &b[d..], false),
-                box_extreme(slopes, intercept, &b[..d], &b[d..], true),
-            );
+            let (mn, mx) = extremes_of::<D>(d, &self.bounds[b0..b1], c);
+            e.add(mn, mx);
         }
         self.extremes = Some(e);
     }
@@ -202,6 +241,33 @@ impl FlatPieces {
         }
         out
     }
+}
+
+/// A piece's minimum and maximum over its box, from its bounds `b` (`lo` then `hi`)
+/// and coefficients `c` (slopes then intercept) in `d` dimensions (`D`, if not 0):
+/// the values [`PieceRef::min_val`] and [`PieceRef::max_val`] compute, by the same
+/// operations in the same order (from the intercept, dimension by dimension, the
+/// slope times the low end where `ivp::piece::box_extreme` picks it, else the high
+/// end).
+#[inline(always)]
+fn extremes_of<const D: usize>(d: usize, b: &[u32], c: &[f64]) -> (f64, f64) {
+    let d = if D == 0 { d } else { D };
+    let (lo, hi) = b.split_at(d);
+    let (mut mn, mut mx) = (c[d], c[d]);
+    for j in 0..d {
+        let s = c[j];
+        let (l, h) = (f64::from(lo[j]), f64::from(hi[j]));
+        // `box_extreme` takes the high end for the maximum exactly when `s ≥ 0`
+        // (not for NaN), and the other end for the minimum.
+        if s >= 0.0 {
+            mn += s * l;
+            mx += s * h;
+        } else {
+            mn += s * h;
+            mx += s * l;
+        }
+    }
+    (mn, mx)
 }
 
 #[cfg(test)]
@@ -287,10 +353,11 @@ mod tests {
     proptest::proptest! {
         #[test]
         fn normalize_with_extremes_matches_the_two_passes(
-            points in proptest::collection::vec(1u32..30, 1..4),
+            // Up to 6 dimensions: the written-out counts 1 to 4 and the general one.
+            points in proptest::collection::vec(1u32..30, 1..7),
             raw in proptest::collection::vec(
-                (proptest::collection::vec((0u32..1000, 0u32..1000), 3),
-                 proptest::collection::vec(-1e3f64..1e3, 4)),
+                (proptest::collection::vec((0u32..1000, 0u32..1000), 6),
+                 proptest::collection::vec(-1e3f64..1e3, 7)),
                 1..40,
             ),
             base in -50.0f64..50.0,
@@ -308,7 +375,7 @@ mod tests {
                 // `flat`: a constant function, which normalisation leaves alone.
                 let c: Vec<f64> = c.iter().map(|&v| if flat { 7.5 } else { v }).collect();
                 let slopes = if flat { vec![0.0; dim] } else { c[..dim].to_vec() };
-                f.push(&lo, &hi, &slopes, c[3]);
+                f.push(&lo, &hi, &slopes, c[6]);
             }
             let mut old = f.clone();
             normalize_reference(&mut old, base, range);

@@ -64,20 +64,38 @@ pub(crate) fn check_piece_bounds(domain: &Domain, bounds: &[u32]) -> Result<(), 
         on_heap = domain.dims().iter().map(|d| d.max_index()).collect();
         &on_heap
     };
+    // Written out for the common dimension counts, so the loop over them unrolls.
+    let bad = match dim {
+        1 => first_out_of_domain::<1>(top, bounds),
+        2 => first_out_of_domain::<2>(top, bounds),
+        3 => first_out_of_domain::<3>(top, bounds),
+        _ => first_out_of_domain::<0>(top, bounds),
+    };
+    match bad {
+        None => Ok(()),
+        Some((i, d)) => Err(IvpError::PieceOutOfDomain {
+            piece: i,
+            dim: domain.dim(d).name().to_string(),
+            lo: bounds[i * 2 * dim + d],
+            hi: bounds[i * 2 * dim + dim + d],
+        }),
+    }
+}
+
+/// The first piece and dimension (in that order) of flat `bounds` with `lo > hi` or
+/// `hi > top`, for `top.len()` dimensions (`D`, if not 0).
+#[inline(always)]
+fn first_out_of_domain<const D: usize>(top: &[u32], bounds: &[u32]) -> Option<(usize, usize)> {
+    let dim = if D == 0 { top.len() } else { D };
     for (i, b) in bounds.chunks_exact(2 * dim.max(1)).enumerate() {
         for d in 0..dim {
             let (lo, hi) = (b[d], b[dim + d]);
             if lo > hi || hi > top[d] {
-                return Err(IvpError::PieceOutOfDomain {
-                    piece: i,
-                    dim: domain.dim(d).name().to_string(),
-                    lo,
-                    hi,
-                });
+                return Some((i, d));
             }
         }
     }
-    Ok(())
+    None
 }
 
 /// The cached extremes of a function's pieces, accumulated piece by piece in order:
@@ -253,11 +271,12 @@ impl IvpFunction {
     /// The grid over the pieces (built at the first call).
     pub fn grid(&self) -> &Grid {
         self.grid.get_or_init(|| {
-            let points: Vec<u32> = self.domain.dims().iter().map(|d| d.points()).collect();
-            let dim = self.dim();
-            Grid::build(&points, self.len(), |i| {
-                piece_at(&self.bounds, &self.coefs, dim, i)
-            })
+            // A function has at most `MAX_DIMS` dimensions (checked at construction).
+            let mut points = [0u32; MAX_DIMS];
+            for (p, d) in points.iter_mut().zip(self.domain.dims()) {
+                *p = d.points();
+            }
+            Grid::build(&points[..self.dim()], &self.bounds, &self.coefs)
         })
     }
 
@@ -688,6 +707,36 @@ mod tests {
             gap.check_partition(),
             Err(IvpError::NotAPartition { holders: 0, .. })
         ));
+    }
+
+    #[test]
+    fn names_the_first_piece_out_of_the_domain() {
+        // Piece 1 fails in speed (hi past the end), piece 2 in course (lo > hi):
+        // the error names piece 1, in every dimension count's form of the check.
+        for extra in 0..3 {
+            let mut spec = "course:0:359:360 speed:0:4:41".to_string();
+            for k in 0..extra {
+                spec.push_str(&format!(" x{k}:0:9:10"));
+            }
+            let d: Domain = spec.parse().unwrap();
+            let n = d.len();
+            let with = |c: (u32, u32), s: (u32, u32)| {
+                let (mut lo, mut hi) = (vec![0; n], vec![0; n]);
+                (lo[0], hi[0], lo[1], hi[1]) = (c.0, c.1, s.0, s.1);
+                Piece::constant(lo, hi, 0.0)
+            };
+            let pieces = vec![
+                with((0, 9), (0, 40)),
+                with((0, 9), (3, 41)),
+                with((5, 4), (0, 1)),
+            ];
+            match IvpFunction::new(d, pieces) {
+                Err(IvpError::PieceOutOfDomain { piece, dim, lo, hi }) => {
+                    assert_eq!((piece, dim.as_str(), lo, hi), (1, "speed", 3, 41));
+                }
+                other => panic!("{other:?}"),
+            }
+        }
     }
 
     #[test]

@@ -41,21 +41,49 @@ pub struct Grid {
 }
 
 impl Grid {
-    /// Builds the grid for `n` pieces given by `piece(i)` over a domain whose
-    /// dimensions have `points[d]` points.
+    /// Builds the grid for the pieces of flat `bounds` (per piece `lo[0..dim]` then
+    /// `hi[0..dim]`) and `coefs` (per piece `slope[0..dim]` then the intercept) over a
+    /// domain whose dimensions have `points[d]` points (`dim = points.len()`).
     ///
     /// Two ways to fill the cells, giving the same grid: when every piece lies inside
     /// a single cell (the uniform tilings the Reflector makes, whose piece size is the
     /// cell size: one piece per cell), a direct fill; otherwise the general two-pass
     /// fill over every cell each piece overlaps.
-    pub(crate) fn build<'a>(
-        points: &[u32],
-        n: usize,
-        piece: impl Fn(usize) -> PieceRef<'a>,
-    ) -> Grid {
-        let cell_size = cell_sizes(points, n, &piece);
+    pub(crate) fn build(points: &[u32], bounds: &[u32], coefs: &[f64]) -> Grid {
+        // Written out for the common dimension counts, so that the loops over
+        // dimensions unroll and the per-piece slices have constant lengths.
+        match points.len() {
+            1 => Grid::build_n::<1>(points, bounds, coefs),
+            2 => Grid::build_n::<2>(points, bounds, coefs),
+            3 => Grid::build_n::<3>(points, bounds, coefs),
+            _ => Grid::build_n::<0>(points, bounds, coefs),
+        }
+    }
+
+    /// [`build`](Self::build) for `D` dimensions (`D = 0`: any count).
+    #[inline(always)]
+    fn build_n<const D: usize>(points: &[u32], bounds: &[u32], coefs: &[f64]) -> Grid {
+        let dim = if D == 0 { points.len() } else { D };
+        let n = coefs.len() / (dim + 1);
+        let piece = |i: usize| {
+            let b = &bounds[i * 2 * dim..(i + 1) * 2 * dim];
+            let c = &coefs[i * (dim + 1)..(i + 1) * (dim + 1)];
+            PieceRef {
+                lo: &b[..dim],
+                hi: &b[dim..],
+                slopes: &c[..dim],
+                intercept: c[dim],
+            }
+        };
+        if dim == 0 {
+            // No bounds to walk: every piece is in the one cell.
+            let mut grid = Grid::layout(points, Vec::new(), n);
+            grid.fill_general(n, &piece);
+            return grid;
+        }
+        let cell_size = cell_sizes::<D>(points, &bounds[..n * 2 * dim]);
         let mut grid = Grid::layout(points, cell_size, n);
-        if !grid.fill_single_cell(n, &piece) {
+        if !grid.fill_single_cell::<D>(&bounds[..n * 2 * dim], &coefs[..n * (dim + 1)]) {
             grid.fill_general(n, &piece);
         }
         grid
@@ -128,30 +156,41 @@ impl Grid {
     /// on the same values. The cell maximum takes the same `>` updates in the same
     /// order, and the same sort follows (skipped when no cell holds two pieces: a
     /// one-entry cell is already sorted).
-    fn fill_single_cell<'a>(&mut self, n: usize, piece: &impl Fn(usize) -> PieceRef<'a>) -> bool {
-        let dim = self.dim();
+    fn fill_single_cell<const D: usize>(&mut self, bounds: &[u32], coefs: &[f64]) -> bool {
+        let dim = if D == 0 { self.dim() } else { D };
         let total = self.cell_max.len();
+        let n = coefs.len() / (dim + 1);
         // Per piece: its cell and its maximum there (−∞ for none, which is what an
         // entry without a maximum keeps and can never raise a cell's maximum).
         let mut cell_of: Vec<(u32, f64)> = Vec::with_capacity(n);
-        for i in 0..n {
-            let p = piece(i);
-            let mut c = 0usize;
+        for (b, c) in bounds
+            .chunks_exact(2 * dim)
+            .zip(coefs.chunks_exact(dim + 1))
+        {
+            let (lo, hi) = b.split_at(dim);
+            let mut cell = 0usize;
             for d in 0..dim {
-                let (l, h) = (p.lo[d], p.hi[d]);
+                let (l, h) = (lo[d], hi[d]);
                 // Indices past the end share the last cell without lying inside its
                 // extent: those pieces take the general fill.
                 if l > h || h > self.max_index[d] {
                     return false;
                 }
-                let k = self.coord_of(d, l);
-                if self.coord_of(d, h) != k {
+                // Both ends are inside the domain, so inside the coordinate table.
+                let k = self.coord[l as usize * dim + d];
+                if self.coord[h as usize * dim + d] != k {
                     return false;
                 }
-                c += k as usize * self.stride[d];
+                cell += k as usize * self.stride[d];
             }
-            let v = p.max_within(p.lo, p.hi).unwrap_or(f64::NEG_INFINITY);
-            cell_of.push((c as u32, v));
+            let p = PieceRef {
+                lo,
+                hi,
+                slopes: &c[..dim],
+                intercept: c[dim],
+            };
+            let v = p.max_within(lo, hi).unwrap_or(f64::NEG_INFINITY);
+            cell_of.push((cell as u32, v));
         }
         // Count into `start[c + 1]`, then accumulate: `start[c]` becomes the offset.
         let mut crowded = false;
@@ -476,21 +515,21 @@ impl Grid {
 /// common one whatever the tie rule, so that case needs no table; any other case
 /// counts every extent in a table, and picks the smaller of tied extents. Every
 /// dimension is voted and counted in the same two passes over the pieces.
-fn cell_sizes<'a>(points: &[u32], n: usize, piece: &impl Fn(usize) -> PieceRef<'a>) -> Vec<u32> {
-    let dim = points.len();
+fn cell_sizes<const D: usize>(points: &[u32], bounds: &[u32]) -> Vec<u32> {
+    let dim = if D == 0 { points.len() } else { D };
+    let n = bounds.len() / (2 * dim);
     let top = |d: usize| points[d].max(1);
     if n == 0 {
         return (0..dim).map(top).collect();
     }
     // Extents are at most `points[d]`.
-    let extent = |p: &PieceRef<'_>, d: usize| (p.hi[d] - p.lo[d] + 1).min(top(d));
+    let extent = |b: &[u32], d: usize| (b[dim + d] - b[d] + 1).min(top(d));
     // Boyer–Moore vote: per dimension, the only extent that can hold a strict majority.
     let mut cand = [0u32; MAX_DIMS];
     let mut votes = [0usize; MAX_DIMS];
-    for i in 0..n {
-        let p = piece(i);
+    for b in bounds.chunks_exact(2 * dim) {
         for d in 0..dim {
-            let e = extent(&p, d);
+            let e = extent(b, d);
             if votes[d] == 0 {
                 cand[d] = e;
             }
@@ -502,10 +541,9 @@ fn cell_sizes<'a>(points: &[u32], n: usize, piece: &impl Fn(usize) -> PieceRef<'
         }
     }
     let mut held = [0usize; MAX_DIMS];
-    for i in 0..n {
-        let p = piece(i);
+    for b in bounds.chunks_exact(2 * dim) {
         for d in 0..dim {
-            held[d] += usize::from(extent(&p, d) == cand[d]);
+            held[d] += usize::from(extent(b, d) == cand[d]);
         }
     }
     (0..dim)
@@ -515,8 +553,8 @@ fn cell_sizes<'a>(points: &[u32], n: usize, piece: &impl Fn(usize) -> PieceRef<'
             }
             let mut count = vec![0u32; top(d) as usize + 1];
             let mut total = 0u64;
-            for i in 0..n {
-                let e = extent(&piece(i), d);
+            for b in bounds.chunks_exact(2 * dim) {
+                let e = extent(b, d);
                 count[e as usize] += 1;
                 total += u64::from(e);
             }
@@ -683,7 +721,12 @@ mod tests {
 
     /// Builds both grids over `pieces` and checks they are equal.
     fn same_grid(points: &[u32], pieces: &[Piece]) -> Result<(), TestCaseError> {
-        let new = Grid::build(points, pieces.len(), |i| pieces[i].as_ref());
+        let (mut bounds, mut coefs) = (Vec::new(), Vec::new());
+        for p in pieces {
+            bounds.extend(p.lo.iter().chain(&p.hi));
+            coefs.extend(p.slopes.iter().chain([&p.intercept]));
+        }
+        let new = Grid::build(points, &bounds, &coefs);
         let old = build_reference(points, pieces.len(), |i| pieces[i].as_ref());
         prop_assert_eq!(new, old);
         Ok(())
@@ -743,7 +786,12 @@ mod tests {
     fn default_layout_is_one_piece_per_cell() {
         // course 360 × speed 21 in 3 × 3 pieces: the Reflector's default 840 pieces.
         let pieces = tiling(&[360, 21], &[3, 3], &[(1, 2), (-1, 5), (0, 0)], 0);
-        let g = Grid::build(&[360, 21], pieces.len(), |i| pieces[i].as_ref());
+        let f = crate::ivp::IvpFunction::new(
+            "course:0:359:360 speed:0:4:21".parse().unwrap(),
+            pieces.clone(),
+        )
+        .unwrap();
+        let g = f.grid();
         assert_eq!((g.cells(), g.cell_size()), (&[120, 7][..], &[3, 3][..]));
         assert!((0..g.cell_count()).all(|c| g.cell_members(c).len() == 1));
         same_grid(&[360, 21], &pieces).unwrap();
@@ -752,7 +800,11 @@ mod tests {
     proptest! {
         #[test]
         fn uniform_tilings_build_the_reference_grid(
-            shape in proptest::collection::vec((1u32..40, 1u32..12), 1..4),
+            shape in proptest::prop_oneof![
+                proptest::collection::vec((1u32..40, 1u32..12), 1..4),
+                // Four or five dimensions: the build for any dimension count.
+                proptest::collection::vec((1u32..8, 1u32..4), 4..6),
+            ],
             coefs in proptest::collection::vec((-3i8..4, -5i8..6), 1..6),
             perm in any::<u64>(),
         ) {
@@ -811,8 +863,8 @@ mod tests {
 
         #[test]
         fn overlapping_boxes_build_the_reference_grid(
-            points in proptest::collection::vec(1u32..30, 1..4),
-            raw in proptest::collection::vec(proptest::collection::vec((any::<u32>(), any::<u32>()), 3), 0..40),
+            points in proptest::collection::vec(1u32..30, 1..6),
+            raw in proptest::collection::vec(proptest::collection::vec((any::<u32>(), any::<u32>()), 5), 0..40),
             coefs in proptest::collection::vec((-3i8..4, -5i8..6), 1..6),
             small in any::<bool>(),
         ) {

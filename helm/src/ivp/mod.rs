@@ -16,7 +16,6 @@ pub use domain::{Dim, DimSpec, Domain, Snap};
 pub use function::IvpFunction;
 pub(crate) use function::{check_piece_bounds, Extremes};
 pub use grid::Grid;
-pub(crate) use piece::box_extreme;
 pub use piece::{Piece, PieceRef};
 
 /// The most dimensions a function may have (fixed-size scratch arrays rely on it).
