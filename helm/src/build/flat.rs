@@ -102,12 +102,11 @@ impl FlatPieces {
         let (Ok(lo), Ok(hi)) = (<&[u32; D]>::try_from(lo), <&[u32; D]>::try_from(hi)) else {
             return false;
         };
-        self.bounds.reserve(2 * D);
         self.bounds.extend_from_slice(lo);
         self.bounds.extend_from_slice(hi);
-        self.coefs.reserve(D + 1);
-        self.coefs.extend_from_slice(&[0.0; D]);
-        self.coefs.push(0.0);
+        // A constant-length slice of zeros: one copy of `D + 1` values.
+        const ZEROS: [f64; 5] = [0.0; 5];
+        self.coefs.extend_from_slice(&ZEROS[..D + 1]);
         true
     }
 
@@ -169,34 +168,59 @@ impl FlatPieces {
         self.extremes = None;
         let d = if D == 0 { self.dim } else { D };
         let n = self.len();
-        let bounds = |i: usize| (i * 2 * d, (i + 1) * 2 * d);
-        let coefs = |i: usize| (i * (d + 1), (i + 1) * (d + 1));
+        if n == 0 {
+            return;
+        }
+        // The range of values: the first piece starts it, the others widen it.
         let (mut lo, mut hi) = (0.0, 0.0);
-        for i in 0..n {
-            let ((b0, b1), (c0, c1)) = (bounds(i), coefs(i));
-            let (mn, mx) = extremes_of::<D>(d, &self.bounds[b0..b1], &self.coefs[c0..c1]);
-            // The first piece starts the range, the others widen it.
+        let mut widen = |i: usize, (mn, mx): (f64, f64)| {
             if i == 0 {
                 (lo, hi) = (mn, mx);
             } else {
                 lo = f64::min(lo, mn);
                 hi = f64::max(hi, mx);
             }
+        };
+        if d == 0 {
+            // A piece without dimensions is its intercept.
+            for (i, &c) in self.coefs.iter().enumerate() {
+                widen(i, (c, c));
+            }
+        } else {
+            let pieces = self
+                .bounds
+                .chunks_exact(2 * d)
+                .zip(self.coefs.chunks_exact(d + 1));
+            for (i, (b, c)) in pieces.enumerate() {
+                widen(i, extremes_of::<D>(d, b, c));
+            }
         }
-        if n == 0 || hi - lo <= 0.0 {
+        if hi - lo <= 0.0 {
             return;
         }
         let k = range / (hi - lo);
         let mut e = Extremes::start(Vec::with_capacity(n));
-        for i in 0..n {
-            let ((b0, b1), (c0, c1)) = (bounds(i), coefs(i));
-            let c = &mut self.coefs[c0..c1];
+        let scale = |c: &mut [f64]| {
             c[d] += base - lo;
             for v in c.iter_mut() {
                 *v *= k;
             }
-            let (mn, mx) = extremes_of::<D>(d, &self.bounds[b0..b1], c);
-            e.add(mn, mx);
+        };
+        if d == 0 {
+            for c in self.coefs.chunks_exact_mut(1) {
+                scale(c);
+                e.add(c[0], c[0]);
+            }
+        } else {
+            let pieces = self
+                .coefs
+                .chunks_exact_mut(d + 1)
+                .zip(self.bounds.chunks_exact(2 * d));
+            for (c, b) in pieces {
+                scale(c);
+                let (mn, mx) = extremes_of::<D>(d, b, c);
+                e.add(mn, mx);
+            }
         }
         self.extremes = Some(e);
     }
@@ -384,6 +408,21 @@ mod tests {
             let new = f.into_function(domain(&points)).unwrap();
             proptest::prop_assert_eq!(bits(&new), bits(&old));
         }
+    }
+
+    #[test]
+    fn normalises_pieces_without_dimensions() {
+        let mut a = FlatPieces::with_capacity(0, 3);
+        for v in [3.0, -1.0, 0.5] {
+            a.push(&[], &[], &[], v);
+        }
+        let mut b = a.clone();
+        normalize_reference(&mut b, 2.0, 100.0);
+        a.normalize(2.0, 100.0);
+        let bits = |f: &FlatPieces| f.coefs.iter().map(|c| c.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&a), bits(&b));
+        let e = a.extremes.as_ref().unwrap();
+        assert_eq!((e.top(), e.max()), (0, a.coefs[0]));
     }
 
     #[test]

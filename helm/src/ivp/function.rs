@@ -135,6 +135,18 @@ impl Extremes {
         self.piece_max.push(max);
     }
 
+    /// The first piece reaching the maximum.
+    #[cfg(test)]
+    pub(crate) fn top(&self) -> usize {
+        self.top
+    }
+
+    /// The largest piece maximum.
+    #[cfg(test)]
+    pub(crate) fn max(&self) -> f64 {
+        self.max
+    }
+
     /// `true` when both hold the same bits.
     fn same_bits(&self, o: &Extremes) -> bool {
         self.min.to_bits() == o.min.to_bits()

@@ -113,16 +113,21 @@ impl Grid {
         let longest = points.iter().copied().max().unwrap_or(1).max(1) as usize;
         let mut coord = vec![0u32; longest * dim];
         for d in 0..dim {
-            // Count through the cells instead of dividing at every point.
-            let (mut cell, mut run) = (0u32, 0u32);
-            let last = points[d].max(1) as usize - 1;
-            for p in 0..longest {
-                coord[p * dim + d] = cell;
-                run += 1;
-                if run == cell_size[d] && p < last {
-                    cell += 1;
-                    run = 0;
+            // Cell by cell instead of dividing at every point: point `p` of the
+            // dimension is in cell `p / size`, and indices past its end (up to the
+            // longest dimension's) are in its last cell.
+            let (pts, size) = (points[d].max(1) as usize, cell_size[d] as usize);
+            let mut p = 0;
+            for k in 0..cells[d] {
+                let end = (p + size).min(pts);
+                while p < end {
+                    coord[p * dim + d] = k;
+                    p += 1;
                 }
+            }
+            while p < longest {
+                coord[p * dim + d] = cells[d] - 1;
+                p += 1;
             }
         }
         let mut stride = vec![1usize; dim];
@@ -461,6 +466,29 @@ impl Grid {
         self.for_each_cell_at(lo, hi, |c, _| f(c));
     }
 
+    /// [`for_each_cell_at`](Self::for_each_cell_at) for a grid whose dimension count
+    /// `F` the caller knows at compile time (`F = MAX_DIMS`: any count). The same cells
+    /// in the same order; for `F = 2` the course × speed loop alone is compiled, so `f`
+    /// has a single call site and can be inlined into it.
+    #[inline(always)]
+    pub(crate) fn for_each_cell_in<const F: usize>(
+        &self,
+        lo: &[u32],
+        hi: &[u32],
+        mut f: impl FnMut(usize, &[u32]),
+    ) {
+        if F == 2 {
+            let (s0, s1) = (self.stride[0], self.stride[1]);
+            for k0 in lo[0]..=hi[0] {
+                for k1 in lo[1]..=hi[1] {
+                    f(k0 as usize * s0 + k1 as usize * s1, &[k0, k1]);
+                }
+            }
+        } else {
+            self.for_each_cell_at(lo, hi, f);
+        }
+    }
+
     /// Like [`for_each_cell`](Self::for_each_cell), also passing the cell's coordinates.
     #[inline]
     pub(crate) fn for_each_cell_at(
@@ -643,16 +671,21 @@ mod tests {
         let longest = points.iter().copied().max().unwrap_or(1).max(1) as usize;
         let mut coord = vec![0u32; longest * dim];
         for d in 0..dim {
-            // Count through the cells instead of dividing at every point.
-            let (mut cell, mut run) = (0u32, 0u32);
-            let last = points[d].max(1) as usize - 1;
-            for p in 0..longest {
-                coord[p * dim + d] = cell;
-                run += 1;
-                if run == cell_size[d] && p < last {
-                    cell += 1;
-                    run = 0;
+            // Cell by cell instead of dividing at every point: point `p` of the
+            // dimension is in cell `p / size`, and indices past its end (up to the
+            // longest dimension's) are in its last cell.
+            let (pts, size) = (points[d].max(1) as usize, cell_size[d] as usize);
+            let mut p = 0;
+            for k in 0..cells[d] {
+                let end = (p + size).min(pts);
+                while p < end {
+                    coord[p * dim + d] = k;
+                    p += 1;
                 }
+            }
+            while p < longest {
+                coord[p * dim + d] = cells[d] - 1;
+                p += 1;
             }
         }
         let mut stride = vec![1usize; dim];

@@ -799,7 +799,7 @@ impl Search<'_, '_> {
         }
         let mut best = f64::NEG_INFINITY;
         let mut any = false;
-        g.for_each_cell_at(&clo[..fdims], &chi[..fdims], |c, k| {
+        g.for_each_cell_in::<F>(&clo[..fdims], &chi[..fdims], |c, k| {
             let cm = g.cell_max(c);
             if cm == f64::NEG_INFINITY {
                 return;
@@ -872,7 +872,7 @@ impl Search<'_, '_> {
         g.cell_span(qlo, qhi, &mut clo[..fdims], &mut chi[..fdims]);
         let mut cand = std::mem::take(&mut self.s.cand[level]);
         cand.clear();
-        g.for_each_cell_at(&clo[..fdims], &chi[..fdims], |c, k| {
+        g.for_each_cell_in::<F>(&clo[..fdims], &chi[..fdims], |c, k| {
             for &i in g.cell_members(c) {
                 let p = f.piece(i as usize);
                 if !p.overlaps(qlo, qhi) {
