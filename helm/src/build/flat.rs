@@ -60,16 +60,19 @@ impl FlatPieces {
     }
 
     /// The dimension count.
+    #[inline]
     pub(crate) fn dim(&self) -> usize {
         self.dim
     }
 
     /// The number of pieces.
+    #[inline]
     pub(crate) fn len(&self) -> usize {
         self.coefs.len() / (self.dim + 1)
     }
 
     /// Appends a piece; `lo`, `hi` and `slopes` must have `dim` entries.
+    #[inline]
     pub(crate) fn push(&mut self, lo: &[u32], hi: &[u32], slopes: &[f64], intercept: f64) {
         self.extremes = None;
         self.bounds.extend_from_slice(lo);
@@ -79,6 +82,7 @@ impl FlatPieces {
     }
 
     /// Appends a box with a zero function.
+    #[inline]
     pub(crate) fn push_box(&mut self, lo: &[u32], hi: &[u32]) {
         self.extremes = None;
         let done = match self.dim {
@@ -111,6 +115,7 @@ impl FlatPieces {
     }
 
     /// Piece `i` as a borrowed view.
+    #[inline]
     pub(crate) fn get(&self, i: usize) -> PieceRef<'_> {
         let d = self.dim;
         let b = &self.bounds[i * 2 * d..(i + 1) * 2 * d];
@@ -124,6 +129,7 @@ impl FlatPieces {
     }
 
     /// Piece `i`'s bounds and mutable coefficients (slopes then intercept).
+    #[inline]
     pub(crate) fn split_mut(&mut self, i: usize) -> (&[u32], &[u32], &mut [f64]) {
         self.extremes = None;
         let d = self.dim;
@@ -133,6 +139,7 @@ impl FlatPieces {
     }
 
     /// Piece `i`'s bounds, mutable.
+    #[inline]
     pub(crate) fn bounds_mut(&mut self, i: usize) -> (&mut [u32], &mut [u32]) {
         self.extremes = None;
         let d = self.dim;

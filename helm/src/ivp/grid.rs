@@ -8,6 +8,13 @@
 //! global maximum; here the cell size follows the average piece extent, so bounds stay
 //! tight and neighbourhood lookups touch few pieces. Any bound that is at least the true
 //! maximum over the query keeps the solver exact; this one is usually much closer.
+//!
+//! Building is on the helm's per-tick path (every fresh function gets a grid when it is
+//! solved), so the build has a fast path for the common shape: when every piece lies
+//! inside one cell, as in the Reflector's uniform tilings whose piece size becomes the
+//! cell size, the cells are filled directly in one pass over the pieces. It builds the
+//! same grid as the general fill (a proptest compares both against the build as it
+//! was, kept under `cfg(test)`).
 
 use super::piece::PieceRef;
 use super::MAX_DIMS;
