@@ -51,20 +51,114 @@ pub struct IvpFunction {
 /// function of them.
 pub(crate) fn check_piece_bounds(domain: &Domain, bounds: &[u32]) -> Result<(), IvpError> {
     let dim = domain.len();
+    // The highest index per dimension, read once rather than per piece (on the
+    // stack for any domain a function can have).
+    let mut on_stack = [0u32; MAX_DIMS];
+    let on_heap: Vec<u32>;
+    let top: &[u32] = if dim <= MAX_DIMS {
+        for (d, t) in on_stack.iter_mut().enumerate().take(dim) {
+            *t = domain.dim(d).max_index();
+        }
+        &on_stack[..dim]
+    } else {
+        on_heap = domain.dims().iter().map(|d| d.max_index()).collect();
+        &on_heap
+    };
+    // Written out for the common dimension counts, so the loop over them unrolls.
+    let bad = match dim {
+        1 => first_out_of_domain::<1>(top, bounds),
+        2 => first_out_of_domain::<2>(top, bounds),
+        3 => first_out_of_domain::<3>(top, bounds),
+        _ => first_out_of_domain::<0>(top, bounds),
+    };
+    match bad {
+        None => Ok(()),
+        Some((i, d)) => Err(IvpError::PieceOutOfDomain {
+            piece: i,
+            dim: domain.dim(d).name().to_string(),
+            lo: bounds[i * 2 * dim + d],
+            hi: bounds[i * 2 * dim + dim + d],
+        }),
+    }
+}
+
+/// The first piece and dimension (in that order) of flat `bounds` with `lo > hi` or
+/// `hi > top`, for `top.len()` dimensions (`D`, if not 0).
+#[inline(always)]
+fn first_out_of_domain<const D: usize>(top: &[u32], bounds: &[u32]) -> Option<(usize, usize)> {
+    let dim = if D == 0 { top.len() } else { D };
     for (i, b) in bounds.chunks_exact(2 * dim.max(1)).enumerate() {
         for d in 0..dim {
             let (lo, hi) = (b[d], b[dim + d]);
-            if lo > hi || hi > domain.dim(d).max_index() {
-                return Err(IvpError::PieceOutOfDomain {
-                    piece: i,
-                    dim: domain.dim(d).name().to_string(),
-                    lo,
-                    hi,
-                });
+            if lo > hi || hi > top[d] {
+                return Some((i, d));
             }
         }
     }
-    Ok(())
+    None
+}
+
+/// The cached extremes of a function's pieces, accumulated piece by piece in order:
+/// the smallest [`min_val`](PieceRef::min_val), the largest
+/// [`max_val`](PieceRef::max_val), the first piece reaching it, and every piece's
+/// `max_val`. [`IvpFunction`] computes them from its pieces; a builder that computes
+/// the pieces' final coefficients can accumulate them in the same pass (with the same
+/// [`add`](Self::add) on the same values, hence the same bits) and hand them over.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Extremes {
+    min: f64,
+    max: f64,
+    top: usize,
+    piece_max: Vec<f64>,
+}
+
+impl Extremes {
+    /// No pieces yet; `buf` is reused (cleared) for the per-piece maxima.
+    pub(crate) fn start(mut buf: Vec<f64>) -> Self {
+        buf.clear();
+        Extremes {
+            min: f64::INFINITY,
+            max: f64::NEG_INFINITY,
+            top: 0,
+            piece_max: buf,
+        }
+    }
+
+    /// Takes in the next piece's minimum and maximum over its box.
+    #[inline]
+    pub(crate) fn add(&mut self, min: f64, max: f64) {
+        self.min = self.min.min(min);
+        if max > self.max {
+            self.max = max;
+            self.top = self.piece_max.len();
+        }
+        self.piece_max.push(max);
+    }
+
+    /// The first piece reaching the maximum.
+    #[cfg(test)]
+    pub(crate) fn top(&self) -> usize {
+        self.top
+    }
+
+    /// The largest piece maximum.
+    #[cfg(test)]
+    pub(crate) fn max(&self) -> f64 {
+        self.max
+    }
+
+    /// `true` when both hold the same bits.
+    fn same_bits(&self, o: &Extremes) -> bool {
+        self.min.to_bits() == o.min.to_bits()
+            && self.max.to_bits() == o.max.to_bits()
+            && self.top == o.top
+            && self.piece_max.len() == o.piece_max.len()
+            && self
+                .piece_max
+                .iter()
+                .zip(&o.piece_max)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+    }
 }
 
 impl IvpFunction {
@@ -94,6 +188,18 @@ impl IvpFunction {
     /// `lo[0..dim]` then `hi[0..dim]` in `bounds`, and `slope[0..dim]` then the
     /// intercept in `coefs`. Checked like [`new`](Self::new).
     pub fn from_flat(domain: Domain, bounds: Vec<u32>, coefs: Vec<f64>) -> Result<Self, IvpError> {
+        IvpFunction::from_flat_with(domain, bounds, coefs, None)
+    }
+
+    /// [`from_flat`](Self::from_flat) with the pieces' extremes when the builder has
+    /// them already (taken from the coefficients as they are now, see
+    /// [`Extremes`]); `None`, or extremes of another piece count, computes them here.
+    pub(crate) fn from_flat_with(
+        domain: Domain,
+        bounds: Vec<u32>,
+        coefs: Vec<f64>,
+        extremes: Option<Extremes>,
+    ) -> Result<Self, IvpError> {
         let dim = domain.len();
         if dim == 0 {
             return Err(IvpError::EmptyDomain);
@@ -121,7 +227,25 @@ impl IvpFunction {
             top: 0,
             piece_max: Vec::new(),
         };
-        f.recompute_extremes();
+        match extremes {
+            Some(e) if e.piece_max.len() == n => {
+                debug_assert!(
+                    {
+                        let mut g = f.clone();
+                        g.recompute_extremes();
+                        e.same_bits(&Extremes {
+                            min: g.min,
+                            max: g.max,
+                            top: g.top,
+                            piece_max: g.piece_max,
+                        })
+                    },
+                    "a builder's extremes differ from the pieces'"
+                );
+                f.set_extremes(e);
+            }
+            _ => f.recompute_extremes(),
+        }
         Ok(f)
     }
 
@@ -159,11 +283,12 @@ impl IvpFunction {
     /// The grid over the pieces (built at the first call).
     pub fn grid(&self) -> &Grid {
         self.grid.get_or_init(|| {
-            let points: Vec<u32> = self.domain.dims().iter().map(|d| d.points()).collect();
-            let dim = self.dim();
-            Grid::build(&points, self.len(), |i| {
-                piece_at(&self.bounds, &self.coefs, dim, i)
-            })
+            // A function has at most `MAX_DIMS` dimensions (checked at construction).
+            let mut points = [0u32; MAX_DIMS];
+            for (p, d) in points.iter_mut().zip(self.domain.dims()) {
+                *p = d.points();
+            }
+            Grid::build(&points[..self.dim()], &self.bounds, &self.coefs)
         })
     }
 
@@ -267,23 +392,21 @@ impl IvpFunction {
 
     /// Refreshes the cached extremes after the coefficients changed.
     fn recompute_extremes(&mut self) {
-        let (mut min, mut max, mut top) = (f64::INFINITY, f64::NEG_INFINITY, 0);
-        let mut piece_max = std::mem::take(&mut self.piece_max);
-        piece_max.clear();
-        for (i, p) in self.pieces().enumerate() {
-            min = min.min(p.min_val());
-            let m = p.max_val();
-            piece_max.push(m);
-            if m > max {
-                max = m;
-                top = i;
-            }
+        let mut e = Extremes::start(std::mem::take(&mut self.piece_max));
+        for p in self.pieces() {
+            e.add(p.min_val(), p.max_val());
         }
-        self.piece_max = piece_max;
-        if self.is_empty() {
+        self.set_extremes(e);
+    }
+
+    /// Installs accumulated extremes (an empty function's are 0).
+    fn set_extremes(&mut self, e: Extremes) {
+        let (mut min, mut max) = (e.min, e.max);
+        if e.piece_max.is_empty() {
             (min, max) = (0.0, 0.0);
         }
-        (self.min, self.max, self.top) = (min, max, top);
+        (self.min, self.max, self.top) = (min, max, e.top);
+        self.piece_max = e.piece_max;
     }
 
     /// Multiplies every slope and intercept by `k` (the reference's `applyWeight`).
@@ -596,6 +719,36 @@ mod tests {
             gap.check_partition(),
             Err(IvpError::NotAPartition { holders: 0, .. })
         ));
+    }
+
+    #[test]
+    fn names_the_first_piece_out_of_the_domain() {
+        // Piece 1 fails in speed (hi past the end), piece 2 in course (lo > hi):
+        // the error names piece 1, in every dimension count's form of the check.
+        for extra in 0..3 {
+            let mut spec = "course:0:359:360 speed:0:4:41".to_string();
+            for k in 0..extra {
+                spec.push_str(&format!(" x{k}:0:9:10"));
+            }
+            let d: Domain = spec.parse().unwrap();
+            let n = d.len();
+            let with = |c: (u32, u32), s: (u32, u32)| {
+                let (mut lo, mut hi) = (vec![0; n], vec![0; n]);
+                (lo[0], hi[0], lo[1], hi[1]) = (c.0, c.1, s.0, s.1);
+                Piece::constant(lo, hi, 0.0)
+            };
+            let pieces = vec![
+                with((0, 9), (0, 40)),
+                with((0, 9), (3, 41)),
+                with((5, 4), (0, 1)),
+            ];
+            match IvpFunction::new(d, pieces) {
+                Err(IvpError::PieceOutOfDomain { piece, dim, lo, hi }) => {
+                    assert_eq!((piece, dim.as_str(), lo, hi), (1, "speed", 3, 41));
+                }
+                other => panic!("{other:?}"),
+            }
+        }
     }
 
     #[test]
