@@ -275,8 +275,9 @@ impl FlatPieces {
 
     /// Every piece's bounds (`2·dim` per piece) and coefficients (`dim + 1` per
     /// piece), the coefficients writable: for a pass that fits all pieces in place
-    /// without a per-piece split.
+    /// without a per-piece split. Drops the cached extremes, as every change does.
     pub(crate) fn bounds_and_coefs_mut(&mut self) -> (&[u32], &mut [f64]) {
+        self.extremes = None;
         (&self.bounds, &mut self.coefs)
     }
 }
