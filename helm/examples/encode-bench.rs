@@ -1,7 +1,8 @@
 //! `BHV_IPF` encoding benchmark (spec §3.8): the wall time to write the text of one
 //! BHV_AvoidCollision function (the default 840-piece layout on m2_berta's
 //! course:0:359:360 × speed:0:4:21 domain, as `contacts-bench` builds it) and to split
-//! it into packets, which the helm does for every function it builds, every iteration.
+//! it into packets, which the helm does for every function it builds, every iteration;
+//! and the same for the 90-piece layout of `contacts-bench tick5-90`.
 //! Prints the median, p99 and max per call.
 //!
 //! Run: `cargo run --release -p backseat-helm --example encode-bench` (with
@@ -29,10 +30,11 @@ fn stats(name: &str, mut t: Vec<f64>) {
 }
 
 /// One BHV_AvoidCollision function with a contact 95 m ahead, closing (as the
-/// contacts of `contacts-bench`'s ring are).
-fn avoid_collision_function() -> IvpFunction {
+/// contacts of `contacts-bench`'s ring are), with the default piece layout or with
+/// `build_info` lines.
+fn avoid_collision_function(build_info: &[&'static str]) -> IvpFunction {
     let d: Domain = "course:0:359:360 speed:0:4:21".parse().unwrap();
-    let lines = [
+    let mut lines = vec![
         ("name", "avd_ben"),
         ("pwt", "300"),
         ("contact", "ben"),
@@ -42,6 +44,7 @@ fn avoid_collision_function() -> IvpFunction {
         ("min_util_cpa_dist", "10"),
         ("max_util_cpa_dist", "40"),
     ];
+    lines.extend(build_info.iter().map(|b| ("build_info", *b)));
     let (mut bhv, mut core) = build_behavior("BHV_AvoidCollision", &d, "abe", lines).unwrap();
     let now = 10.0;
     let mut info = InfoBuffer::new(now);
@@ -69,31 +72,49 @@ fn avoid_collision_function() -> IvpFunction {
 }
 
 fn main() {
-    let f = avoid_collision_function();
-    let n = 5000;
-    let mut text = encode(&f, "1:avd_ben");
-    if std::env::var_os("ENCODE_BENCH_DUMP").is_some() {
-        println!("{text}");
-    }
-    println!(
-        "function: {} pieces, text {} bytes, {} packets",
-        f.len(),
-        text.len(),
-        packets(&text, "avd_ben^1").len()
-    );
     println!(
         "| {:<40} | {:>6} | {:>9} | {:>9} | {:>9} |",
         "measurement", "n", "median µs", "p99 µs", "max µs"
     );
     println!("|{:-<42}|-------:|----------:|----------:|----------:|", "");
+    // The default layout, and `contacts-bench`'s tick5-90 one.
+    for (name, build_info, n) in [
+        ("840 pcs", &[][..], 5000),
+        (
+            "90 pcs",
+            &[
+                "clear",
+                "uniform_piece = discrete @ course:12,speed:7 # uniform_grid = discrete @ course:24,speed:7",
+            ][..],
+            20_000,
+        ),
+    ] {
+        run(name, &avoid_collision_function(build_info), n);
+    }
+}
+
+/// Encodes `f` and splits the text `n` times each.
+fn run(name: &str, f: &IvpFunction, n: usize) {
+    let mut text = encode(f, "1:avd_ben");
+    if std::env::var_os("ENCODE_BENCH_DUMP").is_some() {
+        println!("{text}");
+    }
     let mut t = Vec::with_capacity(n);
     for k in 0..n {
         let ctx = format!("{}:avd_ben", k + 1);
         let t0 = Instant::now();
-        text = encode(&f, &ctx);
+        text = encode(f, &ctx);
         t.push(t0.elapsed().as_secs_f64());
     }
-    stats("encode (BHV_IPF text)", t);
+    let packets_of = |text: &str| packets(text, "avd_ben^1").len();
+    stats(
+        &format!(
+            "encode, {name} ({} bytes, {} packets)",
+            text.len(),
+            packets_of(&text)
+        ),
+        t,
+    );
     let mut t = Vec::with_capacity(n);
     let mut count = 0;
     for k in 0..n {
@@ -103,6 +124,6 @@ fn main() {
         t.push(t0.elapsed().as_secs_f64());
         count += p.len();
     }
-    stats("packets (split for posting)", t);
+    stats(&format!("packets, {name}"), t);
     assert!(count >= n, "every split gives a packet at least");
 }

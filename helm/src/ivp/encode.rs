@@ -35,6 +35,7 @@
 //! `id = <bhvname>^<iter>` and a chunk size of `2000 − (len(id) + 50)` characters.
 
 use super::{IvpFunction, PieceRef, MAX_DIMS};
+use crate::geometry::{push_fixed, push_uint};
 use std::fmt::Write;
 
 /// `00`, `01`, … `99`: the two digits of every number below 100.
@@ -158,15 +159,14 @@ fn fast_piece(
             at += (word >> 56) as usize;
         }
     }
-    for (w, last) in p
-        .slopes
-        .iter()
-        .chain(std::iter::once(&p.intercept))
-        .zip(last)
-    {
+    // The slopes then the intercept, by index (an iterator chaining the intercept to
+    // the slopes keeps it in memory and costs a state test per weight).
+    let dim = p.slopes.len();
+    for (j, last) in last.iter_mut().enumerate().take(dim + 1) {
+        let w = if j < dim { p.slopes[j] } else { p.intercept };
         let bits = w.to_bits();
         if bits != last.0 {
-            *last = (bits, WeightText::of(*w)?);
+            *last = (bits, WeightText::of(w)?);
         }
         at = last.1.put(out, at);
     }
@@ -193,9 +193,9 @@ struct Text {
 impl Text {
     /// The most one number needs past `len`, its comma and the bytes its word stores
     /// write past its end included: a bound is at most 10 digits and a comma (11), or
-    /// one 8-byte store; a weight below 10⁴ is a sign, then a store of 8 bytes at most
-    /// 1 + 4 + 1 in (14); a larger one on the fixed-point path a sign, at most 15 digits
-    /// (`n ≤ 9·10¹⁸` over 10⁴), a point, then a 4-byte store and a comma (22).
+    /// one 8-byte store; a weight below 10⁴ one 16-byte store; a larger one on the
+    /// fixed-point path a sign, at most 15 digits (`n ≤ 9·10¹⁸` over 10⁴), a point,
+    /// then a 4-byte store and a comma (22).
     const MAX_NUMBER: usize = 24;
 
     /// A text with room for `capacity` bytes before its first growth.
@@ -370,42 +370,33 @@ impl Text {
     }
 }
 
-/// A weight's text on the fast path (fixed-point value below 10⁸, or 0), as the stores
-/// that write it: a sign (kept or not), the whole part and point, the decimals and
-/// comma, each an 8-byte word stored at `len` and followed by an advance of `len`.
+/// A weight's text on the fast path (fixed-point value below 10⁸, or 0) with its comma:
+/// at most 11 bytes (a sign, 4 digits, the point, 4 decimals, the comma), kept in the
+/// first bytes of a `u128`'s little-endian form, to be written with one 16-byte store
+/// and an advance.
 ///
 /// The form is kept to write the same weight again: an IvP function's pieces often
 /// repeat the previous piece's weight at the same place (the intercept of a run of
 /// flat pieces, a speed slope), and a comparison of the bits replaces the conversion.
 #[derive(Clone, Copy)]
 struct WeightText {
-    negative: bool,
-    whole: u64,
-    whole_len: usize,
-    rest: u64,
-    rest_len: usize,
+    text: u128,
+    len: usize,
 }
 
 impl WeightText {
     /// `0,` (a weight of exactly 0, of either sign).
     const ZERO: WeightText = WeightText {
-        negative: false,
-        whole: u64::from_le_bytes(*b"0,\0\0\0\0\0\0"),
-        whole_len: 2,
-        rest: 0,
-        rest_len: 0,
+        text: u128::from_le_bytes(*b"0,\0\0\0\0\0\0\0\0\0\0\0\0\0\0"),
+        len: 2,
     };
 
     /// Writes the text into `out` at `at` (with room for [`Text::MAX_NUMBER`] bytes);
     /// returns its end.
     #[inline(always)]
-    fn put(&self, out: &mut [u8], mut at: usize) -> usize {
-        out[at] = b'-';
-        at += usize::from(self.negative);
-        out[at..at + 8].copy_from_slice(&self.whole.to_le_bytes());
-        at += self.whole_len;
-        out[at..at + 8].copy_from_slice(&self.rest.to_le_bytes());
-        at + self.rest_len
+    fn put(&self, out: &mut [u8], at: usize) -> usize {
+        out[at..at + 16].copy_from_slice(&self.text.to_le_bytes());
+        at + self.len
     }
 
     /// The text of `w`, or `None` when its fixed-point value is 10⁸ or more or it is
@@ -445,12 +436,16 @@ impl WeightText {
         // The digits past the kept ones are cleared, for the comma to take the place
         // of the first.
         let kept = (1u64 << (8 * decimals)) - 1;
+        // The sign, the whole part and point, the decimals and comma, each part's bytes
+        // above its text zero, so that they are joined by shifts and ORs.
+        let sign = usize::from(negative);
+        let whole = ((text & 0xFFFF_FFFF) >> (8 * lead)) | (u64::from(b'.') << (8 * whole_len));
+        let rest = ((text >> 32) & kept) | (u64::from(b',') << (8 * decimals));
         Some(WeightText {
-            negative,
-            whole: ((text & 0xFFFF_FFFF) >> (8 * lead)) | (u64::from(b'.') << (8 * whole_len)),
-            whole_len: whole_len + 1,
-            rest: ((text >> 32) & kept) | (u64::from(b',') << (8 * decimals)),
-            rest_len: decimals + 1,
+            text: (u128::from(negative) * u128::from(b'-'))
+                | (u128::from(whole) << (8 * sign))
+                | (u128::from(rest) << (8 * (sign + whole_len + 1))),
+            len: sign + whole_len + 1 + decimals + 1,
         })
     }
 }
@@ -467,14 +462,18 @@ fn push_weight(out: &mut Vec<u8>, w: f64) {
 }
 
 /// The priority weight with up to 5 decimals, trailing zeros (and point) dropped.
+///
+/// The 5 decimals are `geometry::push_fixed`'s, the text of `format!("{pwt:.5}")`
+/// without the general float formatter's cost (checked against it by
+/// `pwt_matches_fmt`).
 fn push_pwt(out: &mut String, pwt: f64) {
-    let s = format!("{pwt:.5}");
-    let s = if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.')
-    } else {
-        &s
-    };
-    out.push_str(s);
+    let start = out.len();
+    push_fixed(out, pwt, 5);
+    let text = &out[start..];
+    if text.contains('.') {
+        let keep = text.trim_end_matches('0').trim_end_matches('.').len();
+        out.truncate(start + keep);
+    }
 }
 
 /// The whole-function string with context `ctx` (the helm uses `<iter>:<bhvname>`).
@@ -492,18 +491,31 @@ pub fn encode(f: &IvpFunction, ctx: &str) -> String {
         .sum();
     let capacity = 64 + ctx.len() + n * (bounds_len + (dim + 1) * 10);
     let mut s = String::with_capacity(64 + ctx.len());
-    let _ = write!(s, "H,{},{},{},{},1,", ctx.len(), ctx, dim, n);
+    // `H,<ctxlen>,<ctx>,<dim>,<pieces>,1,<pwt>,D,<domain>,G,<gel>,F,`, with
+    // `core::fmt` only for the domain's bounds (the shortest text of a double).
+    s.push_str("H,");
+    push_uint(&mut s, ctx.len() as u64);
+    s.push(',');
+    s.push_str(ctx);
+    s.push(',');
+    push_uint(&mut s, dim as u64);
+    s.push(',');
+    push_uint(&mut s, n as u64);
+    s.push_str(",1,");
     push_pwt(&mut s, f.pwt());
     s.push_str(",D,");
     for (i, x) in d.dims().iter().enumerate() {
         if i > 0 {
             s.push(':');
         }
-        let _ = write!(s, "{};{};{};{}", x.name(), x.low(), x.high(), x.points());
+        s.push_str(x.name());
+        let _ = write!(s, ";{};{};", x.low(), x.high());
+        push_uint(&mut s, u64::from(x.points()));
     }
     s.push_str(",G,");
     for x in d.dims() {
-        let _ = write!(s, "{},", x.max_index());
+        push_uint(&mut s, u64::from(x.max_index()));
+        s.push(',');
     }
     s.push_str("F,");
     // The pieces (nearly all of the text) are written as bytes; see `Text`.
@@ -558,9 +570,9 @@ pub fn packets(whole: &str, id: &str) -> Vec<String> {
         p.push_str("P,");
         p.push_str(id);
         p.push(',');
-        crate::geometry::push_uint(&mut p, count as u64);
+        push_uint(&mut p, count as u64);
         p.push(',');
-        crate::geometry::push_uint(&mut p, (k + 1) as u64);
+        push_uint(&mut p, (k + 1) as u64);
         p.push(',');
         p.push_str(chunk);
         out.push(p);
@@ -613,7 +625,7 @@ mod tests {
         let dim = d.len();
         let mut s = String::new();
         let _ = write!(s, "H,{},{},{},{},1,", ctx.len(), ctx, dim, f.len());
-        push_pwt(&mut s, f.pwt());
+        push_pwt_fmt(&mut s, f.pwt());
         s.push_str(",D,");
         for (i, x) in d.dims().iter().enumerate() {
             if i > 0 {
@@ -644,6 +656,18 @@ mod tests {
             }
         }
         s
+    }
+
+    /// `push_pwt` as first written (`format!` then trimmed), kept to check the other
+    /// against.
+    fn push_pwt_fmt(out: &mut String, pwt: f64) {
+        let s = format!("{pwt:.5}");
+        let s = if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.')
+        } else {
+            &s
+        };
+        out.push_str(s);
     }
 
     /// `packets` as first written (`format!` per packet), kept to check the
@@ -766,6 +790,26 @@ mod tests {
             )
             .unwrap();
             prop_assert_eq!(encode(&f, "1:b"), encode_fmt(&f, "1:b"));
+        }
+
+        /// The priority weight's text is the `format!` one's, on weights of every
+        /// magnitude and kind (whole, ending in zeros, rounding up at the fifth decimal,
+        /// huge, tiny, negative, not finite).
+        #[test]
+        fn pwt_matches_fmt(
+            pwt in prop_oneof![
+                0.0..500.0f64,
+                (0u32..100_000).prop_map(|k| f64::from(k) * 0.001),
+                (0u32..1000).prop_map(|k| f64::from(k) + 0.999995),
+                (0u32..1000).prop_map(f64::from),
+                any_weight(),
+            ]
+        ) {
+            let mut a = String::from("x");
+            let mut b = String::from("x");
+            push_pwt(&mut a, pwt);
+            push_pwt_fmt(&mut b, pwt);
+            prop_assert_eq!(a, b);
         }
 
         /// The packets are the `format!` ones, for strings of every length around the
