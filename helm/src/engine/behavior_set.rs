@@ -335,7 +335,10 @@ pub fn produce(
             if need {
                 // BHV_IPF (§3.8): every function made this iteration, serialised with
                 // the context `<iter>:<name>`; the helm chunks it when posting.
-                let ctx_str = format!("{}:{}", ctx.iteration, core.name);
+                let mut ctx_str = String::with_capacity(21 + core.name.len());
+                push_uint(&mut ctx_str, ctx.iteration);
+                ctx_str.push(':');
+                ctx_str.push_str(&core.name);
                 let text = crate::ivp::encode::encode(func_ref, &ctx_str);
                 core.posts.push(crate::behaviors::BhvPost {
                     var: "BHV_IPF".into(),

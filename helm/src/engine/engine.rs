@@ -1231,7 +1231,10 @@ impl Helm {
                 if p.var == "BHV_IPF" {
                     // Chunked, not stored, not deduplicated; src-aux = the behaviour.
                     if let Value::Str(whole) = &p.value {
-                        let id = format!("{}^{iter}", slot.core.name);
+                        let mut id = String::with_capacity(21 + slot.core.name.len());
+                        id.push_str(&slot.core.name);
+                        id.push('^');
+                        push_uint(&mut id, iter);
                         for chunk in crate::ivp::encode::packets(whole, &id) {
                             posts.push(Post {
                                 var: "BHV_IPF".into(),

@@ -3,7 +3,7 @@
 //! (`IVPHELM_LIFE_EVENT`, `IVPHELM_SUMMARY`, behaviour lists; spec §4.8, §4.10, §7.4).
 
 use crate::logic::Value;
-use std::collections::HashMap;
+use rustc_hash::FxHashMap;
 
 /// One variable the helm publishes.
 #[derive(Debug, Clone, PartialEq)]
@@ -29,10 +29,14 @@ impl Post {
 
 /// The dedup filter of behaviour posts: last value posted under each key, separately
 /// for strings and doubles (§4.8).
+///
+/// The maps use the fixed `rustc-hash` hash (every behaviour post is looked up at
+/// every iteration; SipHash's cost per key was most of the lookup) — nothing iterates
+/// them, so their order does not matter.
 #[derive(Debug, Clone, Default)]
 pub struct Dedup {
-    strings: HashMap<String, String>,
-    doubles: HashMap<String, f64>,
+    strings: FxHashMap<String, String>,
+    doubles: FxHashMap<String, f64>,
 }
 
 impl Dedup {

@@ -93,8 +93,10 @@ impl NewVars {
     /// The variables of `all` not registered before, in order; they count as
     /// registered from now on.
     pub fn take_new(&mut self, all: Vec<String>) -> Vec<String> {
+        // A name is copied only when new (nearly all are known after the first
+        // deciding iteration).
         all.into_iter()
-            .filter(|v| self.seen.insert(v.clone()))
+            .filter(|v| !self.seen.contains(v) && self.seen.insert(v.clone()))
             .collect()
     }
 
