@@ -173,6 +173,34 @@ fn fast_piece(
     Some(at)
 }
 
+/// The most pieces [`fast_pieces`] writes in one call (the room made for them is this
+/// many times a piece's longest text: a few kilobytes).
+const PIECES_PER_RUN: usize = 64;
+
+/// Pieces `range` of `f` on the fast path ([`fast_piece`]), written into `out` from
+/// `at`, which has room for each one's longest text. Returns the end of the text and
+/// the index of the first piece not written: `range.end`, or a piece off the fast path.
+///
+/// A function of its own (not inlined into [`encode`]) so that the loop has the
+/// registers to itself: inlined, the pointers to the function's storage were spilled
+/// to the stack and reloaded at every piece.
+#[inline(never)]
+fn fast_pieces(
+    out: &mut [u8],
+    mut at: usize,
+    f: &IvpFunction,
+    range: std::ops::Range<usize>,
+    last: &mut [(u64, WeightText)],
+) -> (usize, usize) {
+    for i in range.clone() {
+        match fast_piece(out, at, &f.piece(i), last) {
+            Some(end) => at = end,
+            None => return (at, i),
+        }
+    }
+    (at, range.end)
+}
+
 /// The output text, written in place: a zero-filled buffer kept longer than the text
 /// (`len` bytes so far), grown before each piece to hold its longest form, and cut to
 /// `len` at the end.
@@ -525,11 +553,18 @@ pub fn encode(f: &IvpFunction, ctx: &str) -> String {
     // text itself).
     let piece_max = (3 * dim + 1) * Text::MAX_NUMBER;
     let mut last = [(0.0f64.to_bits(), WeightText::ZERO); MAX_DIMS + 1];
-    for p in f.pieces() {
-        t.room(piece_max);
-        match fast_piece(&mut t.buf, t.len, &p, &mut last) {
-            Some(end) => t.len = end,
-            None => t.piece(&p),
+    // Runs of pieces on the fast path, with room made once per run; a piece off it is
+    // written by the plainer path and the next run starts after it.
+    let mut i = 0;
+    while i < n {
+        let end = (i + PIECES_PER_RUN).min(n);
+        t.room((end - i) * piece_max);
+        let (at, done) = fast_pieces(&mut t.buf, t.len, f, i..end, &mut last);
+        t.len = at;
+        i = done;
+        if i < end {
+            t.piece(&f.piece(i));
+            i += 1;
         }
     }
     let mut b = t.into_bytes();
