@@ -14,13 +14,14 @@
 //!
 //! The helm encodes every function it builds, every iteration (≈6000 numbers for an
 //! 840-piece function), so the pieces are written as bytes rather than through
-//! `core::fmt`, and with as few instructions per number as we could make (`fast_piece`):
+//! `core::fmt`, and with as few instructions per number as we could make
+//! (`fast_pieces`):
 //! - a bound below `BOUND_TABLE_LEN` (every index of the usual domains) is one load
 //!   from a table of the indices' texts and one store;
 //! - a weight below 10⁴ (nearly all: utilities, slopes) is converted to its eight
 //!   fixed-point digits at once, two digits per 16-bit lane of one 64-bit word
 //!   (`eight_digits`), its leading and trailing zeros found by counting zero bits,
-//!   and written with two stores, with no branch on its length (`WeightText`);
+//!   and written as one 16-byte store, with no branch on its length (`WeightText`);
 //! - a weight equal to the one at the same place of the previous piece (a run of flat
 //!   pieces' intercepts, their zero slopes) is written again from the stores kept;
 //! - the rest (a wider domain, a weight of 10⁴ and more, or past the fixed-point range)
@@ -144,7 +145,7 @@ fn small_len(v: u32) -> usize {
 /// position then stays in a register (a `Text` whose buffer may be grown lives in
 /// memory, and every byte stored through its buffer could, for the compiler, change its
 /// length, so the length was stored and reloaded at each number — a chain of
-/// store-to-load latencies that was most of the encoder's time, measured).
+/// store-to-load latencies; removing it took a sixth off the encoder's time, measured).
 #[inline(always)]
 fn fast_piece(
     out: &mut [u8],
@@ -202,15 +203,15 @@ fn fast_pieces(
 }
 
 /// The output text, written in place: a zero-filled buffer kept longer than the text
-/// (`len` bytes so far), grown before each piece to hold its longest form, and cut to
-/// `len` at the end.
+/// (`len` bytes so far), grown before each run of pieces to hold their longest form,
+/// and cut to `len` at the end.
 ///
 /// Writing in place rather than into a piece buffer on the stack that is then copied
 /// out matters: the copy's wide loads span the narrow stores that wrote the digits just
 /// before, which the processor cannot forward, so each one waits for the stores to
-/// reach the cache (a quarter of the encoder's time, measured). Writing in place also
-/// lets a number be stored as a whole word and then cut to its length, the bytes past
-/// `len` being overwritten by what follows.
+/// reach the cache (a sixth of the encoder's samples sat on those loads, measured).
+/// Writing in place also lets a number be stored as a whole word and then cut to its
+/// length, the bytes past `len` being overwritten by what follows.
 ///
 /// Every number is written with the comma that follows it.
 struct Text {
