@@ -153,6 +153,7 @@ impl Aof for AofCpa<'_> {
 pub struct AofR13<'a> {
     domain: &'a Domain,
     engine: &'a CpaEngine,
+    cpa: CpaTables<'a>,
     ix: Ix,
     tol: f64,
     c: f64,
@@ -183,6 +184,7 @@ impl<'a> AofR13<'a> {
         Ok(AofR13 {
             domain,
             engine,
+            cpa: engine.cpa_tables(),
             ix,
             tol,
             c,
@@ -198,8 +200,31 @@ impl Aof for AofR13<'_> {
     }
     fn eval_point(&self, vals: &[f64]) -> f64 {
         let (h, v) = (vals[self.ix.crs], vals[self.ix.spd]);
+        self.utility(h, v, self.cpa.eval_cpa(h, v, self.tol))
+    }
+    fn eval_corners(&self, x0: [f64; 2], x1: [f64; 2]) -> [f64; 4] {
+        let (h, v) = corner_lanes(self.ix, x0, x1);
+        let rows = [
+            self.cpa.row(h[0]),
+            self.cpa.row(h[1]),
+            self.cpa.row(h[2]),
+            self.cpa.row(h[3]),
+        ];
+        let d = cpa_lanes(rows, v, self.tol);
+        [
+            self.utility(h[0], v[0], d[0]),
+            self.utility(h[1], v[1], d[1]),
+            self.utility(h[2], v[2], d[2]),
+            self.utility(h[3], v[3], d[3]),
+        ]
+    }
+}
+
+impl AofR13<'_> {
+    /// The utility of candidate `(h, v)` whose CPA distance is `d`.
+    #[inline]
+    fn utility(&self, h: f64, v: f64, d: f64) -> f64 {
         let e = self.engine;
-        let d = e.eval_cpa(h, v, self.tol);
         if d < self.c {
             return 0.0;
         }
@@ -230,6 +255,7 @@ impl Aof for AofR13<'_> {
 pub struct AofR14<'a> {
     domain: &'a Domain,
     engine: &'a CpaEngine,
+    cpa: CpaTables<'a>,
     ix: Ix,
     tol: f64,
     c: f64,
@@ -262,6 +288,7 @@ impl<'a> AofR14<'a> {
         Ok(AofR14 {
             domain,
             engine,
+            cpa: engine.cpa_tables(),
             ix,
             tol,
             c,
@@ -292,12 +319,40 @@ impl Aof for AofR14<'_> {
     }
     fn eval_point(&self, vals: &[f64]) -> f64 {
         let (h, v) = (vals[self.ix.crs], vals[self.ix.spd]);
-        let e = self.engine;
-        if e.os_on_contact() || (e.port_of_contact() && e.crosses_bow(h, v)) || e.passes_star(h, v)
-        {
+        if self.banned(h, v) {
             return 0.0;
         }
-        m25(e.eval_cpa(h, v, self.tol), self.c, self.a) + self.bonus(h, v)
+        m25(self.cpa.eval_cpa(h, v, self.tol), self.c, self.a) + self.bonus(h, v)
+    }
+    fn eval_corners(&self, x0: [f64; 2], x1: [f64; 2]) -> [f64; 4] {
+        let (h, v) = corner_lanes(self.ix, x0, x1);
+        let rows = [
+            self.cpa.row(h[0]),
+            self.cpa.row(h[1]),
+            self.cpa.row(h[2]),
+            self.cpa.row(h[3]),
+        ];
+        // Every corner's CPA as lanes (a banned corner's is computed and dropped).
+        let d = cpa_lanes(rows, v, self.tol);
+        let mut out = [0.0; 4];
+        for k in 0..4 {
+            out[k] = if self.banned(h[k], v[k]) {
+                0.0
+            } else {
+                m25(d[k], self.c, self.a) + self.bonus(h[k], v[k])
+            };
+        }
+        out
+    }
+}
+
+impl AofR14<'_> {
+    /// The candidate crosses the contact's bow from its port side or passes its
+    /// starboard side (or ownship is on the contact).
+    #[inline]
+    fn banned(&self, h: f64, v: f64) -> bool {
+        let e = self.engine;
+        e.os_on_contact() || (e.port_of_contact() && e.crosses_bow(h, v)) || e.passes_star(h, v)
     }
 }
 
@@ -497,6 +552,36 @@ mod tests {
             ];
             for k in 0..4 {
                 proptest::prop_assert_eq!(got[k].to_bits(), want[k].to_bits());
+            }
+        }
+    }
+
+    proptest::proptest! {
+        /// AOF_R13's and AOF_R14's four-corner evaluations give `eval_point`'s values
+        /// bit for bit (both overtaking sides).
+        #[test]
+        fn r13_r14_corners_match_eval_point(
+            os in (-200.0f64..200.0, -200.0f64..200.0),
+            cn in (-200.0f64..200.0, -200.0f64..200.0, 0.0f64..360.0, 0.0f64..4.0),
+            x in (0u32..360, 0u32..360),
+            y in (0u32..21, 0u32..21),
+            port in proptest::bool::ANY,
+            tol in 10.0f64..200.0,
+        ) {
+            let d = dom();
+            let e = CpaEngine::new(os.0, os.1, cn.0, cn.1, cn.2, cn.3);
+            let side = if port { "port" } else { "starboard" };
+            let r13 = AofR13::new(&d, &e, tol, 10.0, 18.0, side).unwrap();
+            let r14 = AofR14::new(&d, &e, (os.0, os.1), (cn.0, cn.1), cn.3, tol, 10.0, 18.0)
+                .unwrap();
+            let p = [f64::from(x.0), f64::from(x.1)];
+            let q = [f64::from(y.0) * 0.1, f64::from(y.1) * 0.1];
+            let pts = [[p[0], q[0]], [p[1], q[0]], [p[0], q[1]], [p[1], q[1]]];
+            let got13 = r13.eval_corners(p, q);
+            let got14 = r14.eval_corners(p, q);
+            for k in 0..4 {
+                proptest::prop_assert_eq!(got13[k].to_bits(), r13.eval_point(&pts[k]).to_bits());
+                proptest::prop_assert_eq!(got14[k].to_bits(), r14.eval_point(&pts[k]).to_bits());
             }
         }
     }
