@@ -30,6 +30,7 @@
 //! (accepted), and the reference's per-iteration `AVD_DEBUG = In getRelevance: ..` debug
 //! post.
 
+use super::avd_colregs::aof::m25_select;
 use super::contact_base::{post_int, ContactBase};
 use super::reflect::{build_info, reflect};
 use super::{parse_bool, parse_num, Behavior, BehaviorCore, BhvCtx, BhvPost, RunState};
@@ -161,23 +162,13 @@ impl Aof for AofAvoidCollision<'_> {
             [speed[0], speed[0], speed[1], speed[1]],
             self.tol,
         );
+        // `metric` is M25 with the util distances: its select form, per lane.
         let (lo, hi) = (self.min_util, self.max_util);
-        // `metric`, as selections (see `cpa_lanes`); written out per lane rather than
-        // through `[T; N]::map`, which compiled to several times the instructions.
-        let metric = |cpa: f64| {
-            let mid = 25.0 + 75.0 * (cpa - lo) / (hi - lo);
-            let m = if (cpa > hi) | (hi <= lo) { 100.0 } else { mid };
-            if cpa < lo {
-                0.0
-            } else {
-                m
-            }
-        };
         [
-            metric(cpa[0]),
-            metric(cpa[1]),
-            metric(cpa[2]),
-            metric(cpa[3]),
+            m25_select(cpa[0], lo, hi),
+            m25_select(cpa[1], lo, hi),
+            m25_select(cpa[2], lo, hi),
+            m25_select(cpa[3], lo, hi),
         ]
     }
 }

@@ -50,7 +50,7 @@ pub fn m25(d: f64, c: f64, a: f64) -> f64 {
 /// [`m25`] as selections rather than branches (the same operations on the path each
 /// value takes, so the same result), for the lane-wise corner evaluation.
 #[inline]
-fn m25_select(d: f64, c: f64, a: f64) -> f64 {
+pub(crate) fn m25_select(d: f64, c: f64, a: f64) -> f64 {
     let mid = 25.0 + 75.0 * (d - c) / (a - c);
     let m = if (d > a) | (a <= c) { 100.0 } else { mid };
     if d < c {
