@@ -35,7 +35,7 @@ use super::contact_base::{post_int, ContactBase};
 use super::reflect::{build_info, reflect};
 use super::{parse_bool, parse_num, Behavior, BehaviorCore, BhvCtx, BhvPost, RunState};
 use crate::build::Aof;
-use crate::contacts::{cpa_lanes, CpaEngine, CpaTables};
+use crate::contacts::{cpa_lanes, heading_index, CpaEngine, CpaTables};
 use crate::geometry::snap_to_step;
 use crate::ivp::{Domain, IvpFunction};
 use crate::logic::Value;
@@ -170,6 +170,37 @@ impl Aof for AofAvoidCollision<'_> {
             m25_select(cpa[2], lo, hi),
             m25_select(cpa[3], lo, hi),
         ]
+    }
+    fn batched(&self) -> bool {
+        true
+    }
+    fn eval_grid2(&self, i0: &[u32], i1: &[u32], out: &mut [f64]) {
+        const RUN: usize = 64;
+        let dims = self.domain.dims();
+        let (l0, d0) = (dims[0].low(), dims[0].delta());
+        let (l1, d1) = (dims[1].low(), dims[1].delta());
+        // On a whole-degree course axis from 0 the index is the heading and its table
+        // index (`0 + 1 × i` is exactly `i`).
+        let whole_degrees = l0 == 0.0 && d0 == 1.0 && dims[0].max_index() < 360;
+        let (lo, hi) = (self.min_util, self.max_util);
+        let mut hix = [0u16; RUN];
+        let mut spd = [0.0; RUN];
+        let runs = i0.chunks(RUN).zip(i1.chunks(RUN)).zip(out.chunks_mut(RUN));
+        for ((a, b), o) in runs {
+            let n = o.len();
+            for (k, (&x0, &x1)) in a.iter().zip(b).enumerate() {
+                hix[k] = if whole_degrees {
+                    x0 as u16
+                } else {
+                    heading_index(l0 + d0 * f64::from(x0))
+                };
+                spd[k] = l1 + d1 * f64::from(x1);
+            }
+            self.engine.cpa_many(&hix[..n], &spd[..n], self.tol, o);
+            for x in o.iter_mut() {
+                *x = m25_select(*x, lo, hi);
+            }
+        }
     }
 }
 
@@ -525,6 +556,89 @@ mod tests {
             ];
             for k in 0..4 {
                 proptest::prop_assert_eq!(got[k].to_bits(), want[k].to_bits());
+            }
+        }
+    }
+
+    /// An objective with the AvoidCollision utility that does not sample in batches,
+    /// so the Reflector takes its one-box-at-a-time path.
+    struct Unbatched<'a>(AofAvoidCollision<'a>);
+
+    impl Aof for Unbatched<'_> {
+        fn domain(&self) -> &Domain {
+            self.0.domain()
+        }
+        fn eval_point(&self, vals: &[f64]) -> f64 {
+            self.0.eval_point(vals)
+        }
+        fn eval_corners(&self, course: [f64; 2], speed: [f64; 2]) -> [f64; 4] {
+            self.0.eval_corners(course, speed)
+        }
+    }
+
+    proptest::proptest! {
+        /// The batched grid evaluation gives `eval_point`'s values bit for bit, on the
+        /// whole-degree course axis (where the index is the table index) and on coarser
+        /// or shifted ones (where it is not), runs of any length included.
+        #[test]
+        fn grid_batch_matches_eval_point(
+            os in (-200.0f64..200.0, -200.0f64..200.0),
+            cn in (-200.0f64..200.0, -200.0f64..200.0, 0.0f64..360.0, 0.0f64..4.0),
+            pts in proptest::collection::vec((0u32..360, 0u32..21), 0..200),
+            util in (0.0f64..60.0, 0.0f64..60.0),
+            tol in 1.0f64..200.0,
+            axis in 0usize..3,
+        ) {
+            let d: Domain = [
+                "course:0:359:360 speed:0:4:21",
+                "course:0:358:180 speed:0:4:21",
+                "course:-90:269:360 speed:0.5:4.5:21",
+            ][axis]
+                .parse()
+                .unwrap();
+            let e = CpaEngine::new(os.0, os.1, cn.0, cn.1, cn.2, cn.3);
+            let aof = AofAvoidCollision::new(&d, &e, tol, util.0, util.1);
+            let top = d.dims()[0].max_index();
+            let i0: Vec<u32> = pts.iter().map(|p| p.0.min(top)).collect();
+            let i1: Vec<u32> = pts.iter().map(|p| p.1).collect();
+            let mut got = vec![f64::NAN; pts.len()];
+            aof.eval_grid2(&i0, &i1, &mut got);
+            for k in 0..pts.len() {
+                let want = aof.eval_point(&[d.dims()[0].value(i0[k]), d.dims()[1].value(i1[k])]);
+                proptest::prop_assert_eq!(got[k].to_bits(), want.to_bits(), "point {}", k);
+            }
+        }
+
+        /// A function built through the batched samples is the one built a box at a
+        /// time, piece for piece and bit for bit (default and coarser pieces).
+        #[test]
+        fn batched_build_is_the_unbatched_build(
+            os in (-200.0f64..200.0, -200.0f64..200.0),
+            cn in (-200.0f64..200.0, -200.0f64..200.0, 0.0f64..360.0, 0.0f64..4.0),
+            util in (0.0f64..60.0, 0.0f64..60.0),
+            tol in 1.0f64..200.0,
+            piece in 0usize..3,
+        ) {
+            let d = dom();
+            let e = CpaEngine::new(os.0, os.1, cn.0, cn.1, cn.2, cn.3);
+            let aof = AofAvoidCollision::new(&d, &e, tol, util.0, util.1);
+            let create = [
+                "uniform_piece=discrete@course:3,speed:3",
+                "uniform_piece=discrete@course:7,speed:4",
+                "uniform_piece=discrete@course:2,speed:21",
+            ][piece];
+            let fast = reflect(&aof, create, |_| {}, true).map(|r| r.0);
+            let slow = reflect(&Unbatched(aof), create, |_| {}, true).map(|r| r.0);
+            let (fast, slow) = (fast.unwrap(), slow.unwrap());
+            proptest::prop_assert_eq!(fast.len(), slow.len());
+            for i in 0..fast.len() {
+                let (a, b) = (fast.piece(i), slow.piece(i));
+                proptest::prop_assert_eq!(a.lo, b.lo);
+                proptest::prop_assert_eq!(a.hi, b.hi);
+                let bits = |p: &crate::ivp::PieceRef<'_>| {
+                    p.slopes.iter().chain([&p.intercept]).map(|x| x.to_bits()).collect::<Vec<_>>()
+                };
+                proptest::prop_assert_eq!(bits(&a), bits(&b), "piece {}", i);
             }
         }
     }

@@ -65,6 +65,25 @@ pub trait Aof {
             self.eval_point(&[x0[1], x1[1]]),
         ]
     }
+    /// Whether [`eval_grid2`](Self::eval_grid2) beats one
+    /// [`eval_point`](Self::eval_point) per point; the Reflector then samples the boxes
+    /// of a two-dimensional uniform layout in batches.
+    fn batched(&self) -> bool {
+        false
+    }
+    /// The utilities at the grid points `(i0[k], i1[k])` of a two-dimensional domain
+    /// into `out[k]` (the three have one length): each the value
+    /// [`eval_point`](Self::eval_point) gives at the point's values `low + delta ×
+    /// index` per dimension, bit for bit. A long run of independent points lets an
+    /// objective keep several divisions and square roots in flight at once.
+    fn eval_grid2(&self, i0: &[u32], i1: &[u32], out: &mut [f64]) {
+        let dims = self.domain().dims();
+        let (l0, d0) = (dims[0].low(), dims[0].delta());
+        let (l1, d1) = (dims[1].low(), dims[1].delta());
+        for ((o, &a), &b) in out.iter_mut().zip(i0).zip(i1) {
+            *o = self.eval_point(&[l0 + d0 * f64::from(a), l1 + d1 * f64::from(b)]);
+        }
+    }
 }
 
 /// An index-space box: `lo[d]..=hi[d]` per dimension.
@@ -212,6 +231,60 @@ fn div_run(sum: f64, run: u32) -> f64 {
     }
 }
 
+/// Boxes sampled per batch in the batched uniform stage: enough independent points
+/// to keep the objective's arithmetic busy, few enough to stay in the L1 cache.
+const BATCH_BOXES: usize = 64;
+
+/// The samples of a run of two-dimensional boxes, five per box in [`Regressor::fit2`]'s
+/// order (the four corners, then the centre), as grid indices. A box of zero width on a
+/// side, or too narrow to have a centre, still gets five points: its coinciding corners
+/// are the same point and so get the same value as `fit2`'s reuse gives, and an unused
+/// centre is evaluated and ignored, so every box has one layout.
+#[derive(Default)]
+struct Batch2 {
+    i0: Vec<u32>,
+    i1: Vec<u32>,
+    vals: Vec<f64>,
+}
+
+impl Batch2 {
+    /// The five sample points of box `b` (`lo0, lo1, hi0, hi1`).
+    #[inline]
+    fn points(b: &[u32]) -> [(u32, u32); 5] {
+        let (lo0, lo1, hi0, hi1) = (b[0], b[1], b[2], b[3]);
+        let (m0, m1) = (lo0 + (hi0 - lo0) / 2, lo1 + (hi1 - lo1) / 2);
+        [(lo0, lo1), (hi0, lo1), (lo0, hi1), (hi0, hi1), (m0, m1)]
+    }
+
+    /// Samples the boxes of `bounds` (four numbers per box) through the objective's
+    /// [`Aof::eval_grid2`], with `eval2`'s fallback to [`Aof::eval_box`] for a value of
+    /// exactly 0.
+    fn sample<A: Aof + ?Sized>(&mut self, aof: &A, bounds: &[u32]) {
+        // Sized once per run length; every entry is written below before it is read.
+        let n = 5 * (bounds.len() / 4);
+        if self.vals.len() != n {
+            self.i0.resize(n, 0);
+            self.i1.resize(n, 0);
+            self.vals.resize(n, 0.0);
+        }
+        let slots = self.i0.chunks_exact_mut(5).zip(self.i1.chunks_exact_mut(5));
+        for (b, (i0, i1)) in bounds.chunks_exact(4).zip(slots) {
+            for (k, (a, c)) in Self::points(b).into_iter().enumerate() {
+                i0[k] = a;
+                i1[k] = c;
+            }
+        }
+        aof.eval_grid2(&self.i0, &self.i1, &mut self.vals);
+        for (b, v) in bounds.chunks_exact(4).zip(self.vals.chunks_exact_mut(5)) {
+            for (x, (a, c)) in v.iter_mut().zip(Self::points(b)) {
+                if *x == 0.0 {
+                    *x = aof.eval_box(&[a, c]);
+                }
+            }
+        }
+    }
+}
+
 /// The reference's degree-1 `Regressor`: fits a linear function to a box from its
 /// corners and centre (spec §3.6).
 pub(crate) struct Regressor<'a, A: Aof + ?Sized> {
@@ -336,8 +409,9 @@ impl<'a, A: Aof + ?Sized> Regressor<'a, A> {
     fn fit2(&mut self, lo: &[u32], hi: &[u32], slopes: &mut [f64], want_error: bool) -> (f64, f64) {
         let (lo0, lo1, hi0, hi1) = (lo[0], lo[1], hi[0], hi[1]);
         let (flat0, flat1) = (lo0 == hi0, lo1 == hi1);
-        let (c0, c1, c2, c3) = if !flat0 && !flat1 {
-            self.corners2(lo0, lo1, hi0, hi1)
+        let corners = if !flat0 && !flat1 {
+            let (c0, c1, c2, c3) = self.corners2(lo0, lo1, hi0, hi1);
+            [c0, c1, c2, c3]
         } else {
             let c0 = self.eval2(lo0, lo1);
             let c1 = if flat0 { c0 } else { self.eval2(hi0, lo1) };
@@ -347,12 +421,37 @@ impl<'a, A: Aof + ?Sized> Regressor<'a, A> {
                 (true, false) => c2,
                 (_, true) => c1,
             };
-            (c0, c1, c2, c3)
+            [c0, c1, c2, c3]
         };
         let (diff0, diff1) = (hi0 - lo0, hi1 - lo1);
         let center = diff0 > 1 || diff1 > 1;
+        let center_val = if center {
+            self.eval2(lo0 + diff0 / 2, lo1 + diff1 / 2)
+        } else {
+            0.0
+        };
+        self.fit2_from(lo, hi, corners, center_val, slopes, want_error)
+    }
+
+    /// The arithmetic of [`fit2`](Self::fit2) once its samples are known: the four
+    /// corners in its corner order and the centre value (read only when the box is
+    /// wider than 2 points on some side). The batched uniform stage samples many boxes
+    /// at once and fits each through this.
+    #[inline]
+    fn fit2_from(
+        &self,
+        lo: &[u32],
+        hi: &[u32],
+        corners: [f64; 4],
+        center_val: f64,
+        slopes: &mut [f64],
+        want_error: bool,
+    ) -> (f64, f64) {
+        let (lo0, lo1, hi0, hi1) = (lo[0], lo[1], hi[0], hi[1]);
+        let [c0, c1, c2, c3] = corners;
+        let (diff0, diff1) = (hi0 - lo0, hi1 - lo1);
+        let center = diff0 > 1 || diff1 > 1;
         let (m0, m1) = (lo0 + diff0 / 2, lo1 + diff1 / 2);
-        let center_val = if center { self.eval2(m0, m1) } else { 0.0 };
 
         let run0 = f64::from(diff0);
         let run1 = f64::from(diff1);
@@ -1000,9 +1099,27 @@ impl<'a, A: Aof + ?Sized> Reflector<'a, A> {
             // The common case (every piece fitted, no error queue): the same fits as
             // `fit_piece` makes, over the flat storage in piece order.
             let (bounds, coefs) = self.pieces.bounds_and_coefs_mut();
-            for (b, c) in bounds.chunks_exact(4).zip(coefs.chunks_exact_mut(3)) {
-                let (slopes, rest) = c.split_at_mut(2);
-                rest[0] = reg.fit2(&b[0..2], &b[2..4], slopes, false).0;
+            if self.aof.batched() {
+                let mut batch = Batch2::default();
+                for (bs, cs) in bounds
+                    .chunks(4 * BATCH_BOXES)
+                    .zip(coefs.chunks_mut(3 * BATCH_BOXES))
+                {
+                    batch.sample(self.aof, bs);
+                    let boxes = bs.chunks_exact(4).zip(cs.chunks_exact_mut(3));
+                    for ((b, c), v) in boxes.zip(batch.vals.chunks_exact(5)) {
+                        let (slopes, rest) = c.split_at_mut(2);
+                        let corners = [v[0], v[1], v[2], v[3]];
+                        rest[0] = reg
+                            .fit2_from(&b[0..2], &b[2..4], corners, v[4], slopes, false)
+                            .0;
+                    }
+                }
+            } else {
+                for (b, c) in bounds.chunks_exact(4).zip(coefs.chunks_exact_mut(3)) {
+                    let (slopes, rest) = c.split_at_mut(2);
+                    rest[0] = reg.fit2(&b[0..2], &b[2..4], slopes, false).0;
+                }
             }
         } else {
             for i in 0..self.pieces.len() {

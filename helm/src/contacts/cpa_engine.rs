@@ -191,6 +191,94 @@ impl CpaTables<'_> {
     pub fn eval_cpa(&self, osh: f64, osv: f64, tol: f64) -> f64 {
         self.row(osh).cpa(osv, tol)
     }
+
+    /// The CPA at many candidates, each given by its heading's table index (what
+    /// [`heading_index`] gives for the heading) and its speed: `out[k]` is
+    /// [`eval_cpa`](Self::eval_cpa) of candidate `k`, bit for bit
+    /// (`tests::cpa_many_matches_eval_cpa`).
+    ///
+    /// Why it is faster than one `eval_cpa` per candidate: the table entries are read
+    /// into runs of [`RUN`] candidates first, and then every candidate of a run goes
+    /// through the same branch-free arithmetic as [`cpa_lanes`] in one plain loop over
+    /// arrays, which the compiler turns into two-lane vector instructions (the divide
+    /// and the square root that dominate cost the same for two lanes as for one). The
+    /// engine's `closing` is the same for every candidate, so that choice is made once.
+    pub fn cpa_many(&self, hix: &[u16], osv: &[f64], tol: f64, out: &mut [f64]) {
+        assert!(hix.len() == out.len() && osv.len() == out.len());
+        // Filled afresh for each run (a shorter last run reads only its own entries).
+        let mut thr = [0.0; RUN];
+        let mut k1_h = [0.0; RUN];
+        let mut k2_h = [0.0; RUN];
+        let runs = hix
+            .chunks(RUN)
+            .zip(osv.chunks(RUN))
+            .zip(out.chunks_mut(RUN));
+        for ((h, v), o) in runs {
+            let n = o.len();
+            for (k, &i) in h.iter().enumerate() {
+                let i = usize::from(i);
+                thr[k] = self.thr[i];
+                k1_h[k] = self.k1[i];
+                k2_h[k] = self.k2[i];
+            }
+            let t = (&thr[..n], &k1_h[..n], &k2_h[..n]);
+            if self.engine.closing {
+                cpa_run::<true>(self.engine, t, v, tol, o);
+            } else {
+                cpa_run::<false>(self.engine, t, v, tol, o);
+            }
+        }
+    }
+}
+
+/// Candidates per run of [`CpaTables::cpa_many`]: the table entries of a run sit in
+/// three arrays on the stack (1.5 KiB).
+const RUN: usize = 64;
+
+/// The table index of heading `osh` (normalised to `[0, 360)`, then truncated), as the
+/// engine's CPA reads its tables; for [`CpaTables::cpa_many`].
+pub fn heading_index(osh: f64) -> u16 {
+    ix(osh) as u16
+}
+
+/// One run of [`CpaTables::cpa_many`]: [`cpa_lanes`]'s operations per candidate, for an
+/// engine whose `closing` is `CLOSING`.
+#[inline(always)]
+fn cpa_run<const CLOSING: bool>(
+    e: &CpaEngine,
+    (thr, k1_h, k2_h): (&[f64], &[f64], &[f64]),
+    osv: &[f64],
+    tol: f64,
+    out: &mut [f64],
+) {
+    // The engine's terms as locals: the engine holds its tables in cells, so the
+    // compiler may not assume the stores to `out` leave its fields alone, and reading
+    // them inside the loop would keep it from being vectorised.
+    let (cn_to_os_spd, stat_k1, stat_k2) = (e.cn_to_os_spd, e.stat_k1, e.stat_k2);
+    let (k0, range) = (e.k0, e.range);
+    let n = out.len();
+    let (thr, k1_h, k2_h, osv) = (&thr[..n], &k1_h[..n], &k2_h[..n], &osv[..n]);
+    for k in 0..n {
+        let v = osv[k];
+        let still = if CLOSING {
+            (v > cn_to_os_spd) & (v >= thr[k])
+        } else {
+            v <= thr[k]
+        };
+        let k2 = stat_k2 + (k2_h[k] + v) * v;
+        let k1 = stat_k1 + k1_h[k] * v;
+        let q = k1 / (-2.0 * k2);
+        let t = if k2 != 0.0 { q } else { 0.0 };
+        let tc = if t >= tol { tol } else { t };
+        let d2 = tc * (k2 * tc + k1) + k0;
+        let root = d2.sqrt();
+        let d = if d2 > 0.0 { root } else { 0.0 };
+        out[k] = if still | (k2 < 0.0) | (t <= 0.0) {
+            range
+        } else {
+            d
+        };
+    }
 }
 
 type Table = OnceLock<Box<[f64; 360]>>;
@@ -999,6 +1087,40 @@ mod tests {
         /// The row, table and lane forms give the branchy form's values bit for bit,
         /// including at the thresholds where the branches switch (speed 0, the
         /// contact's closing speed, the heading's `vthresh`) and a horizon cut short.
+        #[test]
+        fn cpa_many_matches_eval_cpa(
+            ox in -300.0f64..300.0, oy in -300.0f64..300.0,
+            cx in -300.0f64..300.0, cy in -300.0f64..300.0,
+            ch in 0.0f64..360.0, cv in 0.0f64..5.0,
+            cands in proptest::collection::vec((-30.0f64..400.0, 0.0f64..5.0, 0u8..5), 0..150),
+            tol in 0.5f64..200.0,
+        ) {
+            let fresh = CpaEngine::new(ox, oy, cx, cy, ch, cv);
+            let e = fresh.clone();
+            let t = e.cpa_tables();
+            let mut h = Vec::new();
+            let mut v = Vec::new();
+            for &(hs, vs, pick) in &cands {
+                // Whole and fractional headings, some outside [0, 360); random speeds
+                // and the values where a branch of `cpa` switches.
+                let hd = if pick % 2 == 0 { hs.floor() } else { hs };
+                h.push(hd);
+                v.push(match pick {
+                    0 => 0.0,
+                    1 => e.cn_to_os_spd,
+                    2 => e.vthresh_at(ix(hd)),
+                    _ => vs,
+                });
+            }
+            let hix: Vec<u16> = h.iter().map(|&x| heading_index(x)).collect();
+            let mut got = vec![f64::NAN; h.len()];
+            t.cpa_many(&hix, &v, tol, &mut got);
+            for k in 0..h.len() {
+                let want = eval_cpa_branchy(&fresh, h[k], v[k], tol);
+                prop_assert!(same(got[k], want), "candidate {} {} vs {}", k, got[k], want);
+            }
+        }
+
         #[test]
         fn cpa_lanes_match_eval_cpa(
             ox in -300.0f64..300.0, oy in -300.0f64..300.0,

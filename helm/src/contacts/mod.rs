@@ -24,7 +24,7 @@ pub mod obstacle_field;
 pub mod obstacles;
 pub mod polygon_ops;
 
-pub use cpa_engine::{cpa_lanes, CpaEngine, CpaRow, CpaTables};
+pub use cpa_engine::{cpa_lanes, heading_index, CpaEngine, CpaRow, CpaTables};
 pub use extrapolator::LinearExtrapolator;
 pub use filter::ExFilterSet;
 pub use manager::ContactManager;
