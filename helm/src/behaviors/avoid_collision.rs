@@ -522,6 +522,7 @@ impl Behavior for AvoidCollision {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::build::corner_mismatch;
     use crate::engine::ContactLedger;
     use crate::logic::InfoBuffer;
 
@@ -547,16 +548,8 @@ mod tests {
             let aof = AofAvoidCollision::new(&d, &e, tol, util.0, util.1);
             let c = [f64::from(crs.0), f64::from(crs.1)];
             let v = [f64::from(spd.0) * 0.2, f64::from(spd.1) * 0.2];
-            let got = aof.eval_corners(c, v);
-            let want = [
-                aof.eval_point(&[c[0], v[0]]),
-                aof.eval_point(&[c[1], v[0]]),
-                aof.eval_point(&[c[0], v[1]]),
-                aof.eval_point(&[c[1], v[1]]),
-            ];
-            for k in 0..4 {
-                proptest::prop_assert_eq!(got[k].to_bits(), want[k].to_bits());
-            }
+            let bad = corner_mismatch(&aof, c, v);
+            proptest::prop_assert!(bad.is_none(), "corner, lanes, point: {:?}", bad);
         }
     }
 

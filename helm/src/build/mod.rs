@@ -34,6 +34,8 @@ pub(crate) use coupler::{couple_flat, CouplePartner};
 pub use fit::{fit_pieces, Segment, FIT_TOLERANCE};
 pub(crate) use flat::FlatPieces;
 pub use pdmap_builder::PdMapBuilder;
+#[cfg(test)]
+pub(crate) use reflector::corner_mismatch;
 pub use reflector::{
     gen_unif_box, parse_point_box, parse_region_box, Aof, IndexBox, Reflector, ReflectorParams,
     DEFAULT_SEED,

@@ -86,6 +86,22 @@ pub trait Aof {
     }
 }
 
+/// The first corner, in [`Aof::eval_corners`]' order, where its value differs in any
+/// bit from the [`Aof::eval_point`] of that corner, with the two values; `None` when all
+/// four agree. The proptests of the objectives that override `eval_corners` share it.
+#[cfg(test)]
+pub(crate) fn corner_mismatch<A: Aof + ?Sized>(
+    aof: &A,
+    x0: [f64; 2],
+    x1: [f64; 2],
+) -> Option<(usize, f64, f64)> {
+    let got = aof.eval_corners(x0, x1);
+    (0..4).find_map(|k| {
+        let want = aof.eval_point(&[x0[k & 1], x1[k >> 1]]);
+        (got[k].to_bits() != want.to_bits()).then_some((k, got[k], want))
+    })
+}
+
 /// An index-space box: `lo[d]..=hi[d]` per dimension.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct IndexBox {

@@ -482,6 +482,7 @@ pub fn stand_on(core: &BehaviorCore, osh: f64, spd: f64) -> Result<IvpFunction, 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::build::corner_mismatch;
 
     fn dom() -> Domain {
         "course:0:359:360 speed:0:2:21".parse().unwrap()
@@ -512,16 +513,8 @@ mod tests {
             } else {
                 ([f64::from(x.0), f64::from(x.1)], [f64::from(y.0) * 0.1, f64::from(y.1) * 0.1])
             };
-            let got = aof.eval_corners(p, q);
-            let want = [
-                aof.eval_point(&[p[0], q[0]]),
-                aof.eval_point(&[p[1], q[0]]),
-                aof.eval_point(&[p[0], q[1]]),
-                aof.eval_point(&[p[1], q[1]]),
-            ];
-            for k in 0..4 {
-                proptest::prop_assert_eq!(got[k].to_bits(), want[k].to_bits());
-            }
+            let bad = corner_mismatch(&aof, p, q);
+            proptest::prop_assert!(bad.is_none(), "corner, lanes, point: {:?}", bad);
         }
     }
 
@@ -543,16 +536,8 @@ mod tests {
             let aof = AofR16::new(&d, &e, os.2, 10.0, 18.0, side, port_ok).unwrap();
             let p = [f64::from(x.0), f64::from(x.1)];
             let q = [f64::from(y.0) * 0.1, f64::from(y.1) * 0.1];
-            let got = aof.eval_corners(p, q);
-            let want = [
-                aof.eval_point(&[p[0], q[0]]),
-                aof.eval_point(&[p[1], q[0]]),
-                aof.eval_point(&[p[0], q[1]]),
-                aof.eval_point(&[p[1], q[1]]),
-            ];
-            for k in 0..4 {
-                proptest::prop_assert_eq!(got[k].to_bits(), want[k].to_bits());
-            }
+            let bad = corner_mismatch(&aof, p, q);
+            proptest::prop_assert!(bad.is_none(), "corner, lanes, point: {:?}", bad);
         }
     }
 
@@ -576,13 +561,10 @@ mod tests {
                 .unwrap();
             let p = [f64::from(x.0), f64::from(x.1)];
             let q = [f64::from(y.0) * 0.1, f64::from(y.1) * 0.1];
-            let pts = [[p[0], q[0]], [p[1], q[0]], [p[0], q[1]], [p[1], q[1]]];
-            let got13 = r13.eval_corners(p, q);
-            let got14 = r14.eval_corners(p, q);
-            for k in 0..4 {
-                proptest::prop_assert_eq!(got13[k].to_bits(), r13.eval_point(&pts[k]).to_bits());
-                proptest::prop_assert_eq!(got14[k].to_bits(), r14.eval_point(&pts[k]).to_bits());
-            }
+            let bad13 = corner_mismatch(&r13, p, q);
+            proptest::prop_assert!(bad13.is_none(), "R13 corner, lanes, point: {:?}", bad13);
+            let bad14 = corner_mismatch(&r14, p, q);
+            proptest::prop_assert!(bad14.is_none(), "R14 corner, lanes, point: {:?}", bad14);
         }
     }
 
