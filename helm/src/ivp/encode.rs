@@ -166,10 +166,18 @@ fn fast_piece(
     for (j, last) in last.iter_mut().enumerate().take(dim + 1) {
         let w = if j < dim { p.slopes[j] } else { p.intercept };
         let bits = w.to_bits();
-        if bits != last.0 {
-            *last = (bits, WeightText::of(w)?);
-        }
-        at = last.1.put(out, at);
+        // A new text is written from the value just made, not read back from `last`:
+        // that read would be one wide load of the two narrower stores that filled
+        // `last` a moment before, which the processor cannot forward from the stores,
+        // so it waits for them to reach the cache (the encoder's hottest spot, measured).
+        let text = if bits != last.0 {
+            let t = WeightText::of(w)?;
+            *last = (bits, t);
+            t
+        } else {
+            last.1
+        };
+        at = text.put(out, at);
     }
     Some(at)
 }
