@@ -288,7 +288,12 @@ impl IvpFunction {
             for (p, d) in points.iter_mut().zip(self.domain.dims()) {
                 *p = d.points();
             }
-            Grid::build(&points[..self.dim()], &self.bounds, &self.coefs)
+            Grid::build(
+                &points[..self.dim()],
+                &self.bounds,
+                &self.coefs,
+                &self.piece_max,
+            )
         })
     }
 

@@ -50,26 +50,33 @@ pub struct Grid {
 impl Grid {
     /// Builds the grid for the pieces of flat `bounds` (per piece `lo[0..dim]` then
     /// `hi[0..dim]`) and `coefs` (per piece `slope[0..dim]` then the intercept) over a
-    /// domain whose dimensions have `points[d]` points (`dim = points.len()`).
+    /// domain whose dimensions have `points[d]` points (`dim = points.len()`);
+    /// `piece_max` holds each piece's maximum over its own box (the function's cached
+    /// `piece_max`, the value `PieceRef::max_val` gives).
     ///
     /// Two ways to fill the cells, giving the same grid: when every piece lies inside
     /// a single cell (the uniform tilings the Reflector makes, whose piece size is the
     /// cell size: one piece per cell), a direct fill; otherwise the general two-pass
     /// fill over every cell each piece overlaps.
-    pub(crate) fn build(points: &[u32], bounds: &[u32], coefs: &[f64]) -> Grid {
+    pub(crate) fn build(points: &[u32], bounds: &[u32], coefs: &[f64], piece_max: &[f64]) -> Grid {
         // Written out for the common dimension counts, so that the loops over
         // dimensions unroll and the per-piece slices have constant lengths.
         match points.len() {
-            1 => Grid::build_n::<1>(points, bounds, coefs),
-            2 => Grid::build_n::<2>(points, bounds, coefs),
-            3 => Grid::build_n::<3>(points, bounds, coefs),
-            _ => Grid::build_n::<0>(points, bounds, coefs),
+            1 => Grid::build_n::<1>(points, bounds, coefs, piece_max),
+            2 => Grid::build_n::<2>(points, bounds, coefs, piece_max),
+            3 => Grid::build_n::<3>(points, bounds, coefs, piece_max),
+            _ => Grid::build_n::<0>(points, bounds, coefs, piece_max),
         }
     }
 
     /// [`build`](Self::build) for `D` dimensions (`D = 0`: any count).
     #[inline(always)]
-    fn build_n<const D: usize>(points: &[u32], bounds: &[u32], coefs: &[f64]) -> Grid {
+    fn build_n<const D: usize>(
+        points: &[u32],
+        bounds: &[u32],
+        coefs: &[f64],
+        piece_max: &[f64],
+    ) -> Grid {
         let dim = if D == 0 { points.len() } else { D };
         let n = coefs.len() / (dim + 1);
         let piece = |i: usize| {
@@ -90,7 +97,7 @@ impl Grid {
         }
         let cell_size = cell_sizes::<D>(points, &bounds[..n * 2 * dim]);
         let mut grid = Grid::layout(points, cell_size, n);
-        if !grid.fill_single_cell::<D>(&bounds[..n * 2 * dim], &coefs[..n * (dim + 1)]) {
+        if !grid.fill_single_cell::<D>(&bounds[..n * 2 * dim], &piece_max[..n]) {
             grid.fill_general(n, &piece);
         }
         grid
@@ -164,21 +171,20 @@ impl Grid {
     /// piece order as the general fill leaves them. Its in-cell maximum is
     /// `max_within` over the cell's extent, and since the cell contains the piece
     /// (`cell lo ≤ lo`, `hi ≤ cell hi`), the clamped bounds inside `max_within` are the
-    /// piece's own, so the call with the piece's own box performs the same operations
-    /// on the same values. The cell maximum takes the same `>` updates in the same
+    /// piece's own: its maximum over its own box, `piece_max`, which `max_val` computed
+    /// by the same operations (the high end for a slope ≥ 0 or −0, the low end for a
+    /// negative one; a NaN slope makes both NaN), so it is taken from there. The cell
+    /// maximum takes the same `>` updates in the same
     /// order, and the same sort follows (skipped when no cell holds two pieces: a
     /// one-entry cell is already sorted).
-    fn fill_single_cell<const D: usize>(&mut self, bounds: &[u32], coefs: &[f64]) -> bool {
+    fn fill_single_cell<const D: usize>(&mut self, bounds: &[u32], piece_max: &[f64]) -> bool {
         let dim = if D == 0 { self.dim() } else { D };
         let total = self.cell_max.len();
-        let n = coefs.len() / (dim + 1);
+        let n = piece_max.len();
         // Per piece: its cell and its maximum there (−∞ for none, which is what an
         // entry without a maximum keeps and can never raise a cell's maximum).
         let mut cell_of: Vec<(u32, f64)> = Vec::with_capacity(n);
-        for (b, c) in bounds
-            .chunks_exact(2 * dim)
-            .zip(coefs.chunks_exact(dim + 1))
-        {
+        for (b, &v) in bounds.chunks_exact(2 * dim).zip(piece_max) {
             let (lo, hi) = b.split_at(dim);
             let mut cell = 0usize;
             for d in 0..dim {
@@ -195,13 +201,6 @@ impl Grid {
                 }
                 cell += k as usize * self.stride[d];
             }
-            let p = PieceRef {
-                lo,
-                hi,
-                slopes: &c[..dim],
-                intercept: c[dim],
-            };
-            let v = p.max_within(lo, hi).unwrap_or(f64::NEG_INFINITY);
             cell_of.push((cell as u32, v));
         }
         // Count into `start[c + 1]`, then accumulate: `start[c]` becomes the offset.
@@ -766,7 +765,8 @@ mod tests {
             bounds.extend(p.lo.iter().chain(&p.hi));
             coefs.extend(p.slopes.iter().chain([&p.intercept]));
         }
-        let new = Grid::build(points, &bounds, &coefs);
+        let piece_max: Vec<f64> = pieces.iter().map(|p| p.as_ref().max_val()).collect();
+        let new = Grid::build(points, &bounds, &coefs, &piece_max);
         let old = build_reference(points, pieces.len(), |i| pieces[i].as_ref());
         prop_assert_eq!(new, old);
         Ok(())
