@@ -150,21 +150,44 @@ pub fn cpa_lanes<const N: usize>(rows: [CpaRow; N], speeds: [f64; N], tol: f64) 
         } else {
             still_opening
         };
-        let k2 = r.stat_k2 + (r.k2_h + osv) * osv;
-        let k1 = r.stat_k1 + r.k1_h * osv;
-        let q = k1 / (-2.0 * k2);
-        let t = if k2 != 0.0 { q } else { 0.0 };
-        let tc = if t >= tol { tol } else { t };
-        let d2 = tc * (k2 * tc + k1) + r.k0;
-        let root = d2.sqrt();
-        let d = if d2 > 0.0 { root } else { 0.0 };
-        out[k] = if still | (k2 < 0.0) | (t <= 0.0) {
-            r.range
-        } else {
-            d
+        let terms = CpaTerms {
+            stat_k1: r.stat_k1,
+            stat_k2: r.stat_k2,
+            k0: r.k0,
+            range: r.range,
         };
+        out[k] = cpa_branch_free(&terms, still, r.k1_h, r.k2_h, osv, tol);
     }
     out
+}
+
+/// The heading-independent terms of the CPA (the engine's, copied out).
+#[derive(Debug, Clone, Copy)]
+struct CpaTerms {
+    stat_k1: f64,
+    stat_k2: f64,
+    k0: f64,
+    range: f64,
+}
+
+/// One candidate's CPA without branches, once its "still" test (the path of `cpa`
+/// that answers the range at once) is known: the lane of [`cpa_lanes`] and of
+/// [`CpaTables::cpa_many`].
+#[inline(always)]
+fn cpa_branch_free(e: &CpaTerms, still: bool, k1_h: f64, k2_h: f64, osv: f64, tol: f64) -> f64 {
+    let k2 = e.stat_k2 + (k2_h + osv) * osv;
+    let k1 = e.stat_k1 + k1_h * osv;
+    let q = k1 / (-2.0 * k2);
+    let t = if k2 != 0.0 { q } else { 0.0 };
+    let tc = if t >= tol { tol } else { t };
+    let d2 = tc * (k2 * tc + k1) + e.k0;
+    let root = d2.sqrt();
+    let d = if d2 > 0.0 { root } else { 0.0 };
+    if still | (k2 < 0.0) | (t <= 0.0) {
+        e.range
+    } else {
+        d
+    }
 }
 
 /// An engine's CPA tables, built ([`CpaEngine::cpa_tables`]): the same values as
@@ -251,11 +274,16 @@ fn cpa_run<const CLOSING: bool>(
     tol: f64,
     out: &mut [f64],
 ) {
-    // The engine's terms as locals: the engine holds its tables in cells, so the
+    // The engine's terms as a local copy: the engine holds its tables in cells, so the
     // compiler may not assume the stores to `out` leave its fields alone, and reading
     // them inside the loop would keep it from being vectorised.
-    let (cn_to_os_spd, stat_k1, stat_k2) = (e.cn_to_os_spd, e.stat_k1, e.stat_k2);
-    let (k0, range) = (e.k0, e.range);
+    let terms = CpaTerms {
+        stat_k1: e.stat_k1,
+        stat_k2: e.stat_k2,
+        k0: e.k0,
+        range: e.range,
+    };
+    let cn_to_os_spd = e.cn_to_os_spd;
     let n = out.len();
     let (thr, k1_h, k2_h, osv) = (&thr[..n], &k1_h[..n], &k2_h[..n], &osv[..n]);
     for k in 0..n {
@@ -265,19 +293,7 @@ fn cpa_run<const CLOSING: bool>(
         } else {
             v <= thr[k]
         };
-        let k2 = stat_k2 + (k2_h[k] + v) * v;
-        let k1 = stat_k1 + k1_h[k] * v;
-        let q = k1 / (-2.0 * k2);
-        let t = if k2 != 0.0 { q } else { 0.0 };
-        let tc = if t >= tol { tol } else { t };
-        let d2 = tc * (k2 * tc + k1) + k0;
-        let root = d2.sqrt();
-        let d = if d2 > 0.0 { root } else { 0.0 };
-        out[k] = if still | (k2 < 0.0) | (t <= 0.0) {
-            range
-        } else {
-            d
-        };
+        out[k] = cpa_branch_free(&terms, still, k1_h[k], k2_h[k], v, tol);
     }
 }
 
