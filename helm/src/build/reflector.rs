@@ -26,7 +26,10 @@
 //! Speed: two-dimensional (course × speed) domains, nearly every function the helm builds
 //! per iteration, are fitted by a written-out copy of the general fit
 //! (`Regressor::fit2`) that performs the same operations in the same order, so the pieces
-//! are the same bit for bit (a proptest compares the two).
+//! are the same bit for bit (a proptest compares the two). An objective that can evaluate
+//! many points faster than one at a time says so ([`Aof::batched`]); the uniform stage then
+//! gathers the five sample points of 64 boxes and evaluates them in one call
+//! ([`Aof::eval_grid2`]) before fitting each box from its samples.
 
 use super::flat::FlatPieces;
 use super::rng::SplitMix64;

@@ -221,7 +221,7 @@ impl CpaTables<'_> {
     /// (`tests::cpa_many_matches_eval_cpa`).
     ///
     /// Why it is faster than one `eval_cpa` per candidate: the table entries are read
-    /// into runs of [`RUN`] candidates first, and then every candidate of a run goes
+    /// into runs of 64 candidates first, and then every candidate of a run goes
     /// through the same branch-free arithmetic as [`cpa_lanes`] in one plain loop over
     /// arrays, which the compiler turns into two-lane vector instructions (the divide
     /// and the square root that dominate cost the same for two lanes as for one). The
