@@ -534,10 +534,12 @@ async fn the_guided_timeout_stops_the_rover_when_we_stop_sending() {
     d.task.abort();
     let _ = d.stop.send(true);
     let t = fields(&peer.until(6.0, "TIMEOUT"));
-    let gap = t[0] - t[1];
+    // The peer prints its times in milliseconds (three decimals), so the gap is compared
+    // in whole milliseconds: 5.523 − 2.523 is 2.9999999999999996 as doubles.
+    let gap_ms = ((t[0] - t[1]) * 1000.0).round();
     assert!(
-        (3.0..3.5).contains(&gap),
-        "GUID_TIMEOUT after {gap} s: {t:?}"
+        (3000.0..3500.0).contains(&gap_ms),
+        "GUID_TIMEOUT after {gap_ms} ms: {t:?}"
     );
     // Three seconds later the rover has all but stopped, and no target came after.
     let after = peer.lines_for(3.2);
