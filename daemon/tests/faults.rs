@@ -9,6 +9,7 @@
 //! see them); FAULTS.md records them. Times are wall time; the daemons run at MOOS time
 //! warp 10 so a mission's minutes pass in seconds, and thresholds are mission seconds.
 
+mod common;
 mod rig;
 
 use std::time::{Duration, Instant};

@@ -11,6 +11,7 @@
 //! Real time (MOOS warp 1): the twins' devices keep wall-clock rates, as on a boat.
 //! Thresholds: `nav_stale_after` 2 s, the ESC's `timeout` its default.
 
+mod common;
 mod rig;
 mod twin_host;
 

@@ -8,22 +8,18 @@
 //! cross, avdcol_<other> is spawned on abe and dies again, and they never come closer
 //! than 10 m (ranges from the node reports the shoreside receives).
 
-use std::io::{BufRead, BufReader};
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::sync::mpsc;
 use std::time::Duration;
 
 use backseat::geodesy::Geodesy;
-use backseat::moos::client::{self, register};
 use backseat::moos::tools::{poke, Assignment};
+use common::daemon::Daemon;
+use common::watch::watch_for;
 
 fn fixtures() -> Option<PathBuf> {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let d = std::env::var_os("BACKSEAT_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| root.join("../shared"))
-        .join("fixtures/missions/m2_berta");
+    let d = common::shared().join("fixtures/missions/m2_berta");
     if d.join("meta_vehicle.moos").exists() {
         Some(d)
     } else {
@@ -32,68 +28,19 @@ fn fixtures() -> Option<PathBuf> {
     }
 }
 
-struct Daemon {
-    child: Child,
-    moos: String,
-    pshare_port: u16,
-}
-
-impl Drop for Daemon {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-/// Start `backseat run -c config [--shoreside]`; the MOOS address and pShare port it
-/// reports on stderr.
-fn start(config: &Path, shoreside: bool) -> Daemon {
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_backseat"));
-    cmd.arg("run").arg("-c").arg(config);
-    if shoreside {
-        cmd.arg("--shoreside");
-    }
-    let mut child = cmd
-        .env("RUST_LOG", "info")
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("backseat runs");
-    let err = child.stderr.take().expect("stderr");
-    let (tx, rx) = mpsc::channel();
-    std::thread::spawn(move || {
-        let mut moos = None;
-        let mut port = None;
-        let mut sent = false;
-        for line in BufReader::new(err).lines().map_while(Result::ok) {
-            if let Some(a) = line.strip_prefix("backseat: serving MOOS on ") {
-                moos = Some(a.trim().to_string());
-            }
-            if line.contains("pShare listening") {
-                port = line
-                    .split_whitespace()
-                    .find_map(|w| w.strip_prefix("port="))
-                    .and_then(|p| p.parse::<u16>().ok());
-            }
-            if !sent {
-                if let (Some(m), Some(p)) = (&moos, port) {
-                    let _ = tx.send((m.clone(), p));
-                    sent = true;
-                }
-            }
-            if line.contains("ERROR") || line.starts_with("error") {
-                eprintln!("daemon: {line}");
-            }
-        }
-    });
-    let (moos, pshare_port) = rx
-        .recv_timeout(Duration::from_secs(60))
-        .expect("the daemon reports its MOOS address and pShare port");
-    Daemon {
-        child,
-        moos,
-        pshare_port,
-    }
+/// `backseat run -c config [--shoreside]` and the pShare port it reports on stderr.
+fn start(config: &Path, shoreside: bool) -> (Daemon, u16) {
+    let extra: &[&str] = if shoreside { &["--shoreside"] } else { &[] };
+    let d = Daemon::run(config, extra, None);
+    let line = d
+        .wait_line("pShare listening", Duration::from_secs(60))
+        .expect("the daemon reports its pShare port");
+    let port = line
+        .split_whitespace()
+        .find_map(|w| w.strip_prefix("port="))
+        .and_then(|p| p.parse::<u16>().ok())
+        .expect("a port= field");
+    (d, port)
 }
 
 fn common_macros() -> String {
@@ -149,53 +96,6 @@ dir = ""
     write_config(dir, name, &body)
 }
 
-/// Collect `(key, value)` from the MOOS bus at `addr` until `done` says stop or `d`
-/// passes; true if `done` said stop.
-async fn watch(
-    addr: String,
-    vars: Vec<&'static str>,
-    d: Duration,
-    mut done: impl FnMut(&str, &str) -> bool,
-) -> bool {
-    static N: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
-    let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let name = format!("fleet_watch_{}_{n}", std::process::id());
-    let Ok((mut tx, mut rx, _)) = client::connect(&addr, &name, 0.0, Duration::from_secs(5)).await
-    else {
-        return false;
-    };
-    let mut regs: Vec<_> = vars.iter().map(|v| register(v, 0.0)).collect();
-    if tx.send(&mut regs).await.is_err() {
-        return false;
-    }
-    let end = tokio::time::Instant::now() + d;
-    let mut beat = tokio::time::interval(Duration::from_secs(1));
-    loop {
-        let msgs = tokio::select! {
-            r = tokio::time::timeout_at(end, rx.recv()) => match r {
-                Ok(Ok(m)) => m,
-                _ => return false,
-            },
-            _ = beat.tick() => {
-                if tx.send_timing(0.0).await.is_err() {
-                    return false;
-                }
-                continue;
-            }
-        };
-        for m in msgs {
-            let v = if m.data_type == backseat_protocols::moos::DataType::Double {
-                m.dval.to_string()
-            } else {
-                String::from_utf8_lossy(&m.sval).into_owned()
-            };
-            if done(&m.key, &v) {
-                return true;
-            }
-        }
-    }
-}
-
 fn field(report: &str, key: &str) -> Option<f64> {
     report.split(',').find_map(|f| {
         let (k, v) = f.split_once('=')?;
@@ -236,14 +136,14 @@ dir = ""
             fx = fx.display()
         ),
     );
-    let shore = start(&shore_cfg, true);
+    let (shore, shore_port) = start(&shore_cfg, true);
     let abe_cfg = vehicle_config(
         &fx,
         &dir,
         "abe",
         "x=0,y=0,heading=180",
         "x=0,y=-75",
-        shore.pshare_port,
+        shore_port,
         1,
     );
     let ben_cfg = vehicle_config(
@@ -252,17 +152,17 @@ dir = ""
         "ben",
         "x=180,y=0,heading=180",
         "x=125,y=-50",
-        shore.pshare_port,
+        shore_port,
         2,
     );
-    let abe = start(&abe_cfg, false);
-    let ben = start(&ben_cfg, false);
-    assert_ne!(abe.pshare_port, ben.pshare_port);
+    let (abe, abe_port) = start(&abe_cfg, false);
+    let (ben, ben_port) = start(&ben_cfg, false);
+    assert_ne!(abe_port, ben_port);
 
     // Both vehicles registered with the shoreside (the handshake, over lossy UDP).
-    let registered = watch(
-        shore.moos.clone(),
-        vec!["UFSB_NODE_COUNT"],
+    let registered = watch_for(
+        &shore.moos,
+        &["UFSB_NODE_COUNT"],
         Duration::from_secs(60),
         |_, v| v.starts_with('2'),
     )
@@ -296,43 +196,38 @@ dir = ""
         let seen = seen.clone();
         tokio::spawn(async move {
             let mut last: std::collections::BTreeMap<String, (f64, f64, f64)> = Default::default();
-            watch(
-                addr,
-                vec!["NODE_REPORT"],
-                Duration::from_secs(300),
-                |_, v| {
-                    let name = v
-                        .split(',')
-                        .find_map(|f| f.strip_prefix("NAME="))
-                        .unwrap_or("")
-                        .to_string();
-                    let (Some(t), Some(lat), Some(lon)) =
-                        (field(v, "TIME"), field(v, "LAT"), field(v, "LON"))
-                    else {
-                        return false;
-                    };
-                    let (x, y) = geo.latlon_to_local(lat, lon);
-                    let other = if name == "abe" { "ben" } else { "abe" };
-                    let mut s = seen.lock().unwrap();
-                    s.1 += 1;
-                    if let Some(&(to, xo, yo)) = last.get(other) {
-                        // Reports of the two taken within 0.5 s (warped) of each other.
-                        if (t - to).abs() <= 0.5 {
-                            s.0 = s.0.min(((x - xo).powi(2) + (y - yo).powi(2)).sqrt());
-                        }
+            watch_for(&addr, &["NODE_REPORT"], Duration::from_secs(300), |_, v| {
+                let name = v
+                    .split(',')
+                    .find_map(|f| f.strip_prefix("NAME="))
+                    .unwrap_or("")
+                    .to_string();
+                let (Some(t), Some(lat), Some(lon)) =
+                    (field(v, "TIME"), field(v, "LAT"), field(v, "LON"))
+                else {
+                    return false;
+                };
+                let (x, y) = geo.latlon_to_local(lat, lon);
+                let other = if name == "abe" { "ben" } else { "abe" };
+                let mut s = seen.lock().unwrap();
+                s.1 += 1;
+                if let Some(&(to, xo, yo)) = last.get(other) {
+                    // Reports of the two taken within 0.5 s (warped) of each other.
+                    if (t - to).abs() <= 0.5 {
+                        s.0 = s.0.min(((x - xo).powi(2) + (y - yo).powi(2)).sqrt());
                     }
-                    last.insert(name, (t, x, y));
-                    false
-                },
-            )
+                }
+                last.insert(name, (t, x, y));
+                false
+            })
             .await;
         })
     };
     let mut spawned = false;
     let mut alerts = 0;
-    let encounter = watch(
-        abe.moos.clone(),
-        vec!["IVPHELM_LIFE_EVENT", "CONTACT_INFO"],
+    let encounter = watch_for(
+        &abe.moos,
+        &["IVPHELM_LIFE_EVENT", "CONTACT_INFO"],
         Duration::from_secs(150),
         |k, v| {
             if k == "CONTACT_INFO" && v.contains("contact=ben") {

@@ -14,11 +14,10 @@
 //!   ["multicast_0"]`), complete the uField broker handshake: the vehicle's NODE_REPORT
 //!   reaches the shoreside and the shoreside's DEPLOY_ALL reaches the vehicle as DEPLOY.
 
-use std::io::{BufRead, BufReader};
+mod common;
+
 use std::net::{Ipv4Addr, SocketAddrV4, UdpSocket};
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::sync::mpsc;
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use backseat::apps::App;
@@ -26,10 +25,11 @@ use backseat::bus::{Bus, BusConfig, Value};
 use backseat::clock::{Clock, Timestamp};
 use backseat::fleet::link::{Link, LinkFaults, UdpLink};
 use backseat::fleet::share::{ShareApp, ShareConfig, ShareOptions};
-use backseat::moos::client::{self, register};
 use backseat::moos::tools::{poke, Assignment};
 use backseat_protocols::moos::Message;
 use backseat_protocols::pshare::{decode_datagram, encode_datagram};
+use common::daemon::Daemon;
+use common::watch::watch_for;
 use socket2::{Domain, Protocol, Socket, Type};
 
 /// The test's group: 239.255.a.b from the process id and the test's `salt` (never a real
@@ -225,84 +225,6 @@ fn pshare_multicast_on_loopback_speaks_the_pshare_wire_format() {
     );
 }
 
-struct Daemon {
-    child: Child,
-    moos: String,
-}
-
-impl Drop for Daemon {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-fn start(config: &Path, shoreside: bool) -> Daemon {
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_backseat"));
-    cmd.arg("run").arg("-c").arg(config);
-    if shoreside {
-        cmd.arg("--shoreside");
-    }
-    let mut child = cmd
-        .env("RUST_LOG", "info")
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("backseat runs");
-    let err = child.stderr.take().expect("stderr");
-    let (tx, rx) = mpsc::channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(err).lines().map_while(Result::ok) {
-            if let Some(a) = line.strip_prefix("backseat: serving MOOS on ") {
-                let _ = tx.send(a.trim().to_string());
-            }
-            if line.contains("ERROR") {
-                eprintln!("daemon: {line}");
-            }
-        }
-    });
-    let moos = rx
-        .recv_timeout(Duration::from_secs(60))
-        .expect("the daemon reports its MOOS address");
-    Daemon { child, moos }
-}
-
-/// Wait up to `d` until a mail of `vars` on the MOOS bus at `addr` satisfies `done`.
-async fn watch(addr: &str, vars: &[&str], d: Duration, done: impl Fn(&str, &str) -> bool) -> bool {
-    static N: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
-    let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let name = format!("mc_watch_{}_{n}", std::process::id());
-    let Ok((mut tx, mut rx, _)) = client::connect(addr, &name, 0.0, Duration::from_secs(5)).await
-    else {
-        return false;
-    };
-    let mut regs: Vec<_> = vars.iter().map(|v| register(v, 0.0)).collect();
-    if tx.send(&mut regs).await.is_err() {
-        return false;
-    }
-    let end = tokio::time::Instant::now() + d;
-    let mut beat = tokio::time::interval(Duration::from_secs(1));
-    loop {
-        let msgs = tokio::select! {
-            r = tokio::time::timeout_at(end, rx.recv()) => match r {
-                Ok(Ok(m)) => m,
-                _ => return false,
-            },
-            _ = beat.tick() => {
-                if tx.send_timing(0.0).await.is_err() {
-                    return false;
-                }
-                continue;
-            }
-        };
-        for m in msgs {
-            if done(&m.key, &String::from_utf8_lossy(&m.sval)) {
-                return true;
-            }
-        }
-    }
-}
-
 fn scratch() -> PathBuf {
     let d = std::env::temp_dir().join(format!("backseat-mcast-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -359,12 +281,12 @@ async fn a_shoreside_and_a_vehicle_find_each_other_by_multicast_channels_only() 
         ),
     )
     .unwrap();
-    let shore = start(&shore_cfg, true);
-    let abe = start(&abe_cfg, false);
+    let shore = Daemon::run(&shore_cfg, &["--shoreside"], None);
+    let abe = Daemon::run(&abe_cfg, &[], None);
     // The vehicle's report reaches the shoreside (the handshake completed: ping on
     // channel 0, the shore's ack and bridges on channel 1, the node bridges back).
     assert!(
-        watch(
+        watch_for(
             &shore.moos,
             &["NODE_REPORT"],
             Duration::from_secs(60),
@@ -377,7 +299,7 @@ async fn a_shoreside_and_a_vehicle_find_each_other_by_multicast_channels_only() 
     let watcher = tokio::spawn({
         let moos = abe.moos.clone();
         async move {
-            watch(&moos, &["DEPLOY"], Duration::from_secs(60), |k, v| {
+            watch_for(&moos, &["DEPLOY"], Duration::from_secs(60), |k, v| {
                 k == "DEPLOY" && v == "true"
             })
             .await

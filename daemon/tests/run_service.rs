@@ -6,15 +6,17 @@
 //! going), stop the watchdog when the helm loop stalls, and on SIGTERM say STOPPING=1,
 //! log zero commands and exit 0 within 2 s.
 
-use std::io::{BufRead, BufReader};
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::sync::mpsc;
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 use backseat::alog::parse_record;
-use backseat::moos::client::{self, register};
 use backseat::moos::tools::{poke, Assignment};
+use common::daemon::Daemon;
+use common::notify::Notes;
+use common::watch::watch_for;
 use tokio::net::UnixDatagram;
 
 fn tmp(name: &str) -> PathBuf {
@@ -24,149 +26,10 @@ fn tmp(name: &str) -> PathBuf {
     d
 }
 
-struct Daemon {
-    child: Child,
-    moos: String,
-}
-
-impl Drop for Daemon {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-/// Start `backseat run -c config` with NOTIFY_SOCKET and a 1 s watchdog; the MOOS address
-/// it reports on stderr.
-fn start(config: &Path, notify: &Path) -> Daemon {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_backseat"))
-        .args(["run", "-c"])
-        .arg(config)
-        .env("NOTIFY_SOCKET", notify)
-        .env("WATCHDOG_USEC", "1000000")
-        .env_remove("WATCHDOG_PID")
-        .env("RUST_LOG", "info")
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("backseat runs");
-    let err = child.stderr.take().expect("stderr");
-    let (tx, rx) = mpsc::channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(err).lines().map_while(Result::ok) {
-            if let Some(a) = line.strip_prefix("backseat: serving MOOS on ") {
-                let _ = tx.send(a.trim().to_string());
-            }
-        }
-    });
-    let moos = rx
-        .recv_timeout(Duration::from_secs(30))
-        .expect("the daemon reports its MOOS address");
-    Daemon { child, moos }
-}
-
-/// Every datagram the daemon sent, with when it arrived (read by a background task, as
-/// systemd reads its notify socket at all times).
-#[derive(Clone, Default)]
-struct Notes(std::sync::Arc<std::sync::Mutex<Vec<(Instant, String)>>>);
-
-impl Notes {
-    fn listen(sock: UnixDatagram) -> Notes {
-        let n = Notes::default();
-        let log = n.0.clone();
-        tokio::spawn(async move {
-            let mut buf = vec![0u8; 4096];
-            while let Ok(k) = sock.recv(&mut buf).await {
-                let s = String::from_utf8_lossy(&buf[..k]).trim().to_string();
-                log.lock().unwrap().push((Instant::now(), s));
-            }
-        });
-        n
-    }
-
-    /// The datagrams received since `t`.
-    fn since(&self, t: Instant) -> Vec<String> {
-        self.0
-            .lock()
-            .unwrap()
-            .iter()
-            .filter(|(at, _)| *at >= t)
-            .map(|(_, s)| s.clone())
-            .collect()
-    }
-
-    /// Wait up to `d` for a datagram since `t` that satisfies `pred`.
-    async fn until(
-        &self,
-        t: Instant,
-        d: Duration,
-        pred: impl Fn(&str) -> bool,
-    ) -> (bool, Vec<String>) {
-        let end = Instant::now() + d;
-        loop {
-            let seen = self.since(t);
-            if seen.iter().any(|s| pred(s)) {
-                return (true, seen);
-            }
-            if Instant::now() >= end {
-                return (false, seen);
-            }
-            tokio::time::sleep(Duration::from_millis(20)).await;
-        }
-    }
-}
-
 async fn poke_one(addr: &str, assign: &str) {
     let a = [Assignment::parse(assign).unwrap()];
     let r = poke(addr, &a, Duration::from_secs(5)).await.expect("poke");
     assert!(r.iter().all(|r| r.accepted), "{assign}: {r:?}");
-}
-
-/// Subscribe to `vars` and wait until `pred(name, value)` holds (at most `d`).
-async fn watch_for(
-    addr: &str,
-    vars: &[&str],
-    d: Duration,
-    mut pred: impl FnMut(&str, &str) -> bool,
-) -> bool {
-    static N: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
-    let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let name = format!("watch_{}_{n}", std::process::id());
-    let Ok((mut tx, mut rx, _)) = client::connect(addr, &name, 0.0, Duration::from_secs(5)).await
-    else {
-        return false;
-    };
-    let mut regs: Vec<_> = vars.iter().map(|v| register(v, 0.0)).collect();
-    if tx.send(&mut regs).await.is_err() {
-        return false;
-    }
-    let end = tokio::time::Instant::now() + d;
-    // Like a libMOOS client, say something every second so the server keeps us.
-    let mut beat = tokio::time::interval(Duration::from_secs(1));
-    loop {
-        let msgs = tokio::select! {
-            r = tokio::time::timeout_at(end, rx.recv()) => match r {
-                Ok(Ok(m)) => m,
-                _ => return false,
-            },
-            _ = beat.tick() => {
-                if tx.send_timing(0.0).await.is_err() {
-                    return false;
-                }
-                continue;
-            }
-        };
-        for m in msgs {
-            let v = if m.data_type == backseat_protocols::moos::DataType::Double {
-                m.dval.to_string()
-            } else {
-                String::from_utf8_lossy(&m.sval).into_owned()
-            };
-            if pred(&m.key, &v) {
-                return true;
-            }
-        }
-    }
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -189,14 +52,14 @@ async fn run_serves_notifies_completes_survives_faults_and_stops_cleanly() {
         ),
     )
     .unwrap();
-    let mut d = start(&cfg, &notify);
+    let mut d = Daemon::run(&cfg, &[], Some(&notify));
 
     let t_start = Instant::now();
     // READY once the sockets are bound, and STATUS= with the platform state.
-    let (ready, seen) = notes
+    let ready = notes
         .until(t_start, Duration::from_secs(20), |s| s.contains("READY=1"))
         .await;
-    assert!(ready, "no READY=1: {seen:?}");
+    assert!(ready.is_some(), "no READY=1: {:?}", notes.since(t_start));
     // The helm loop runs (parked): WATCHDOG=1 about every 0.5 s.
     let t = Instant::now();
     tokio::time::sleep(Duration::from_millis(2200)).await;
@@ -210,12 +73,16 @@ async fn run_serves_notifies_completes_survives_faults_and_stops_cleanly() {
     // Deploy: STATUS= reaches COMMAND.
     poke_one(&d.moos, "DEPLOY=true").await;
     poke_one(&d.moos, "MOOS_MANUAL_OVERRIDE=false").await;
-    let (cmd, seen) = notes
+    let cmd = notes
         .until(t_start, Duration::from_secs(10), |s| {
             s.contains("STATUS=COMMAND") && s.contains("helm=DRIVE")
         })
         .await;
-    assert!(cmd, "no STATUS=COMMAND after deploy: {seen:?}");
+    assert!(
+        cmd.is_some(),
+        "no STATUS=COMMAND after deploy: {:?}",
+        notes.since(t_start)
+    );
 
     // A panicking app is reported and restarted; the helm (and its watchdog) keeps going.
     poke_one(&d.moos, "BACKSEAT_TEST_FAULT=panic:pNodeReporter").await;
@@ -254,10 +121,10 @@ async fn run_serves_notifies_completes_survives_faults_and_stops_cleanly() {
         .status()
         .unwrap()
         .success());
-    let (stopping, seen) = notes
+    let stopping = notes
         .until(t0, Duration::from_secs(2), |s| s.contains("STOPPING=1"))
         .await;
-    assert!(stopping, "no STOPPING=1: {seen:?}");
+    assert!(stopping.is_some(), "no STOPPING=1: {:?}", notes.since(t0));
     let status = loop {
         if let Some(s) = d.child.try_wait().unwrap() {
             break s;

@@ -6,13 +6,15 @@
 //! every 0.5 s, keep kicking after its pShare panicked and was rebuilt (the test hook;
 //! the rebuilt app carries the heartbeat), and on SIGTERM say STOPPING=1 and exit 0. Everything on 127.0.0.1, ports picked by the OS.
 
-use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::sync::{mpsc, Arc, Mutex};
+mod common;
+
+use std::path::PathBuf;
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 use backseat::moos::tools::{poke, Assignment};
+use common::daemon::Daemon;
+use common::notify::Notes;
 use tokio::net::UnixDatagram;
 
 fn scratch(name: &str) -> PathBuf {
@@ -20,102 +22,6 @@ fn scratch(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
-}
-
-struct Daemon {
-    child: Child,
-    moos: String,
-    /// The daemon's task-fault log lines, with when they were read.
-    faults: Arc<Mutex<Vec<(Instant, String)>>>,
-}
-
-impl Drop for Daemon {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-/// `backseat run --shoreside -c config` with NOTIFY_SOCKET and a 1 s watchdog; the MOOS
-/// address it reports on stderr.
-fn start(config: &Path, notify: &Path) -> Daemon {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_backseat"))
-        .args(["run", "--shoreside", "-c"])
-        .arg(config)
-        .env("NOTIFY_SOCKET", notify)
-        .env("WATCHDOG_USEC", "1000000")
-        .env_remove("WATCHDOG_PID")
-        .env("RUST_LOG", "info")
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("backseat runs");
-    let err = child.stderr.take().expect("stderr");
-    let (tx, rx) = mpsc::channel();
-    let faults = Arc::new(Mutex::new(Vec::new()));
-    let log = faults.clone();
-    std::thread::spawn(move || {
-        for line in BufReader::new(err).lines().map_while(Result::ok) {
-            if let Some(a) = line.strip_prefix("backseat: serving MOOS on ") {
-                let _ = tx.send(a.trim().to_string());
-            }
-            if line.contains("task fault") {
-                log.lock().unwrap().push((Instant::now(), line));
-            }
-        }
-    });
-    let moos = rx
-        .recv_timeout(Duration::from_secs(30))
-        .expect("the shoreside reports its MOOS address");
-    Daemon {
-        child,
-        moos,
-        faults,
-    }
-}
-
-/// Every notify datagram with its arrival time.
-#[derive(Clone, Default)]
-struct Notes(Arc<Mutex<Vec<(Instant, String)>>>);
-
-impl Notes {
-    fn listen(sock: UnixDatagram) -> Notes {
-        let n = Notes::default();
-        let log = n.0.clone();
-        tokio::spawn(async move {
-            let mut buf = vec![0u8; 4096];
-            while let Ok(k) = sock.recv(&mut buf).await {
-                let s = String::from_utf8_lossy(&buf[..k]).trim().to_string();
-                log.lock().unwrap().push((Instant::now(), s));
-            }
-        });
-        n
-    }
-
-    fn all(&self) -> Vec<(Instant, String)> {
-        self.0.lock().unwrap().clone()
-    }
-
-    fn kicks_since(&self, t: Instant) -> Vec<Instant> {
-        self.all()
-            .into_iter()
-            .filter(|(at, s)| *at >= t && s.contains("WATCHDOG=1"))
-            .map(|(at, _)| at)
-            .collect()
-    }
-
-    async fn until(&self, t: Instant, d: Duration, pred: impl Fn(&str) -> bool) -> bool {
-        let end = Instant::now() + d;
-        loop {
-            if self.all().iter().any(|(at, s)| *at >= t && pred(s)) {
-                return true;
-            }
-            if Instant::now() >= end {
-                return false;
-            }
-            tokio::time::sleep(Duration::from_millis(20)).await;
-        }
-    }
 }
 
 fn max_gap(kicks: &[Instant]) -> Duration {
@@ -157,11 +63,12 @@ async fn a_shoreside_says_ready_kicks_the_watchdog_from_pshare_and_stops_cleanly
     )
     .unwrap();
     let t0 = Instant::now();
-    let mut d = start(&cfg, &notify);
+    let mut d = Daemon::run(&cfg, &["--shoreside"], Some(&notify));
     assert!(
         notes
             .until(t0, Duration::from_secs(20), |s| s.contains("READY=1"))
-            .await,
+            .await
+            .is_some(),
         "no READY=1: {:?}",
         notes.all()
     );
@@ -171,7 +78,8 @@ async fn a_shoreside_says_ready_kicks_the_watchdog_from_pshare_and_stops_cleanly
         notes
             .until(t0, Duration::from_secs(5), |s| s
                 .contains("STATUS=shoreside: no vehicle heard yet"))
-            .await,
+            .await
+            .is_some(),
         "no shoreside STATUS=: {:?}",
         notes.all()
     );
@@ -184,7 +92,8 @@ async fn a_shoreside_says_ready_kicks_the_watchdog_from_pshare_and_stops_cleanly
         notes
             .until(t0, Duration::from_secs(5), |s| s
                 .contains("STATUS=shoreside: 1 vehicle heard: abe"))
-            .await,
+            .await
+            .is_some(),
         "the status does not name the vehicle heard: {:?}",
         notes.all()
     );
@@ -215,7 +124,7 @@ async fn a_shoreside_says_ready_kicks_the_watchdog_from_pshare_and_stops_cleanly
     assert!(r.iter().all(|r| r.accepted), "{r:?}");
     let end = Instant::now() + Duration::from_secs(15);
     let restarted = loop {
-        let f = d.faults.lock().unwrap().clone();
+        let f = d.lines_with("task fault");
         if let Some((at, _)) = f
             .iter()
             .find(|(_, l)| l.contains("task=pShare,event=restarted"))
@@ -250,7 +159,8 @@ async fn a_shoreside_says_ready_kicks_the_watchdog_from_pshare_and_stops_cleanly
     assert!(
         notes
             .until(t, Duration::from_secs(3), |s| s.contains("STOPPING=1"))
-            .await,
+            .await
+            .is_some(),
         "no STOPPING=1: {:?}",
         notes.all()
     );

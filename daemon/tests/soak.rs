@@ -20,6 +20,7 @@
 //! `BACKSEAT_DEVICE_SOAK_MINUTES=30 BACKSEAT_DEVICE_SOAK_PERIOD_S=60 cargo test -p backseat
 //! --test soak soak_on_every_twin -- --nocapture`.
 
+mod common;
 mod rig;
 mod twin_host;
 

@@ -1,4 +1,12 @@
-//! Helpers shared by the daemon's integration tests: where the reference material is.
+//! Helpers shared by the daemon's integration tests: where the reference material is,
+//! `backseat` as a child process ([`daemon`]), a notify socket standing in for systemd's
+//! ([`notify`]) and waiting for a state on a MOOS bus ([`watch`]).
+
+#![allow(dead_code)]
+
+pub mod daemon;
+pub mod notify;
+pub mod watch;
 
 use std::path::PathBuf;
 
