@@ -67,22 +67,28 @@ impl Notes {
         d: Duration,
         pred: impl Fn(&str) -> bool,
     ) -> Option<Instant> {
-        let end = Instant::now() + d;
-        loop {
-            if let Some(at) = self
-                .0
+        poll_for(d, || {
+            self.0
                 .lock()
                 .unwrap()
                 .iter()
                 .find(|(at, s)| *at >= t && pred(s))
                 .map(|(at, _)| *at)
-            {
-                return Some(at);
-            }
-            if Instant::now() >= end {
-                return None;
-            }
-            tokio::time::sleep(Duration::from_millis(20)).await;
+        })
+        .await
+    }
+}
+
+/// Calls `probe` every 20 ms until it gives a value or `d` has passed (then `None`).
+pub async fn poll_for<T>(d: Duration, mut probe: impl FnMut() -> Option<T>) -> Option<T> {
+    let end = Instant::now() + d;
+    loop {
+        if let Some(v) = probe() {
+            return Some(v);
         }
+        if Instant::now() >= end {
+            return None;
+        }
+        tokio::time::sleep(Duration::from_millis(20)).await;
     }
 }

@@ -36,6 +36,7 @@ pub fn scratch(name: &str) -> PathBuf {
     d
 }
 
+use crate::common::notify::poll_for;
 pub use crate::common::notify::Notes;
 
 /// One mail seen by the watcher.
@@ -133,23 +134,15 @@ impl Watch {
         d: Duration,
         pred: impl Fn(&str, &str) -> bool,
     ) -> Option<Instant> {
-        let end = Instant::now() + d;
-        loop {
-            if let Some(at) = self
-                .0
+        poll_for(d, || {
+            self.0
                 .lock()
                 .unwrap()
                 .iter()
                 .find(|s| s.at >= t && pred(&s.key, &s.value))
                 .map(|s| s.at)
-            {
-                return Some(at);
-            }
-            if Instant::now() >= end {
-                return None;
-            }
-            tokio::time::sleep(Duration::from_millis(20)).await;
-        }
+        })
+        .await
     }
 
     /// Wait for `key` to be `value` (case-insensitive) since `t`.
