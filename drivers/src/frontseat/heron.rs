@@ -547,14 +547,11 @@ impl HeronSession {
         if self.fs.report(io, self.status()).await.is_err() {
             return SessionEnd::Shutdown;
         }
-        loop {
+        // Shutdown, signalled or seen as the daemon's end of a channel gone, leaves the
+        // loop to the stop below; only a lost link returns from inside it.
+        'session: loop {
             tokio::select! {
-                _ = shutdown_signalled(&mut io.shutdown) => {
-                    let stop = ToVehicle::Dir { left_pct: 0.0, right_pct: 0.0 };
-                    let _ = self.send(&mut wr, &stop, health).await;
-                    let _ = wr.flush().await;
-                    return SessionEnd::Shutdown;
-                }
+                _ = shutdown_signalled(&mut io.shutdown) => break 'session,
                 r = rd.read(&mut buf) => {
                     let n = match r {
                         Ok(0) => return SessionEnd::Lost("the Heron closed the connection".into()),
@@ -580,11 +577,11 @@ impl HeronSession {
                     }
                     for r in readings.drain(..) {
                         if io.readings.send(r).await.is_err() {
-                            return SessionEnd::Shutdown;
+                            break 'session;
                         }
                     }
                     if self.fs.report(io, self.status()).await.is_err() {
-                        return SessionEnd::Shutdown;
+                        break 'session;
                     }
                 }
                 _ = cmd.tick() => {
@@ -597,7 +594,7 @@ impl HeronSession {
                 }
                 r = io.setpoint.changed() => {
                     if r.is_err() {
-                        return SessionEnd::Shutdown;
+                        break 'session;
                     }
                     // A stop goes out at once; other changes at the next tick.
                     let sp = io.setpoint.current(self.s.command_timeout);
@@ -620,16 +617,20 @@ impl HeronSession {
                 }
                 _ = check.tick() => {
                     if self.fs.report(io, self.status()).await.is_err() {
-                        return SessionEnd::Shutdown;
+                        break 'session;
                     }
                 }
                 _ = report.tick() => {
                     if io.readings.send(Reading::Link(health.clone())).await.is_err() {
-                        return SessionEnd::Shutdown;
+                        break 'session;
                     }
                 }
             }
         }
+        let stop = ToVehicle::Dir { left_pct: 0.0, right_pct: 0.0 };
+        let _ = self.send(&mut wr, &stop, health).await;
+        let _ = wr.flush().await;
+        SessionEnd::Shutdown
     }
 }
 
@@ -819,6 +820,41 @@ mod tests {
             })
             .await
             .expect("a last stop at shutdown");
+    }
+
+    /// The daemon's end gone without a shutdown signal (the adapter ended first) still
+    /// leaves the thrusters stopped: the driver ends with the same stop as at shutdown.
+    #[tokio::test]
+    async fn a_vanished_daemon_leaves_the_thrusters_stopped() {
+        let (t, world, control) = twin();
+        let addr = t.local_addr();
+        let (_stop_twin, twin_stop) = tokio::sync::watch::channel(false);
+        tokio::spawn(t.run(twin_stop));
+        let _stepper = step_world(world.clone());
+        let mut d = driver(addr, CommandMode::Thrust);
+        // The setpoint must not go stale (a stale one is a stop too) during the test.
+        d.s.command_timeout = Duration::from_secs(60);
+        let rig = Rig::start(&d);
+        rig.wait_state(0, FrontSeatState::AcceptingCommands).await;
+        let m = control.mark();
+        rig.issue(Setpoint::Thrust(ThrustCommand {
+            thrusters: vec![0.5, 0.5],
+            rudders: vec![],
+        }));
+        control
+            .wait_for(m, Duration::from_secs(5), |l| {
+                l.iter().any(|s| s.starts_with("$PYDIR,50,50*"))
+            })
+            .await
+            .expect("thrust went out");
+        let m = control.mark();
+        rig.abandon().await.unwrap();
+        control
+            .wait_for(m, Duration::from_secs(5), |l| {
+                l.last().is_some_and(|s| s.starts_with("$PYDIR,0,0*"))
+            })
+            .await
+            .expect("a last stop when the daemon's end is gone");
     }
 
     #[tokio::test]

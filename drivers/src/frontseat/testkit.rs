@@ -19,6 +19,7 @@ pub(crate) struct Rig {
     stop: watch::Sender<bool>,
     readings: Arc<Mutex<Vec<Reading>>>,
     notify: Arc<Notify>,
+    collector: tokio::task::JoinHandle<()>,
     task: tokio::task::JoinHandle<Result<(), DriverError>>,
 }
 
@@ -38,7 +39,7 @@ impl Rig {
         let readings = Arc::new(Mutex::new(Vec::new()));
         let notify = Arc::new(Notify::new());
         let (r2, n2) = (readings.clone(), notify.clone());
-        tokio::spawn(async move {
+        let collector = tokio::spawn(async move {
             while let Some(t) = rx.recv().await {
                 r2.lock().unwrap().push(t.reading);
                 n2.notify_waiters();
@@ -51,6 +52,7 @@ impl Rig {
             stop,
             readings,
             notify,
+            collector,
             task,
         }
     }
@@ -105,6 +107,21 @@ impl Rig {
     pub async fn shutdown(self) -> Result<(), DriverError> {
         let _ = self.stop.send(true);
         self.task.await.expect("driver task")
+    }
+
+    /// The daemon's side goes away without a shutdown signal: the readings receiver is
+    /// dropped while the setpoint and request senders (and the unsignalled shutdown) stay,
+    /// as when the platform adapter has ended a moment before the driver notices shutdown.
+    /// Waits (at most 10 s) for the driver to end.
+    pub async fn abandon(self) -> Result<(), DriverError> {
+        self.collector.abort();
+        let _ = self.collector.await;
+        let r = tokio::time::timeout(Duration::from_secs(10), self.task)
+            .await
+            .expect("the driver ends when its readings receiver is gone")
+            .expect("driver task");
+        drop((self.setpoint, self.requests, self.stop));
+        r
     }
 }
 
