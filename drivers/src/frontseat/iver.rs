@@ -436,15 +436,11 @@ impl IverSession {
         if self.fs.report(io, self.status()).await.is_err() {
             return SessionEnd::Shutdown;
         }
-        loop {
+        // Shutdown, signalled or seen as the daemon's end of a channel gone, leaves the
+        // loop to the stop below; only a lost link returns from inside it.
+        'session: loop {
             tokio::select! {
-                _ = shutdown_signalled(&mut io.shutdown) => {
-                    if self.moving && self.accepting() {
-                        let _ = Self::send(&mut wr, &self.stop_oms(), health).await;
-                        let _ = wr.flush().await;
-                    }
-                    return SessionEnd::Shutdown;
-                }
+                _ = shutdown_signalled(&mut io.shutdown) => break 'session,
                 r = rd.read(&mut buf) => {
                     let n = match r {
                         Ok(0) => return SessionEnd::Lost("the Iver's line closed".into()),
@@ -480,11 +476,11 @@ impl IverSession {
                     }
                     for r in readings.drain(..) {
                         if io.readings.send(r).await.is_err() {
-                            return SessionEnd::Shutdown;
+                            break 'session;
                         }
                     }
                     if self.fs.report(io, self.status()).await.is_err() {
-                        return SessionEnd::Shutdown;
+                        break 'session;
                     }
                 }
                 _ = req.tick() => {
@@ -493,7 +489,7 @@ impl IverSession {
                     }
                     // The reply timeout is judged at every request.
                     if self.fs.report(io, self.status()).await.is_err() {
-                        return SessionEnd::Shutdown;
+                        break 'session;
                     }
                 }
                 _ = cmd.tick() => {
@@ -507,7 +503,7 @@ impl IverSession {
                 }
                 r = io.setpoint.changed() => {
                     if r.is_err() {
-                        return SessionEnd::Shutdown;
+                        break 'session;
                     }
                     let sp = io.setpoint.current(self.s.command_timeout);
                     if sp.is_stop() && !was_stop {
@@ -538,11 +534,16 @@ impl IverSession {
                 }
                 _ = report.tick() => {
                     if io.readings.send(Reading::Link(health.clone())).await.is_err() {
-                        return SessionEnd::Shutdown;
+                        break 'session;
                     }
                 }
             }
         }
+        if self.moving && self.accepting() {
+            let _ = Self::send(&mut wr, &self.stop_oms(), health).await;
+            let _ = wr.flush().await;
+        }
+        SessionEnd::Shutdown
     }
 }
 

@@ -301,6 +301,36 @@ mod tests {
                 .is_some_and(|v| v > 0.0)
     }
 
+    /// The daemon's end gone without a shutdown signal (the adapter ended first): the
+    /// driver still ends with the zero-speed $OMS it sends at shutdown.
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn a_vanished_daemon_leaves_the_vehicle_stopped() {
+        let (rig, control, _world, _keep, dir) = setup();
+        rig.wait_state(0, FrontSeatState::AcceptingCommands).await;
+        let mark = control.mark();
+        rig.issue(Setpoint::Course(CourseCommand {
+            heading_deg: 90.0,
+            speed_mps: 1.5,
+            depth_m: None,
+        }));
+        control
+            .wait_for(mark, Duration::from_secs(10), |l| {
+                l.iter().any(|s| oms_moving(s))
+            })
+            .await
+            .expect("an $OMS");
+        let mark = control.mark();
+        rig.abandon().await.unwrap();
+        control
+            .wait_for(mark, Duration::from_secs(5), |l| {
+                l.last()
+                    .is_some_and(|s| s.starts_with("$OMS,") && !oms_moving(s))
+            })
+            .await
+            .expect("a last stop $OMS when the daemon's end is gone");
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
     #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
     async fn request_reply_mode_table_commands_and_replug() {
         let (rig, control, world, _keep, dir) = setup();
