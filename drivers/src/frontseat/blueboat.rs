@@ -359,15 +359,11 @@ impl Session for BlueBoatSession {
         tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
         let mut report = tokio::time::interval(Duration::from_secs(1));
         let mut readings = Vec::new();
-        loop {
+        // Shutdown, signalled or seen as the daemon's end of a channel gone, leaves the
+        // loop to the stop below; only a lost link returns from inside it.
+        'session: loop {
             tokio::select! {
-                _ = shutdown_signalled(&mut io.shutdown) => {
-                    if let Some(p) = peer {
-                        let stop = self.frame(&Setpoint::Stop);
-                        let _ = sock.send_to(&stop, p).await;
-                    }
-                    return SessionEnd::Shutdown;
-                }
+                _ = shutdown_signalled(&mut io.shutdown) => break 'session,
                 r = sock.recv_from(&mut buf) => {
                     let (n, from) = match r {
                         Ok(x) => x,
@@ -393,11 +389,11 @@ impl Session for BlueBoatSession {
                     }
                     for r in readings.drain(..) {
                         if io.readings.send(r).await.is_err() {
-                            return SessionEnd::Shutdown;
+                            break 'session;
                         }
                     }
                     if self.fs.report(io, self.status()).await.is_err() {
-                        return SessionEnd::Shutdown;
+                        break 'session;
                     }
                 }
                 _ = tick.tick() => {
@@ -411,7 +407,7 @@ impl Session for BlueBoatSession {
                         }
                     }
                     if self.fs.report(io, self.status()).await.is_err() {
-                        return SessionEnd::Shutdown;
+                        break 'session;
                     }
                 }
                 _ = report.tick() => {
@@ -419,7 +415,7 @@ impl Session for BlueBoatSession {
                     for (name, v) in [("BLUEBOAT_RX_LOSS_PCT", c.rx_loss_pct), ("BLUEBOAT_TX_LOSS_PCT", c.tx_loss_pct)] {
                         if let Some(v) = v {
                             if io.readings.send(Reading::Var { name: name.into(), value: VarValue::Double(v) }).await.is_err() {
-                                return SessionEnd::Shutdown;
+                                break 'session;
                             }
                         }
                     }
@@ -431,11 +427,16 @@ impl Session for BlueBoatSession {
                         );
                     }
                     if io.readings.send(Reading::Link(health.clone())).await.is_err() {
-                        return SessionEnd::Shutdown;
+                        break 'session;
                     }
                 }
             }
         }
+        if let Some(p) = peer {
+            let stop = self.frame(&Setpoint::Stop);
+            let _ = sock.send_to(&stop, p).await;
+        }
+        SessionEnd::Shutdown
     }
 }
 

@@ -208,6 +208,62 @@ mod tests {
             .get_f64("DESIRED_THRUST_L")
     }
 
+    /// The daemon's end gone without a shutdown signal (the adapter ended first): the
+    /// driver still ends with the all-stop frame it sends at shutdown.
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn a_vanished_daemon_leaves_the_thrusters_stopped() {
+        let world = Arc::new(KinematicVehicle::new(
+            42.358456,
+            -71.087589,
+            1_797_517_825.0,
+        ));
+        let control = TwinControl::default();
+        let twin = BlueBoatTwin::bind(
+            world.clone(),
+            control.clone(),
+            BlueBoatTwinConfig::default(),
+        )
+        .await
+        .unwrap();
+        let addr = twin.local_addr();
+        let (_stop, stop_rx) = watch::channel(false);
+        tokio::spawn(twin.run(stop_rx));
+        let _stepper = step_world(world.clone());
+        let driver = BlueBoatDriver::new(BlueBoatConfig {
+            link: format!("udp:127.0.0.1:0>{addr}"),
+            // The setpoint must not go stale (a stale one is a stop too) during the test.
+            command_timeout: 60.0,
+            ..BlueBoatConfig::default()
+        })
+        .unwrap();
+        let rig = Rig::start(&driver);
+        rig.wait_state(0, FrontSeatState::AcceptingCommands).await;
+        let mark = control.mark();
+        rig.issue(Setpoint::Thrust(ThrustCommand {
+            thrusters: vec![0.5, 0.4],
+            rudders: Vec::new(),
+        }));
+        control
+            .wait_for(mark, Duration::from_secs(10), |l| {
+                l.iter().any(|s| thrust_l(s) == Some(50.0))
+            })
+            .await
+            .expect("thrust frames");
+        let mark = control.mark();
+        rig.abandon().await.unwrap();
+        control
+            .wait_for(mark, Duration::from_secs(5), |l| {
+                l.last().is_some_and(|s| {
+                    Frame::decode(s.as_bytes()).is_ok_and(|f| {
+                        f.get_f64("ALL_STOP") == Some(1.0)
+                            && f.get_f64("DESIRED_THRUST_L") == Some(0.0)
+                    })
+                })
+            })
+            .await
+            .expect("a last all-stop frame when the daemon's end is gone");
+    }
+
     #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
     async fn frames_both_ways_rc_mixing_and_link_loss() {
         let world = Arc::new(KinematicVehicle::new(
