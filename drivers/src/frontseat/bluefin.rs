@@ -744,24 +744,24 @@ impl BluefinSession {
                 }
             };
         }
-        macro_rules! or_shutdown {
-            ($e:expr) => {
+        // The daemon's end of a channel gone is a shutdown: leave the loop for the stop
+        // below (a label passed in, as macro labels are hygienic).
+        macro_rules! or_stop {
+            ($l:lifetime, $e:expr) => {
                 if $e.is_err() {
-                    return SessionEnd::Shutdown;
+                    break $l;
                 }
             };
         }
         or_lost!(self.pump(&mut wr, io, health).await);
-        or_shutdown!(self.fs.report(io, self.status()).await);
-        loop {
+        if self.fs.report(io, self.status()).await.is_err() {
+            return SessionEnd::Shutdown;
+        }
+        // Shutdown, signalled or seen as the daemon's end of a channel gone, leaves the
+        // loop to the stop below; only a lost link returns from inside it.
+        'session: loop {
             tokio::select! {
-                _ = shutdown_signalled(&mut io.shutdown) => {
-                    if self.granted() && self.st.moving {
-                        let _ = self.write(&mut wr, &ToVehicle::Rmb(Rmb::stop(utc_now())), health).await;
-                        let _ = wr.flush().await;
-                    }
-                    return SessionEnd::Shutdown;
-                }
+                _ = shutdown_signalled(&mut io.shutdown) => break 'session,
                 r = rd.read(&mut buf) => {
                     let n = match r {
                         Ok(0) => return SessionEnd::Lost("the vehicle closed the connection".into()),
@@ -795,15 +795,15 @@ impl BluefinSession {
                         }
                     }
                     for r in readings.drain(..) {
-                        or_shutdown!(io.readings.send(r).await);
+                        or_stop!('session, io.readings.send(r).await);
                     }
                     let sp = io.setpoint.current(self.s.command_timeout);
                     self.command(&sp, Instant::now());
                     or_lost!(self.pump(&mut wr, io, health).await);
-                    or_shutdown!(self.fs.report(io, self.status()).await);
+                    or_stop!('session, self.fs.report(io, self.status()).await);
                 }
                 r = io.setpoint.changed() => {
-                    or_shutdown!(r);
+                    or_stop!('session, r);
                     let sp = io.setpoint.current(self.s.command_timeout);
                     self.command(&sp, Instant::now());
                     or_lost!(self.pump(&mut wr, io, health).await);
@@ -840,16 +840,23 @@ impl BluefinSession {
                     let sp = io.setpoint.current(self.s.command_timeout);
                     self.command(&sp, now);
                     or_lost!(self.pump(&mut wr, io, health).await);
-                    or_shutdown!(self.fs.report(io, self.status()).await);
+                    or_stop!('session, self.fs.report(io, self.status()).await);
                 }
                 _ = report.tick() => {
                     if !self.st.last_ack_problem.is_empty() {
                         health.detail = std::mem::take(&mut self.st.last_ack_problem);
                     }
-                    or_shutdown!(io.readings.send(Reading::Link(health.clone())).await);
+                    or_stop!('session, io.readings.send(Reading::Link(health.clone())).await);
                 }
             }
         }
+        if self.granted() && self.st.moving {
+            let _ = self
+                .write(&mut wr, &ToVehicle::Rmb(Rmb::stop(utc_now())), health)
+                .await;
+            let _ = wr.flush().await;
+        }
+        SessionEnd::Shutdown
     }
 }
 
@@ -983,6 +990,32 @@ mod rig_tests {
 
     fn count(lines: &[String], prefix: &str) -> usize {
         lines.iter().filter(|l| l.starts_with(prefix)).count()
+    }
+
+    /// The daemon's end gone without a shutdown signal (the adapter ended first): the
+    /// driver still ends with the stop RMB it sends at shutdown.
+    #[tokio::test]
+    async fn a_vanished_daemon_leaves_the_vehicle_stopped() {
+        let (rig, control, _world, _stop) = setup(Hook::Bfmsc, true);
+        rig.wait_state(0, FrontSeatState::AcceptingCommands).await;
+        let m = control.mark();
+        rig.issue(course(90.0, 1.5));
+        control
+            .wait_for(m, Duration::from_secs(5), |l| {
+                l.iter()
+                    .any(|s| s.starts_with("$BPRMB,") && s.contains(",90,0,0,1.5,1,0*"))
+            })
+            .await
+            .expect("RMB");
+        let m = control.mark();
+        rig.abandon().await.unwrap();
+        control
+            .wait_for(m, Duration::from_secs(5), |l| {
+                l.last()
+                    .is_some_and(|s| s.starts_with("$BPRMB,") && s.contains(",0,0,2,0,0,1*"))
+            })
+            .await
+            .expect("a last stop RMB when the daemon's end is gone");
     }
 
     #[tokio::test]

@@ -627,7 +627,10 @@ impl HeronSession {
                 }
             }
         }
-        let stop = ToVehicle::Dir { left_pct: 0.0, right_pct: 0.0 };
+        let stop = ToVehicle::Dir {
+            left_pct: 0.0,
+            right_pct: 0.0,
+        };
         let _ = self.send(&mut wr, &stop, health).await;
         let _ = wr.flush().await;
         SessionEnd::Shutdown
