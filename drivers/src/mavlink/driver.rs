@@ -295,17 +295,23 @@ impl<'a> Run<'a> {
         beat.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
         let mut targets = tokio::time::interval(self.s.target_period);
         targets.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
-        loop {
+        let end = loop {
             let step = self
                 .step(&mut rx, io, health, &mut beat, &mut targets)
                 .await;
             if let Err(end) = step {
-                return end;
+                break end;
             }
             if let Err(end) = self.post_frontseat(io).await {
-                return end;
+                break end;
             }
+        };
+        // Shutdown, signalled or seen as the daemon's end of a channel gone: the one
+        // place the vehicle is told to stop.
+        if matches!(end, SessionEnd::Shutdown) {
+            self.safe_stop(health).await;
         }
+        end
     }
 
     async fn step(
@@ -322,10 +328,7 @@ impl<'a> Run<'a> {
         let deferred_at = self.deferred_at;
         tokio::select! {
             biased;
-            _ = shutdown_signalled(&mut io.shutdown) => {
-                self.safe_stop(health).await;
-                Err(SessionEnd::Shutdown)
-            }
+            _ = shutdown_signalled(&mut io.shutdown) => Err(SessionEnd::Shutdown),
             f = rx.recv() => match f {
                 Some(Ok(raw)) => self.on_raw(&raw, io, health).await,
                 Some(Err(e)) => Err(SessionEnd::Lost(e)),
@@ -333,7 +336,6 @@ impl<'a> Run<'a> {
             },
             r = io.setpoint.changed() => {
                 if r.is_err() {
-                    self.safe_stop(health).await;
                     return Err(SessionEnd::Shutdown);
                 }
                 match self.last_change_at.map(|t| t + MIN_CHANGE_GAP) {
@@ -1277,5 +1279,26 @@ mod tests {
         })
         .await;
         r.driver.await.unwrap().unwrap();
+    }
+
+    /// The daemon's end gone without a shutdown signal (the adapter ended first, its
+    /// readings receiver dropped): the driver still ends with the zero-velocity target.
+    #[tokio::test]
+    async fn a_vanished_daemon_leaves_the_rover_stopped() {
+        let mut r = rig(guided_armed(), |_| {}).await;
+        r.frontseat(FrontSeatState::AcceptingCommands, "").await;
+        r.course(0.0, 1.0);
+        r.twin_until(3.0, "targets", |s| s.targets >= 3).await;
+        // Replacing the receiver drops the one the driver sends to.
+        r.readings = mpsc::channel(1).1;
+        r.twin_until(2.0, "a stop target", |s| {
+            s.last_target.is_some_and(|(_, v)| v == 0.0)
+        })
+        .await;
+        tokio::time::timeout(Duration::from_secs(5), &mut r.driver)
+            .await
+            .expect("the driver ends")
+            .unwrap()
+            .unwrap();
     }
 }
