@@ -388,17 +388,15 @@ impl VescSession {
         let mut cmd = every(self.cfg.period);
         let mut check = every(Duration::from_millis(100));
         let mut link_report = every(Duration::from_secs(1));
-        loop {
+        // Shutdown, signalled or seen as the daemon's end of a channel gone, leaves the
+        // loop to the stop below; only a lost link returns from inside it.
+        'session: loop {
             let r: Result<(), CanError> = tokio::select! {
                 biased;
-                _ = shutdown_signalled(&mut io.shutdown) => {
-                    let _ = self.send(&mut link, &Setpoint::Stop, health).await;
-                    return SessionEnd::Shutdown;
-                }
+                _ = shutdown_signalled(&mut io.shutdown) => break 'session,
                 r = io.setpoint.changed() => {
                     if r.is_err() {
-                        let _ = self.send(&mut link, &Setpoint::Stop, health).await;
-                        return SessionEnd::Shutdown;
+                        break 'session;
                     }
                     let sp = io.setpoint.current(self.cfg.command_timeout);
                     self.send(&mut link, &sp, health).await
@@ -409,7 +407,7 @@ impl VescSession {
                 }
                 _ = check.tick() => {
                     if self.escs.report(io).await.is_err() {
-                        return SessionEnd::Shutdown;
+                        break 'session;
                     }
                     Ok(())
                 }
@@ -433,6 +431,8 @@ impl VescSession {
                 return SessionEnd::Lost(why);
             }
         }
+        let _ = self.send(&mut link, &Setpoint::Stop, health).await;
+        SessionEnd::Shutdown
     }
 }
 

@@ -167,24 +167,38 @@ mod tests {
         fn set_course(&self, _: Option<CourseCommand>) {}
     }
 
-    #[tokio::test]
-    async fn the_driver_drives_twin_vescs() {
-        let bus = CanBus::named("vesc-twin-test");
+    /// A driver and two twin VESCs (ids 10 and 11) on an in-process bus.
+    struct Setup {
+        vehicle: Arc<Vehicle>,
+        stop_tx: watch::Sender<bool>,
+        twin_stop_tx: watch::Sender<bool>,
+        twin: tokio::task::JoinHandle<()>,
+        rx: mpsc::Receiver<crate::driver::Tagged>,
+        sp_tx: crate::driver::SetpointTx,
+        _rq: mpsc::Sender<backseat_protocols::msg::Request>,
+        task: tokio::task::JoinHandle<Result<(), crate::driver::DriverError>>,
+    }
+
+    fn setup(bus_name: &str, extra_toml: &str, twin_timeout: Duration) -> Setup {
+        let bus = CanBus::named(bus_name);
         let vehicle = Arc::new(Vehicle::default());
         let (stop_tx, stop_rx) = watch::channel(false);
         let (twin_stop_tx, twin_stop_rx) = watch::channel(false);
-        let raw: RawVescConfig = toml::from_str(
-            "link = \"bus:vesc-twin-test\"\nvesc_ids = [10, 11]\ncommand = \"current\"\nmax_current = 20.0\n",
-        )
+        let raw: RawVescConfig = toml::from_str(&format!(
+            "link = \"bus:{bus_name}\"\nvesc_ids = [10, 11]\ncommand = \"current\"\nmax_current = 20.0\n{extra_toml}"
+        ))
         .unwrap();
         let cfg = raw.validate().unwrap();
         let twin = tokio::spawn(run(
             bus.node(),
-            VescTwinConfig::new(&[10, 11], cfg.command),
+            VescTwinConfig {
+                command_timeout: twin_timeout,
+                ..VescTwinConfig::new(&[10, 11], cfg.command)
+            },
             vehicle.clone(),
             twin_stop_rx,
         ));
-        let (tx, mut rx) = readings_channel(1024);
+        let (tx, rx) = readings_channel(1024);
         let (sp_tx, sp_rx) = setpoint_channel();
         let (_rq, rq_rx) = mpsc::channel(1);
         let task = tokio::spawn(Vesc::new(cfg).start(DriverIo {
@@ -194,10 +208,38 @@ mod tests {
             requests: rq_rx,
             shutdown: stop_rx,
         }));
-        sp_tx.issue(Setpoint::Thrust(ThrustCommand {
-            thrusters: vec![0.5, 1.0],
+        Setup {
+            vehicle,
+            stop_tx,
+            twin_stop_tx,
+            twin,
+            rx,
+            sp_tx,
+            _rq,
+            task,
+        }
+    }
+
+    fn thrust(a: f64, b: f64) -> Setpoint {
+        Setpoint::Thrust(ThrustCommand {
+            thrusters: vec![a, b],
             rudders: vec![],
-        }));
+        })
+    }
+
+    #[tokio::test]
+    async fn the_driver_drives_twin_vescs() {
+        let Setup {
+            vehicle,
+            stop_tx,
+            twin_stop_tx,
+            twin,
+            mut rx,
+            sp_tx,
+            _rq,
+            task,
+        } = setup("vesc-twin-test", "", Duration::from_secs(1));
+        sp_tx.issue(thrust(0.5, 1.0));
         let mut accepting = false;
         let mut seen = false;
         tokio::time::timeout(Duration::from_secs(10), async {
@@ -236,5 +278,42 @@ mod tests {
         twin_stop_tx.send(true).unwrap();
         twin.await.unwrap();
         assert_eq!(*vehicle.0.lock().unwrap(), [0.0, 0.0]);
+    }
+
+    /// The daemon's end gone without a shutdown signal (its readings receiver dropped, as
+    /// when the platform adapter ends first): the driver still ends with a stop. The
+    /// twins' own command timeout is made long so that only the driver can stop them.
+    #[tokio::test]
+    async fn a_vanished_daemon_leaves_the_motors_stopped() {
+        let s = setup(
+            "vesc-twin-vanish",
+            "command_timeout = 60.0\n",
+            Duration::from_secs(60),
+        );
+        s.sp_tx.issue(thrust(0.5, 1.0));
+        let v = s.vehicle.clone();
+        tokio::time::timeout(Duration::from_secs(10), async {
+            while v.0.lock().unwrap().clone() != [0.5, 1.0] {
+                tokio::time::sleep(Duration::from_millis(5)).await;
+            }
+        })
+        .await
+        .expect("thrust reaches the twins");
+        drop(s.rx);
+        tokio::time::timeout(Duration::from_secs(5), s.task)
+            .await
+            .expect("the driver ends")
+            .unwrap()
+            .unwrap();
+        tokio::time::timeout(Duration::from_secs(5), async {
+            while v.0.lock().unwrap().clone() != [0.0, 0.0] {
+                tokio::time::sleep(Duration::from_millis(5)).await;
+            }
+        })
+        .await
+        .expect("the last stop reaches the twins");
+        drop((s.sp_tx, s.stop_tx));
+        s.twin_stop_tx.send(true).unwrap();
+        s.twin.await.unwrap();
     }
 }
