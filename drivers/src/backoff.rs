@@ -88,8 +88,9 @@ pub trait Session: Send {
     /// Open the link. A [`ErrorKind::Config`] error ends the driver; any other is retried.
     fn open(&mut self)
         -> impl std::future::Future<Output = Result<Self::Link, DriverError>> + Send;
-    /// Run on the open link until it is lost or shutdown is signalled (then send the
-    /// device the safe state). `health` holds the counters reported with link changes.
+    /// Run on the open link until it is lost or shutdown comes, signalled or seen as the
+    /// daemon's end of a channel gone; either way of shutdown sends the device the safe
+    /// state before returning. `health` holds the counters reported with link changes.
     fn run(
         &mut self,
         link: Self::Link,

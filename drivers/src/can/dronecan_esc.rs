@@ -512,17 +512,15 @@ impl EscSession {
         let mut arm = every(Duration::from_millis(200));
         let mut check = every(Duration::from_millis(100));
         let mut link_report = every(Duration::from_secs(1));
-        loop {
+        // Shutdown, signalled or seen as the daemon's end of a channel gone, leaves the
+        // loop to the stop below; only a lost link returns from inside it.
+        'session: loop {
             let r: Result<(), CanError> = tokio::select! {
                 biased;
-                _ = shutdown_signalled(&mut io.shutdown) => {
-                    self.send_stop(&mut link, health).await;
-                    return SessionEnd::Shutdown;
-                }
+                _ = shutdown_signalled(&mut io.shutdown) => break 'session,
                 r = io.setpoint.changed() => {
                     if r.is_err() {
-                        self.send_stop(&mut link, health).await;
-                        return SessionEnd::Shutdown;
+                        break 'session;
                     }
                     let sp = io.setpoint.current(self.cfg.command_timeout);
                     self.send_command(&mut link, &sp, health).await
@@ -539,13 +537,15 @@ impl EscSession {
                 _ = check.tick() => {
                     rx.expire(t0.elapsed());
                     if self.escs.report(io).await.is_err() {
-                        return SessionEnd::Shutdown;
+                        break 'session;
                     }
                     Ok(())
                 }
                 _ = link_report.tick() => {
                     health.rx_errors += link.take_rx_errors();
-                    let _ = io.readings.send(Reading::Link(health.clone())).await;
+                    if io.readings.send(Reading::Link(health.clone())).await.is_err() {
+                        break 'session;
+                    }
                     Ok(())
                 }
                 f = link.receive() => match f {
@@ -592,6 +592,8 @@ impl EscSession {
                 return SessionEnd::Lost(why);
             }
         }
+        self.send_stop(&mut link, health).await;
+        SessionEnd::Shutdown
     }
 }
 
@@ -697,17 +699,24 @@ mod tests {
             .map(|c| c.cmd.to_vec())
     }
 
-    /// A changed setpoint goes out at once, not on the next refresh tick: with the
-    /// refresh at 1 Hz and tokio's clock paused, the frame carrying the new value is
-    /// sent with no time passed (issue 12's latency depends on it).
-    #[tokio::test(start_paused = true)]
-    async fn a_changed_setpoint_is_sent_without_waiting_for_the_refresh() {
+    /// One ESC session on an in-process bus (refresh 1 Hz, no timeouts that could stop
+    /// it on their own), with a node that sees every frame it sends.
+    struct BusSession {
+        observer: crate::can::bus::BusNode,
+        stop_tx: tokio::sync::watch::Sender<bool>,
+        readings: tokio::sync::mpsc::Receiver<crate::driver::Tagged>,
+        sp: crate::driver::SetpointTx,
+        _rq: tokio::sync::mpsc::Sender<backseat_protocols::msg::Request>,
+        task: tokio::task::JoinHandle<SessionEnd>,
+    }
+
+    fn bus_session(name: &str) -> BusSession {
         use crate::can::bus::CanBus;
         use crate::driver::{readings_channel, readings_for, setpoint_channel, DriverId};
 
-        let bus = CanBus::new("on-change");
-        let mut observer = bus.node();
-        let mut cfg = DroneCanConfig::new(CanLinkConfig::Bus("on-change".into()));
+        let bus = CanBus::new(name);
+        let observer = bus.node();
+        let mut cfg = DroneCanConfig::new(CanLinkConfig::Bus(name.into()));
         cfg.esc_indices = vec![0];
         cfg.period = Duration::from_secs(1);
         cfg.command_timeout = Duration::from_secs(60);
@@ -715,7 +724,7 @@ mod tests {
         cfg.stop_on_silent = false;
         let cfg = Arc::new(cfg);
         let (stop_tx, stop) = tokio::sync::watch::channel(false);
-        let (rtx, _rrx) = readings_channel(64);
+        let (rtx, readings) = readings_channel(64);
         let (sp, sp_rx) = setpoint_channel();
         let (_rq, rq_rx) = tokio::sync::mpsc::channel(1);
         let mut io = DriverIo {
@@ -738,6 +747,63 @@ mod tests {
             };
             s.run_on(link, &mut io, &mut health).await
         });
+        BusSession {
+            observer,
+            stop_tx,
+            readings,
+            sp,
+            _rq,
+            task,
+        }
+    }
+
+    /// The daemon's end gone without a shutdown signal (its readings receiver dropped, as
+    /// when the platform adapter ends first): the session notices within its 1 s link
+    /// report and ends with a stop, not with the last thrust standing.
+    #[tokio::test(start_paused = true)]
+    async fn a_vanished_daemon_leaves_the_escs_stopped() {
+        let BusSession {
+            mut observer,
+            stop_tx,
+            readings,
+            sp,
+            _rq,
+            task,
+        } = bus_session("vanish");
+        sp.issue(thrust(&[0.5], &[]));
+        let half = vec![(0.5 * 8191.0_f64).round() as i16];
+        while raw_of(&observer.receive().await.unwrap()).as_ref() != Some(&half) {}
+        drop(readings);
+        let end = tokio::time::timeout(Duration::from_secs(5), task)
+            .await
+            .expect("the session ends")
+            .unwrap();
+        assert!(matches!(end, SessionEnd::Shutdown));
+        let mut last = None;
+        while let Ok(Ok(f)) =
+            tokio::time::timeout(Duration::from_millis(10), observer.receive()).await
+        {
+            if let Some(r) = raw_of(&f) {
+                last = Some(r);
+            }
+        }
+        assert_eq!(last, Some(vec![0]), "the last command is a stop");
+        drop((sp, stop_tx));
+    }
+
+    /// A changed setpoint goes out at once, not on the next refresh tick: with the
+    /// refresh at 1 Hz and tokio's clock paused, the frame carrying the new value is
+    /// sent with no time passed (issue 12's latency depends on it).
+    #[tokio::test(start_paused = true)]
+    async fn a_changed_setpoint_is_sent_without_waiting_for_the_refresh() {
+        let BusSession {
+            mut observer,
+            stop_tx,
+            readings: _readings,
+            sp,
+            _rq,
+            task,
+        } = bus_session("on-change");
         // The first refresh (a stop) goes out when the session starts.
         loop {
             let f = observer.receive().await.unwrap();

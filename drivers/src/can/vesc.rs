@@ -413,7 +413,9 @@ impl VescSession {
                 }
                 _ = link_report.tick() => {
                     health.rx_errors += link.take_rx_errors();
-                    let _ = io.readings.send(Reading::Link(health.clone())).await;
+                    if io.readings.send(Reading::Link(health.clone())).await.is_err() {
+                        break 'session;
+                    }
                     Ok(())
                 }
                 f = link.receive() => match f {
