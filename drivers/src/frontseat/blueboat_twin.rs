@@ -340,20 +340,23 @@ mod tests {
         let m = rig.mark();
         control.set_link(false);
         rig.wait_state(m, FrontSeatState::NotConnected).await;
+        // Keep it down for two 1 s link reports (at least 1 s, ~10 frames sent unheard),
+        // so that the loss is more than the couple of frames counted as in flight.
+        for _ in 0..2 {
+            let m = rig.mark();
+            rig.wait(m, |r| matches!(r, Reading::Link(_))).await;
+        }
         let m = rig.mark();
         control.set_link(true);
         rig.wait_state(m, FrontSeatState::AcceptingCommands).await;
+        // The loss reaches us in the front seat's next frames, and is posted at the next
+        // 1 s report: the first post after the reconnect may still carry the old 0 %.
         let m = rig.mark();
-        let r = rig
-            .wait(
-                m,
-                |r| matches!(r, Reading::Var { name, .. } if name == "BLUEBOAT_TX_LOSS_PCT"),
-            )
-            .await;
-        assert!(
-            matches!(r, Reading::Var { value: backseat_protocols::msg::VarValue::Double(v), .. } if v > 0.0),
-            "{r:?}"
-        );
+        rig.wait(m, |r| {
+            matches!(r, Reading::Var { name, value: backseat_protocols::msg::VarValue::Double(v) }
+                if name == "BLUEBOAT_TX_LOSS_PCT" && *v > 0.0)
+        })
+        .await;
 
         // A stop: ALL_STOP=1 and zero thrust.
         let mark = control.mark();
