@@ -215,6 +215,19 @@ impl CpaTables<'_> {
         self.row(osh).cpa(osv, tol)
     }
 
+    /// [`eval_cpa`](Self::eval_cpa) at four (heading, speed) candidates as lanes
+    /// ([`cpa_lanes`]), for the four-corner evaluations.
+    #[inline(always)]
+    pub fn eval_cpa4(&self, osh: [f64; 4], osv: [f64; 4], tol: f64) -> [f64; 4] {
+        let rows = [
+            self.row(osh[0]),
+            self.row(osh[1]),
+            self.row(osh[2]),
+            self.row(osh[3]),
+        ];
+        cpa_lanes(rows, osv, tol)
+    }
+
     /// The CPA at many candidates, each given by its heading's table index (what
     /// [`heading_index`] gives for the heading) and its speed: `out[k]` is
     /// [`eval_cpa`](Self::eval_cpa) of candidate `k`, bit for bit

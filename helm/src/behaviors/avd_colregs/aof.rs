@@ -21,7 +21,7 @@
 use crate::behaviors::course_speed::speed_spd;
 use crate::behaviors::BehaviorCore;
 use crate::build::{couple, Aof, ZaicHdg};
-use crate::contacts::{cpa_lanes, CpaEngine, CpaTables};
+use crate::contacts::{CpaEngine, CpaTables};
 use crate::geometry::angle::{angle360, rel_ang};
 use crate::ivp::{Domain, IvpFunction};
 
@@ -131,13 +131,7 @@ impl Aof for AofCpa<'_> {
     }
     fn eval_corners(&self, x0: [f64; 2], x1: [f64; 2]) -> [f64; 4] {
         let (h, v) = corner_lanes(self.ix, x0, x1);
-        let rows = [
-            self.engine.row(h[0]),
-            self.engine.row(h[1]),
-            self.engine.row(h[2]),
-            self.engine.row(h[3]),
-        ];
-        let d = cpa_lanes(rows, v, FIXED_TOL);
+        let d = self.engine.eval_cpa4(h, v, FIXED_TOL);
         let (c, a) = (self.c, self.a);
         [
             m25_select(d[0], c, a),
@@ -204,13 +198,7 @@ impl Aof for AofR13<'_> {
     }
     fn eval_corners(&self, x0: [f64; 2], x1: [f64; 2]) -> [f64; 4] {
         let (h, v) = corner_lanes(self.ix, x0, x1);
-        let rows = [
-            self.cpa.row(h[0]),
-            self.cpa.row(h[1]),
-            self.cpa.row(h[2]),
-            self.cpa.row(h[3]),
-        ];
-        let d = cpa_lanes(rows, v, self.tol);
+        let d = self.cpa.eval_cpa4(h, v, self.tol);
         [
             self.utility(h[0], v[0], d[0]),
             self.utility(h[1], v[1], d[1]),
@@ -326,14 +314,8 @@ impl Aof for AofR14<'_> {
     }
     fn eval_corners(&self, x0: [f64; 2], x1: [f64; 2]) -> [f64; 4] {
         let (h, v) = corner_lanes(self.ix, x0, x1);
-        let rows = [
-            self.cpa.row(h[0]),
-            self.cpa.row(h[1]),
-            self.cpa.row(h[2]),
-            self.cpa.row(h[3]),
-        ];
         // Every corner's CPA as lanes (a banned corner's is computed and dropped).
-        let d = cpa_lanes(rows, v, self.tol);
+        let d = self.cpa.eval_cpa4(h, v, self.tol);
         let mut out = [0.0; 4];
         for k in 0..4 {
             out[k] = if self.banned(h[k], v[k]) {
@@ -424,14 +406,8 @@ impl Aof for AofR16<'_> {
     }
     fn eval_corners(&self, x0: [f64; 2], x1: [f64; 2]) -> [f64; 4] {
         let (h, v) = corner_lanes(self.ix, x0, x1);
-        let rows = [
-            self.cpa.row(h[0]),
-            self.cpa.row(h[1]),
-            self.cpa.row(h[2]),
-            self.cpa.row(h[3]),
-        ];
         // Every corner's CPA as lanes (a banned corner's is computed and dropped).
-        let cpa = cpa_lanes(rows, v, FIXED_TOL);
+        let cpa = self.cpa.eval_cpa4(h, v, FIXED_TOL);
         let mut out = [0.0; 4];
         for k in 0..4 {
             out[k] = if self.banned(h[k], v[k]) {
