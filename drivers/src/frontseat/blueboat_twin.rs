@@ -208,10 +208,16 @@ mod tests {
             .get_f64("DESIRED_THRUST_L")
     }
 
-    /// The daemon's end gone without a shutdown signal (the adapter ended first): the
-    /// driver still ends with the all-stop frame it sends at shutdown.
-    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-    async fn a_vanished_daemon_leaves_the_thrusters_stopped() {
+    /// An all-stop frame: ALL_STOP=1 and zero thrust.
+    fn all_stop(line: &str) -> bool {
+        Frame::decode(line.as_bytes()).is_ok_and(|f| {
+            f.get_f64("ALL_STOP") == Some(1.0) && f.get_f64("DESIRED_THRUST_L") == Some(0.0)
+        })
+    }
+
+    /// A twin on a stepped kinematic vehicle and a driver (`cfg` with the twin's
+    /// address as its link) on the rig; the senders keep the twin and the stepper alive.
+    async fn setup(cfg: BlueBoatConfig) -> (Rig, TwinControl, [watch::Sender<bool>; 2]) {
         let world = Arc::new(KinematicVehicle::new(
             42.358456,
             -71.087589,
@@ -226,17 +232,27 @@ mod tests {
         .await
         .unwrap();
         let addr = twin.local_addr();
-        let (_stop, stop_rx) = watch::channel(false);
+        let (stop, stop_rx) = watch::channel(false);
         tokio::spawn(twin.run(stop_rx));
-        let _stepper = step_world(world.clone());
+        let stepper = step_world(world.clone());
         let driver = BlueBoatDriver::new(BlueBoatConfig {
             link: format!("udp:127.0.0.1:0>{addr}"),
+            ..cfg
+        })
+        .unwrap();
+        (Rig::start(&driver), control, [stop, stepper])
+    }
+
+    /// The daemon's end gone without a shutdown signal (the adapter ended first): the
+    /// driver still ends with the all-stop frame it sends at shutdown.
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn a_vanished_daemon_leaves_the_thrusters_stopped() {
+        let (rig, control, _keep) = setup(BlueBoatConfig {
             // The setpoint must not go stale (a stale one is a stop too) during the test.
             command_timeout: 60.0,
             ..BlueBoatConfig::default()
         })
-        .unwrap();
-        let rig = Rig::start(&driver);
+        .await;
         rig.wait_state(0, FrontSeatState::AcceptingCommands).await;
         let mark = control.mark();
         rig.issue(Setpoint::Thrust(ThrustCommand {
@@ -253,12 +269,7 @@ mod tests {
         rig.abandon().await.unwrap();
         control
             .wait_for(mark, Duration::from_secs(5), |l| {
-                l.last().is_some_and(|s| {
-                    Frame::decode(s.as_bytes()).is_ok_and(|f| {
-                        f.get_f64("ALL_STOP") == Some(1.0)
-                            && f.get_f64("DESIRED_THRUST_L") == Some(0.0)
-                    })
-                })
+                l.last().is_some_and(|s| all_stop(s))
             })
             .await
             .expect("a last all-stop frame when the daemon's end is gone");
@@ -266,30 +277,11 @@ mod tests {
 
     #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
     async fn frames_both_ways_rc_mixing_and_link_loss() {
-        let world = Arc::new(KinematicVehicle::new(
-            42.358456,
-            -71.087589,
-            1_797_517_825.0,
-        ));
-        let control = TwinControl::default();
-        let twin = BlueBoatTwin::bind(
-            world.clone(),
-            control.clone(),
-            BlueBoatTwinConfig::default(),
-        )
-        .await
-        .unwrap();
-        let addr = twin.local_addr();
-        let (_stop, stop_rx) = watch::channel(false);
-        tokio::spawn(twin.run(stop_rx));
-        let _stepper = step_world(world.clone());
-        let driver = BlueBoatDriver::new(BlueBoatConfig {
-            link: format!("udp:127.0.0.1:0>{addr}"),
+        let (rig, control, _keep) = setup(BlueBoatConfig {
             frame_timeout: 0.3,
             ..BlueBoatConfig::default()
         })
-        .unwrap();
-        let rig = Rig::start(&driver);
+        .await;
         rig.wait_state(0, FrontSeatState::AcceptingCommands).await;
         let m = rig.mark();
         rig.wait(m, |r| matches!(r, Reading::Fix(_))).await;
@@ -363,12 +355,7 @@ mod tests {
         rig.issue(Setpoint::Stop);
         control
             .wait_for(mark, Duration::from_secs(10), |l| {
-                l.iter().any(|s| {
-                    Frame::decode(s.as_bytes()).is_ok_and(|f| {
-                        f.get_f64("ALL_STOP") == Some(1.0)
-                            && f.get_f64("DESIRED_THRUST_L") == Some(0.0)
-                    })
-                })
+                l.iter().any(|s| all_stop(s))
             })
             .await
             .expect("an all-stop frame");

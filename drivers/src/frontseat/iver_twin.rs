@@ -301,12 +301,9 @@ mod tests {
                 .is_some_and(|v| v > 0.0)
     }
 
-    /// The daemon's end gone without a shutdown signal (the adapter ended first): the
-    /// driver still ends with the zero-speed $OMS it sends at shutdown.
-    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-    async fn a_vanished_daemon_leaves_the_vehicle_stopped() {
-        let (rig, control, _world, _keep, dir) = setup();
-        rig.wait_state(0, FrontSeatState::AcceptingCommands).await;
+    /// Issue course 090 at 1.5 m/s and wait (10 s at most, else panic with `what`) for
+    /// a moving $OMS; the lines the twin received since.
+    async fn course_east(rig: &Rig, control: &TwinControl, what: &str) -> Vec<String> {
         let mark = control.mark();
         rig.issue(Setpoint::Course(CourseCommand {
             heading_deg: 90.0,
@@ -318,7 +315,16 @@ mod tests {
                 l.iter().any(|s| oms_moving(s))
             })
             .await
-            .expect("an $OMS");
+            .unwrap_or_else(|| panic!("{what}"))
+    }
+
+    /// The daemon's end gone without a shutdown signal (the adapter ended first): the
+    /// driver still ends with the zero-speed $OMS it sends at shutdown.
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn a_vanished_daemon_leaves_the_vehicle_stopped() {
+        let (rig, control, _world, _keep, dir) = setup();
+        rig.wait_state(0, FrontSeatState::AcceptingCommands).await;
+        course_east(&rig, &control, "an $OMS").await;
         let mark = control.mark();
         rig.abandon().await.unwrap();
         control
@@ -344,18 +350,7 @@ mod tests {
             .any(|l| l.starts_with("$OSD,G,C,S,P,,,,")));
 
         // A course goes out as $OMS in knots and the vehicle follows it.
-        let mark = control.mark();
-        rig.issue(Setpoint::Course(CourseCommand {
-            heading_deg: 90.0,
-            speed_mps: 1.5,
-            depth_m: None,
-        }));
-        let lines = control
-            .wait_for(mark, Duration::from_secs(10), |l| {
-                l.iter().any(|s| oms_moving(s))
-            })
-            .await
-            .expect("an $OMS");
+        let lines = course_east(&rig, &control, "an $OMS").await;
         let oms = lines.iter().find(|s| oms_moving(s)).unwrap();
         let f: Vec<&str> = oms.split(['*', ',']).collect();
         assert_eq!(f[1].parse::<f64>().unwrap(), 90.0, "{oms}");
@@ -399,18 +394,7 @@ mod tests {
 
         // A stop after a motion: one zero-speed $OMS (the setpoint is re-issued: an old
         // one reads as a stop after `command_timeout`).
-        let mark = control.mark();
-        rig.issue(Setpoint::Course(CourseCommand {
-            heading_deg: 90.0,
-            speed_mps: 1.5,
-            depth_m: None,
-        }));
-        control
-            .wait_for(mark, Duration::from_secs(10), |l| {
-                l.iter().any(|s| oms_moving(s))
-            })
-            .await
-            .expect("an $OMS after the replug");
+        course_east(&rig, &control, "an $OMS after the replug").await;
         let mark = control.mark();
         rig.issue(Setpoint::Stop);
         control
